@@ -1,0 +1,45 @@
+"""The tabletop vocabulary shared by the PDDL domain, scene graphs and the simulator.
+
+Object types form a two-level hierarchy: ``table`` and ``rack`` are fixed
+furniture, every other type is ``movable``. Relations are the binary predicates
+(``(on a b)``: a rests on or in b; ``(under a b)``: a is below rack b;
+``(nextto a b)``: a stands beside b); workspace facts are the unary predicates.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+#: Object types in the fixed order used by task vectors (index = type code).
+OBJECT_TYPES: tuple[str, ...] = ("table", "rack", "container", "hook", "box", "can")
+#: Types that never move: the robot does not pick or push them.
+FIXED_TYPES: frozenset[str] = frozenset({"table", "rack"})
+#: Types the robot may pick, push or pull.
+MOVABLE_TYPES: frozenset[str] = frozenset(OBJECT_TYPES) - FIXED_TYPES
+
+#: Binary scene-graph relations, in the order used by task vectors.
+RELATIONS: tuple[str, ...] = ("on", "under", "nextto")
+#: Unary facts; every movable object has exactly one of them.
+WORKSPACE_FACTS: tuple[str, ...] = ("inworkspace", "beyondworkspace")
+#: All predicates of the tabletop domain with their arity.
+PREDICATE_ARITY: dict[str, int] = {
+    **{relation: 2 for relation in RELATIONS},
+    **{fact: 1 for fact in WORKSPACE_FACTS},
+}
+
+#: The built-in skills, in the order used by task vectors (index = skill code).
+BUILTIN_SKILLS: tuple[str, ...] = ("place-onto", "place-nextto", "push-under", "pull-with")
+
+#: Maximum number of objects in one scene, the table included (the paper's limit).
+MAX_OBJECTS = 6
+
+_REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+def default_domain_path() -> Path:
+    """Return the tabletop domain: ``domains/tabletop.pddl`` in the working directory if it
+    exists, else the copy in the source tree the package was installed from."""
+    local = Path("domains/tabletop.pddl")
+    if local.is_file():
+        return local
+    return _REPO_ROOT / "domains" / "tabletop.pddl"

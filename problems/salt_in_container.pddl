@@ -1,0 +1,24 @@
+;; The paper's introductory task: store the salt in the container under the rack.
+;; The salt lies beyond the workspace; the hook is on the table; the container stands
+;; on the table in front of the rack.
+;; Optimal plan: pull-with(salt, hook), place-onto(salt, container),
+;;               push-under(container, rack).
+(define (problem salt-in-container)
+  (:domain tabletop)
+  (:objects
+    table - table
+    rack - rack
+    container - container
+    hook - hook
+    salt - can)
+  (:init
+    (on rack table)
+    (on container table)
+    (on hook table)
+    (on salt table)
+    (inworkspace container)
+    (inworkspace hook)
+    (beyondworkspace salt))
+  (:goal (and
+    (on salt container)
+    (under container rack))))
