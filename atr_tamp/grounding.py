@@ -1,0 +1,440 @@
+"""Ground a lifted PDDL task into a STRIPS task the search can use.
+
+Grounding is driven by relaxed reachability: an action instance is created only when
+the positive atoms of its precondition are reachable when deletes are ignored, so the
+Cartesian product of parameter bindings is never built. Along the way:
+
+* static atoms (predicates no action changes) and equalities are decided at grounding
+  time and vanish from preconditions;
+* quantifiers expand over the typed objects of the problem;
+* a precondition with disjunctions is split into one operator per disjunct (its
+  disjunctive normal form); a disjunctive goal becomes zero-cost goal operators;
+* universal effects expand; conditional effects whose condition is static are decided,
+  those with a changing condition are rejected with a clear error.
+
+The result (``StripsTask``) holds facts as bit positions, so a state is one Python int.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections import defaultdict
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass
+
+from pddlpy import pddl as _pp
+
+from atr_tamp.pddl import Domain, PDDLError, Problem
+
+Atom = tuple[str, ...]
+
+#: Name given to the artificial operators that achieve a disjunctive goal.
+GOAL_OPERATOR = "__goal__"
+
+
+@dataclass(frozen=True)
+class Operator:
+    """A ground STRIPS operator; preconditions and effects are fact bitmasks."""
+
+    name: str
+    args: tuple[str, ...]
+    pre: int
+    neg: int
+    add: int
+    delete: int
+    cost: int = 1
+
+    def applicable(self, state: int) -> bool:
+        """Return whether the operator applies in ``state``."""
+        return state & self.pre == self.pre and not state & self.neg
+
+    def apply(self, state: int) -> int:
+        """Return the successor of ``state`` (deletes first, then adds)."""
+        return (state & ~self.delete) | self.add
+
+    @property
+    def is_goal_operator(self) -> bool:
+        """Return whether this is an artificial goal-achieving operator."""
+        return self.name == GOAL_OPERATOR
+
+
+@dataclass(frozen=True)
+class StripsTask:
+    """A ground task: facts, initial state, goal and operators.
+
+    ``goal`` and ``goal_neg`` are bitmasks of facts that must be true and false.
+    """
+
+    facts: tuple[Atom, ...]
+    init: int
+    goal: int
+    goal_neg: int
+    operators: tuple[Operator, ...]
+
+    def goal_reached(self, state: int) -> bool:
+        """Return whether ``state`` satisfies the goal."""
+        return state & self.goal == self.goal and not state & self.goal_neg
+
+    def successors(self, state: int) -> Iterator[tuple[Operator, int]]:
+        """Yield ``(operator, successor)`` for every operator applicable in ``state``."""
+        for op in self.operators:
+            if state & op.pre == op.pre and not state & op.neg:
+                yield op, (state & ~op.delete) | op.add
+
+    def atoms(self, state: int) -> frozenset[Atom]:
+        """Return the ground atoms true in ``state``."""
+        return frozenset(self.facts[i] for i in bits(state))
+
+
+def bits(mask: int) -> Iterator[int]:
+    """Yield the positions of the set bits of ``mask`` in increasing order."""
+    while mask:
+        low = mask & -mask
+        yield low.bit_length() - 1
+        mask ^= low
+
+
+# ---------------------------------------------------------------------------------------
+# Lifted formulas in a compact tuple form. pddlpy's trees are converted once per action.
+#   ("true",) ("false",) ("atom", pred, args) ("eq", a, b) ("not", f) ("and", fs) ("or", fs)
+#   ("exists", vars, f) ("forall", vars, f)           vars: ((name, type), ...)
+# Effects become a flat list of (quantified vars, condition or None, is_add, pred, args).
+# ---------------------------------------------------------------------------------------
+
+_TRUE = ("true",)
+_FALSE = ("false",)
+
+
+def _formula(node) -> tuple:
+    """Convert a pddlpy condition tree into the tuple form."""
+    if node is None:
+        return _TRUE
+    if isinstance(node, _pp.Lit):
+        pred, *args = (str(t).lower() for t in node.atom.predicate)
+        return ("atom", pred, tuple(args))
+    if isinstance(node, _pp.Not):
+        return ("not", _formula(node.child))
+    if isinstance(node, _pp.And):
+        return ("and", tuple(_formula(c) for c in node.children))
+    if isinstance(node, _pp.Or):
+        return ("or", tuple(_formula(c) for c in node.children))
+    if isinstance(node, _pp.Equality):
+        return ("eq", node.left.lower(), node.right.lower())
+    if isinstance(node, (_pp.Exists, _pp.Forall)):
+        kind = "exists" if isinstance(node, _pp.Exists) else "forall"
+        variables = tuple((v.lower(), t.lower() if t else None) for v, t in node.varlist.items())
+        return (kind, variables, _formula(node.body))
+    raise PDDLError(None, None, f"unsupported condition {node!r} (numeric conditions are not "
+                    "supported by the built-in planner; try --planner fast-downward)")
+
+
+def _effects(node, variables=(), condition=None) -> list[tuple]:
+    """Flatten a pddlpy effect tree into (vars, condition, is_add, pred, args) leaves."""
+    if node is None:
+        return []
+    if isinstance(node, _pp.AddDel):
+        pred, *args = (str(t).lower() for t in node.atom.predicate)
+        return [(variables, condition, node.add, pred, tuple(args))]
+    if isinstance(node, _pp.EffAnd):
+        return [leaf for child in node.children for leaf in _effects(child, variables, condition)]
+    if isinstance(node, _pp.When):
+        cond = _formula(node.condition)
+        if condition is not None:
+            cond = ("and", (condition, cond))
+        return _effects(node.effect, variables, cond)
+    if isinstance(node, _pp.Universal):
+        extra = tuple((v.lower(), t.lower() if t else None) for v, t in node.varlist.items())
+        return _effects(node.effect, variables + extra, condition)
+    raise PDDLError(None, None, f"unsupported effect {node!r} (numeric effects are not "
+                    "supported by the built-in planner; try --planner fast-downward)")
+
+
+class _Grounder:
+    """Grounding state for one (domain, problem) pair."""
+
+    def __init__(self, domain: Domain, problem: Problem) -> None:
+        self.domain = domain
+        self.problem = problem
+        self.init = frozenset(problem.init)
+        self.actions = {
+            name: (action, _formula(action.precondition), _effects(action.effect))
+            for name, action in domain.actions.items()
+        }
+        changed = {leaf[3] for _, _, leaves in self.actions.values() for leaf in leaves}
+        self.static = frozenset(domain.predicates) - changed
+        self._objects_by_type: dict[str | None, list[str]] = {}
+        self._object_sets: dict[str | None, frozenset[str]] = {}
+
+    def objects_of_type(self, type_name: str | None) -> list[str]:
+        """Return (cached) the objects that fit ``type_name``."""
+        if type_name not in self._objects_by_type:
+            self._objects_by_type[type_name] = self.problem.objects_of_type(
+                self.domain, type_name)
+        return self._objects_by_type[type_name]
+
+    # -- simplification to negation normal form over fluent literals -------------------
+    def simplify(self, formula: tuple, binding: Mapping[str, str], negate: bool = False) -> tuple:
+        """Ground ``formula`` under ``binding``: expand quantifiers, decide static atoms and
+        equalities, and push negations down to ("pos", atom) / ("neg", atom) literals."""
+        kind = formula[0]
+        if kind == "atom":
+            pred = formula[1]
+            atom = (pred, *[binding.get(a, a) for a in formula[2]])
+            if pred in self.static:
+                return _TRUE if (atom in self.init) != negate else _FALSE
+            return ("neg", atom) if negate else ("pos", atom)
+        if kind == "not":
+            return self.simplify(formula[1], binding, not negate)
+        if kind in ("and", "or"):
+            conjunctive = (kind == "and") != negate
+            parts = [self.simplify(f, binding, negate) for f in formula[1]]
+            return _junction("and" if conjunctive else "or", parts)
+        if kind == "eq":
+            holds = binding.get(formula[1], formula[1]) == binding.get(formula[2], formula[2])
+            return _TRUE if holds != negate else _FALSE
+        if kind in ("exists", "forall"):
+            variables, body = formula[1], formula[2]
+            names = [v for v, _ in variables]
+            domains = [self.objects_of_type(t) for _, t in variables]
+            parts = []
+            for combo in itertools.product(*domains):
+                inner = dict(binding)
+                inner.update(zip(names, combo))
+                parts.append(self.simplify(body, inner, negate))
+            conjunctive = (kind == "forall") != negate
+            return _junction("and" if conjunctive else "or", parts)
+        if kind == "true":
+            return _FALSE if negate else _TRUE
+        if kind == "false":
+            return _TRUE if negate else _FALSE
+        raise AssertionError(f"unknown formula {formula!r}")
+
+    # -- binding enumeration -----------------------------------------------------------
+    def bindings(self, action, precondition: tuple, reachable: Mapping[str, set[Atom]]):
+        """Yield parameter bindings whose top-level positive atoms are reachable."""
+        params = [(v.lower(), t.lower() if t else None) for v, t in action.parameters]
+        literals = [
+            f for f in (precondition[1] if precondition[0] == "and" else (precondition,))
+            if f[0] == "atom" and all(a.startswith("?") or a in self.problem.objects
+                                      for a in f[2])
+        ]
+        # Join the most selective atoms first: fewer reachable atoms means fewer partials.
+        literals.sort(key=lambda f: len(reachable.get(f[1], ())))
+        types = dict(params)
+        partials: list[dict[str, str]] = [{}]
+        for _, pred, args in literals:
+            extended = []
+            candidates = reachable.get(pred, ())
+            for partial in partials:
+                for atom in candidates:
+                    binding = _unify(partial, args, atom[1:])
+                    if binding is not None:
+                        extended.append(binding)
+            partials = extended
+            if not partials:
+                return
+        for partial in partials:
+            free = [v for v, _ in params if v not in partial]
+            if any(not self._fits(partial[v], types[v]) for v in partial if v in types):
+                continue
+            domains = [self.objects_of_type(types[v]) for v in free]
+            for combo in itertools.product(*domains):
+                binding = dict(partial)
+                binding.update(zip(free, combo))
+                yield binding
+
+    def _fits(self, obj: str, type_name: str | None) -> bool:
+        if type_name not in self._object_sets:
+            self._object_sets[type_name] = frozenset(self.objects_of_type(type_name))
+        return obj in self._object_sets[type_name]
+
+    # -- effects -----------------------------------------------------------------------
+    def ground_effects(self, leaves, binding) -> tuple[set[Atom], set[Atom]]:
+        """Return the add and delete sets of an action instance."""
+        adds: set[Atom] = set()
+        deletes: set[Atom] = set()
+        for variables, condition, is_add, pred, args in leaves:
+            names = [v for v, _ in variables]
+            domains = [self.objects_of_type(t) for _, t in variables]
+            for combo in itertools.product(*domains):
+                full = dict(binding)
+                full.update(zip(names, combo))
+                if condition is not None:
+                    decided = self.simplify(condition, full)
+                    if decided == _FALSE:
+                        continue
+                    if decided != _TRUE:
+                        raise PDDLError(self.domain.path, None, (
+                            "conditional effects whose condition changes over time are not "
+                            "supported by the built-in planner; try --planner fast-downward"))
+                atom = (pred, *(full.get(a, a) for a in args))
+                (adds if is_add else deletes).add(atom)
+        return adds, deletes
+
+
+def _unify(partial: dict[str, str], pattern: tuple[str, ...], values: tuple[str, ...]):
+    """Extend ``partial`` so that ``pattern`` matches ``values``; None if impossible."""
+    if len(pattern) != len(values):
+        return None
+    binding = partial
+    for term, value in zip(pattern, values):
+        if term.startswith("?"):
+            bound = binding.get(term)
+            if bound is None:
+                if binding is partial:
+                    binding = dict(partial)
+                binding[term] = value
+            elif bound != value:
+                return None
+        elif term != value:
+            return None
+    return binding
+
+
+def _junction(kind: str, parts: list[tuple]) -> tuple:
+    """Build an and/or node, flattening nested ones and folding constants."""
+    absorbing, neutral = (_FALSE, _TRUE) if kind == "and" else (_TRUE, _FALSE)
+    flat: list[tuple] = []
+    for part in parts:
+        if part == absorbing:
+            return absorbing
+        if part == neutral:
+            continue
+        if part[0] == kind:
+            flat.extend(part[1])
+        else:
+            flat.append(part)
+    if not flat:
+        return neutral
+    if len(flat) == 1:
+        return flat[0]
+    return (kind, tuple(flat))
+
+
+def _dnf(formula: tuple) -> list[tuple[frozenset[Atom], frozenset[Atom]]]:
+    """Return the disjuncts (positive atoms, negative atoms) of an NNF formula.
+
+    Contradictory disjuncts (an atom both required and forbidden) are dropped.
+    """
+    kind = formula[0]
+    if kind == "true":
+        return [(frozenset(), frozenset())]
+    if kind == "false":
+        return []
+    if kind == "pos":
+        return [(frozenset([formula[1]]), frozenset())]
+    if kind == "neg":
+        return [(frozenset(), frozenset([formula[1]]))]
+    if kind == "or":
+        return _dedupe([d for f in formula[1] for d in _dnf(f)])
+    if kind == "and":
+        result = [(frozenset(), frozenset())]
+        for f in formula[1]:
+            options = _dnf(f)
+            result = [
+                (pos | p, neg | n) for pos, neg in result for p, n in options
+                if not (pos | p) & (neg | n)
+            ]
+            if not result:
+                return []
+        return _dedupe(result)
+    raise AssertionError(f"not in negation normal form: {formula!r}")
+
+
+def _dedupe(disjuncts):
+    """Drop repeated disjuncts and those implied by a weaker one."""
+    unique = list(dict.fromkeys(disjuncts))
+    return [
+        d for d in unique
+        if not any(o != d and o[0] <= d[0] and o[1] <= d[1] for o in unique)
+    ]
+
+
+def ground(domain: Domain, problem: Problem) -> StripsTask:
+    """Return the STRIPS task of ``problem`` with only relaxed-reachable operators.
+
+    Raises:
+        PDDLError: if the task uses a feature the built-in planner does not support.
+    """
+    grounder = _Grounder(domain, problem)
+    fluent_init = {a for a in problem.init if a[0] not in grounder.static}
+    reachable: dict[str, set[Atom]] = defaultdict(set)
+    for atom in problem.init:
+        reachable[atom[0]].add(atom)
+    known = set(problem.init)
+
+    instances: dict[tuple[str, tuple[str, ...]], list] = {}
+    pending = list(grounder.actions.items())
+    # Relaxed fixpoint: new reachable atoms may enable further bindings.
+    changed = True
+    while changed:
+        changed = False
+        for name, (action, precondition, leaves) in pending:
+            for binding in grounder.bindings(action, precondition, reachable):
+                args = tuple(binding[v.lower()] for v, _ in action.parameters)
+                if (name, args) in instances:
+                    continue
+                condition = grounder.simplify(precondition, binding)
+                disjuncts = _dnf(condition)
+                if not any(pos <= known for pos, _ in disjuncts):
+                    continue
+                adds, deletes = grounder.ground_effects(leaves, binding)
+                instances[(name, args)] = [disjuncts, adds, deletes]
+                for atom in adds - known:
+                    known.add(atom)
+                    reachable[atom[0]].add(atom)
+                    changed = True
+    goal_disjuncts = [
+        d for d in _dnf(grounder.simplify(_formula(problem.goal), {})) if d[0] <= known
+    ]
+    return _index(problem, grounder, fluent_init, instances, goal_disjuncts, known)
+
+
+def _index(problem, grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTask:
+    """Number the fluent facts and build bitmask operators."""
+    relevant: set[Atom] = set(fluent_init)
+    for disjuncts, adds, deletes in instances.values():
+        for pos, neg in disjuncts:
+            relevant |= pos | neg
+        relevant |= adds
+    for pos, neg in goal_disjuncts:
+        relevant |= pos | neg
+    relevant = {a for a in relevant if a[0] not in grounder.static}
+    facts = sorted(relevant)
+    goal_fact = None
+    if len(goal_disjuncts) > 1:
+        goal_fact = ("__goal-reached__",)
+        facts.append(goal_fact)
+    index = {atom: i for i, atom in enumerate(facts)}
+
+    def mask(atoms: Iterable[Atom]) -> int:
+        value = 0
+        for atom in atoms:
+            i = index.get(atom)
+            if i is not None:
+                value |= 1 << i
+        return value
+
+    operators = []
+    for (name, args), (disjuncts, adds, deletes) in sorted(instances.items()):
+        # Keep only the disjuncts whose positive atoms turned out reachable.
+        for pos, neg in disjuncts:
+            if pos <= known:
+                operators.append(Operator(name, args, mask(pos), mask(neg), mask(adds),
+                                          mask(deletes - adds)))
+    if not goal_disjuncts:
+        goal, goal_neg = 1 << len(facts), 0  # a fact no operator adds: unsolvable
+    elif goal_fact is None:
+        goal, goal_neg = mask(goal_disjuncts[0][0]), mask(goal_disjuncts[0][1])
+    else:
+        goal, goal_neg = mask([goal_fact]), 0
+        for pos, neg in goal_disjuncts:
+            operators.append(Operator(GOAL_OPERATOR, (), mask(pos), mask(neg),
+                                      mask([goal_fact]), 0, cost=0))
+    return StripsTask(
+        facts=tuple(facts),
+        init=mask(fluent_init),
+        goal=goal,
+        goal_neg=goal_neg,
+        operators=tuple(operators),
+    )

@@ -1,0 +1,271 @@
+"""Delete-relaxation heuristics over a ``StripsTask``: h_max, LM-cut, h_add and h_FF.
+
+All four share one precomputed relaxed task: facts and operators as integer indices, an
+artificial fact that every state contains (the precondition of operators that have
+none) and an artificial goal operator whose add effect is the goal fact. Negative
+preconditions and negative goals are ignored, which only relaxes further, so h_max and
+LM-cut stay admissible. Every heuristic returns ``INFINITY`` for a state from which the
+goal is unreachable even without deletes: such a state is a proven dead end.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Callable
+
+from atr_tamp.grounding import StripsTask, bits
+
+INFINITY = float("inf")
+
+Heuristic = Callable[[int], float]
+
+
+class RelaxedTask:
+    """Index structures of the delete relaxation of a task."""
+
+    def __init__(self, task: StripsTask) -> None:
+        n = len(task.facts)
+        self.num_facts = n + 2
+        self.always_fact = n
+        self.goal_fact = n + 1
+        pre: list[tuple[int, ...]] = []
+        add: list[tuple[int, ...]] = []
+        cost: list[int] = []
+        for op in task.operators:
+            pre.append(tuple(bits(op.pre)) or (self.always_fact,))
+            add.append(tuple(bits(op.add)))
+            cost.append(op.cost)
+        pre.append(tuple(bits(task.goal)) or (self.always_fact,))
+        add.append((self.goal_fact,))
+        cost.append(0)
+        self.goal_operator = len(pre) - 1
+        self.pre = pre
+        self.add = add
+        self.cost = cost
+        self.num_pre = [len(p) for p in pre]
+        self.pre_of: list[list[int]] = [[] for _ in range(self.num_facts)]
+        self.achievers: list[list[int]] = [[] for _ in range(self.num_facts)]
+        for o, facts in enumerate(pre):
+            for f in facts:
+                self.pre_of[f].append(o)
+        for o, facts in enumerate(add):
+            for f in facts:
+                self.achievers[f].append(o)
+
+    def start_facts(self, state: int) -> list[int]:
+        """Return the fact indices of ``state`` plus the always-true fact."""
+        facts = list(bits(state))
+        facts.append(self.always_fact)
+        return facts
+
+    def hmax(self, state: int, cost: list[int]) -> tuple[list[float], list[int], list[float]]:
+        """Return h_max of every fact and, per operator, its supporter and the supporter's cost.
+
+        The supporter (precondition choice) is the precondition with the largest h_max, the
+        last one reached in Dijkstra order; it is -1 for unreached operators. Costs are
+        integers, so a bucket queue replaces the heap.
+        """
+        fact_cost: list[float] = [INFINITY] * self.num_facts
+        unsatisfied = self.num_pre[:]
+        supporter = [-1] * len(cost)
+        supporter_cost: list[float] = [INFINITY] * len(cost)
+        pre_of, add = self.pre_of, self.add
+        start = self.start_facts(state)
+        for f in start:
+            fact_cost[f] = 0
+        buckets = [start]
+        c = 0
+        while c < len(buckets):
+            bucket = buckets[c]
+            i = 0
+            while i < len(bucket):
+                f = bucket[i]
+                i += 1
+                if fact_cost[f] != c:
+                    continue
+                for o in pre_of[f]:
+                    left = unsatisfied[o] - 1
+                    unsatisfied[o] = left
+                    if left == 0:
+                        supporter[o] = f
+                        supporter_cost[o] = c
+                        reached = c + cost[o]
+                        for e in add[o]:
+                            if reached < fact_cost[e]:
+                                fact_cost[e] = reached
+                                while len(buckets) <= reached:
+                                    buckets.append([])
+                                buckets[reached].append(e)
+            c += 1
+        return fact_cost, supporter, supporter_cost
+
+    def hadd(self, state: int) -> tuple[list[float], list[int]]:
+        """Return h_add of every fact and the best achiever of each reached fact."""
+        fact_cost = [INFINITY] * self.num_facts
+        unsatisfied = self.num_pre[:]
+        op_cost = [0] * len(self.cost)
+        supporter = [-1] * self.num_facts
+        pre_of, add, cost = self.pre_of, self.add, self.cost
+        heap = []
+        for f in self.start_facts(state):
+            fact_cost[f] = 0
+            heap.append((0, f))
+        heapq.heapify(heap)
+        pop, push = heapq.heappop, heapq.heappush
+        while heap:
+            c, f = pop(heap)
+            if c > fact_cost[f]:
+                continue
+            for o in pre_of[f]:
+                op_cost[o] += c
+                left = unsatisfied[o] - 1
+                unsatisfied[o] = left
+                if left == 0:
+                    reached = op_cost[o] + cost[o]
+                    for e in add[o]:
+                        if reached < fact_cost[e]:
+                            fact_cost[e] = reached
+                            supporter[e] = o
+                            push(heap, (reached, e))
+        return fact_cost, supporter
+
+
+def hmax_heuristic(task: StripsTask) -> Heuristic:
+    """Return the admissible h_max heuristic of ``task``."""
+    relaxed = RelaxedTask(task)
+    cost = relaxed.cost
+
+    def h(state: int) -> float:
+        return relaxed.hmax(state, cost)[0][relaxed.goal_fact]
+
+    return h
+
+
+def lmcut_heuristic(task: StripsTask) -> Heuristic:
+    """Return the admissible LM-cut heuristic (Helmert & Domshlak 2009) of ``task``.
+
+    As in Fast Downward, h_max is computed in full once per state; after each cut only
+    the facts whose cost drops are updated.
+    """
+    relaxed = RelaxedTask(task)
+    base_cost = relaxed.cost
+    goal_fact, num_facts = relaxed.goal_fact, relaxed.num_facts
+    achievers, pre_of, pre, add = relaxed.achievers, relaxed.pre_of, relaxed.pre, relaxed.add
+    pop, push = heapq.heappop, heapq.heappush
+
+    def h(state: int) -> float:
+        cost = base_cost[:]
+        fact_cost, supporter, supporter_cost = relaxed.hmax(state, cost)
+        if fact_cost[goal_fact] == INFINITY:
+            return INFINITY
+        start = relaxed.start_facts(state)
+        total = 0
+        while fact_cost[goal_fact] != 0:
+            # Goal zone: facts from which the goal is reached by zero-cost justification edges.
+            zone = bytearray(num_facts)
+            zone[goal_fact] = 1
+            stack = [goal_fact]
+            while stack:
+                f = stack.pop()
+                for o in achievers[f]:
+                    p = supporter[o]
+                    if p >= 0 and cost[o] == 0 and not zone[p]:
+                        zone[p] = 1
+                        stack.append(p)
+            # Forward from the state, never entering the goal zone; edges into it form the cut.
+            seen = bytearray(num_facts)
+            for f in start:
+                seen[f] = 1
+            stack = start[:]
+            cut: list[int] = []
+            in_cut = set()
+            while stack:
+                f = stack.pop()
+                for o in pre_of[f]:
+                    if supporter[o] != f:
+                        continue
+                    for e in add[o]:
+                        if zone[e]:
+                            if o not in in_cut:
+                                in_cut.add(o)
+                                cut.append(o)
+                        elif not seen[e]:
+                            seen[e] = 1
+                            stack.append(e)
+            landmark = min(cost[o] for o in cut)
+            total += landmark
+            # Lower the cut's costs and propagate the decrease through h_max.
+            heap = []
+            for o in cut:
+                cost[o] -= landmark
+                reached = supporter_cost[o] + cost[o]
+                for e in add[o]:
+                    if reached < fact_cost[e]:
+                        fact_cost[e] = reached
+                        push(heap, (reached, e))
+            while heap:
+                c, f = pop(heap)
+                if c > fact_cost[f]:
+                    continue
+                for o in pre_of[f]:
+                    if supporter[o] != f or supporter_cost[o] <= c:
+                        continue
+                    old = supporter_cost[o]
+                    best, best_cost = f, c
+                    for p in pre[o]:
+                        if fact_cost[p] > best_cost:
+                            best, best_cost = p, fact_cost[p]
+                    supporter[o] = best
+                    supporter_cost[o] = best_cost
+                    if best_cost != old:
+                        reached = best_cost + cost[o]
+                        for e in add[o]:
+                            if reached < fact_cost[e]:
+                                fact_cost[e] = reached
+                                push(heap, (reached, e))
+        return total
+
+    return h
+
+
+def hadd_heuristic(task: StripsTask) -> Heuristic:
+    """Return the (inadmissible) additive heuristic of ``task``."""
+    relaxed = RelaxedTask(task)
+
+    def h(state: int) -> float:
+        return relaxed.hadd(state)[0][relaxed.goal_fact]
+
+    return h
+
+
+def hff_heuristic(task: StripsTask) -> Heuristic:
+    """Return the (inadmissible) FF heuristic: the cost of a relaxed plan built on h_add."""
+    relaxed = RelaxedTask(task)
+    goal_fact, pre, cost = relaxed.goal_fact, relaxed.pre, relaxed.cost
+
+    def h(state: int) -> float:
+        fact_cost, supporter = relaxed.hadd(state)
+        if fact_cost[goal_fact] == INFINITY:
+            return INFINITY
+        chosen = set()
+        stack = [goal_fact]
+        while stack:
+            o = supporter[stack.pop()]
+            if o < 0 or o in chosen:
+                continue
+            chosen.add(o)
+            stack.extend(f for f in pre[o] if fact_cost[f] > 0)
+        return sum(cost[o] for o in chosen)
+
+    return h
+
+
+#: Heuristic factories by name.
+HEURISTICS: dict[str, Callable[[StripsTask], Heuristic]] = {
+    "lmcut": lmcut_heuristic,
+    "hmax": hmax_heuristic,
+    "hadd": hadd_heuristic,
+    "hff": hff_heuristic,
+}
+#: Heuristics that never overestimate, so A* with them returns optimal plans.
+ADMISSIBLE = frozenset({"lmcut", "hmax"})

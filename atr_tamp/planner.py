@@ -1,0 +1,249 @@
+"""Symbolic planning: optimal A*, greedy best-first search and a Fast Downward backend.
+
+The search sees only the seam of a ground task (``StripsTask``): an initial state, a
+goal test and a successor generator over integer-bitmask states. It knows nothing of
+the tabletop domain; grounding lives in ``atr_tamp.grounding`` and heuristics in
+``atr_tamp.heuristics``.
+
+* ``astar`` with an admissible heuristic (LM-cut by default, or h_max) returns an
+  optimal plan. LM-cut is admissible but not consistent, so a cheaper path to a
+  closed state reopens it.
+* ``gbfs`` with h_FF (default) or h_add finds plans fast on larger problems, without
+  a guarantee of optimality.
+* When the open list runs dry the reachable space (minus proven relaxed dead ends) is
+  exhausted: the task is unsolvable, and the result says so.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from atr_tamp.grounding import Operator, StripsTask, ground
+from atr_tamp.heuristics import ADMISSIBLE, HEURISTICS, INFINITY
+from atr_tamp.pddl import Domain, Problem
+
+#: Search algorithms of the built-in planner, and the heuristic each uses by default.
+SEARCHES: dict[str, str] = {"astar": "lmcut", "gbfs": "hff"}
+
+
+@dataclass
+class PlanResult:
+    """The outcome of one planner call.
+
+    ``status`` is ``"solved"``, ``"unsolvable"`` (proven: the reachable space was
+    exhausted) or ``"timeout"``. ``plan`` holds ``(action, *objects)`` tuples.
+    """
+
+    status: str
+    plan: list[tuple[str, ...]] | None = None
+    cost: float | None = None
+    expanded: int = 0
+    evaluated: int = 0
+    generated: int = 0
+    seconds: float = 0.0
+    optimal: bool = False
+    planner: str = ""
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def solved(self) -> bool:
+        """Return whether a plan was found."""
+        return self.status == "solved"
+
+
+class SearchTimeout(Exception):
+    """Raised inside a search when its time limit has passed."""
+
+
+def _deadline_check(time_limit: float | None) -> Callable[[], None]:
+    """Return a function that raises SearchTimeout once ``time_limit`` seconds pass."""
+    if time_limit is None:
+        return lambda: None
+    deadline = time.perf_counter() + time_limit
+
+    def check() -> None:
+        if time.perf_counter() > deadline:
+            raise SearchTimeout
+
+    return check
+
+
+def _extract(parents: dict[int, tuple[int, Operator] | None], state: int) -> list[Operator]:
+    """Follow parent pointers back from ``state`` to the initial state."""
+    ops = []
+    link = parents[state]
+    while link is not None:
+        state, op = link
+        ops.append(op)
+        link = parents[state]
+    ops.reverse()
+    return ops
+
+
+def astar(
+    task: StripsTask,
+    heuristic: Callable[[int], float],
+    time_limit: float | None = None,
+) -> tuple[list[Operator] | None, dict[str, int]]:
+    """Run A* from the initial state; return the plan (None if unsolvable) and counters.
+
+    The heuristic is evaluated lazily: a new state enters the open list with its parent's
+    bound ``max(h(parent) - cost, 0)``, which an admissible h never exceeds, and is
+    evaluated only when it reaches the front; if its true f is larger it goes back. Most
+    generated states are never evaluated, and plans stay optimal. Ties on f are broken
+    towards lower h, then towards the most recent state.
+
+    Raises:
+        SearchTimeout: if ``time_limit`` seconds pass first.
+    """
+    check = _deadline_check(time_limit)
+    counters = {"expanded": 0, "evaluated": 0, "generated": 0}
+    best_g = {task.init: 0}
+    h_cache: dict[int, float] = {}
+    parents: dict[int, tuple[int, Operator] | None] = {task.init: None}
+    tie = itertools.count(0, -1)
+    open_list = [(0, 0, next(tie), 0, task.init)]
+    pop, push = heapq.heappop, heapq.heappush
+    goal, goal_neg = task.goal, task.goal_neg
+    operators = task.operators
+    while open_list:
+        f, _, _, g, state = pop(open_list)
+        if g > best_g[state]:
+            continue
+        h = h_cache.get(state)
+        if h is None:
+            h = heuristic(state)
+            h_cache[state] = h
+            counters["evaluated"] += 1
+            if h == INFINITY:
+                continue
+            if g + h > f:
+                push(open_list, (g + h, h, next(tie), g, state))
+                continue
+        if state & goal == goal and not state & goal_neg:
+            return _extract(parents, state), counters
+        counters["expanded"] += 1
+        if counters["expanded"] & 255 == 0:
+            check()
+        for op in operators:
+            if state & op.pre != op.pre or state & op.neg:
+                continue
+            child = (state & ~op.delete) | op.add
+            counters["generated"] += 1
+            child_g = g + op.cost
+            if child_g >= best_g.get(child, INFINITY):
+                continue
+            child_h = h_cache.get(child)
+            if child_h is None:
+                child_h = max(h - op.cost, 0)
+            elif child_h == INFINITY:
+                continue
+            best_g[child] = child_g
+            parents[child] = (state, op)
+            push(open_list, (child_g + child_h, child_h, next(tie), child_g, child))
+    return None, counters
+
+
+def gbfs(
+    task: StripsTask,
+    heuristic: Callable[[int], float],
+    time_limit: float | None = None,
+) -> tuple[list[Operator] | None, dict[str, int]]:
+    """Run greedy best-first search on h; return the plan (None if unsolvable) and counters.
+
+    Raises:
+        SearchTimeout: if ``time_limit`` seconds pass first.
+    """
+    check = _deadline_check(time_limit)
+    counters = {"expanded": 0, "evaluated": 1, "generated": 0}
+    h0 = heuristic(task.init)
+    if h0 == INFINITY:
+        return None, counters
+    parents: dict[int, tuple[int, Operator] | None] = {task.init: None}
+    tie = itertools.count()
+    open_list = [(h0, next(tie), task.init)]
+    pop, push = heapq.heappop, heapq.heappush
+    while open_list:
+        _, _, state = pop(open_list)
+        if task.goal_reached(state):
+            return _extract(parents, state), counters
+        counters["expanded"] += 1
+        if counters["expanded"] & 255 == 0:
+            check()
+        for op, child in task.successors(state):
+            counters["generated"] += 1
+            if child in parents:
+                continue
+            parents[child] = (state, op)
+            h = heuristic(child)
+            counters["evaluated"] += 1
+            if h != INFINITY:
+                push(open_list, (h, next(tie), child))
+    return None, counters
+
+
+_SEARCH_FUNCTIONS = {"astar": astar, "gbfs": gbfs}
+
+
+def plan_task(
+    task: StripsTask,
+    search: str = "astar",
+    heuristic: str | None = None,
+    time_limit: float | None = None,
+) -> PlanResult:
+    """Search a ground task and return the outcome.
+
+    Raises:
+        ValueError: for an unknown search or heuristic name.
+    """
+    if search not in _SEARCH_FUNCTIONS:
+        raise ValueError(f"unknown search {search!r}; choose one of {sorted(_SEARCH_FUNCTIONS)}")
+    heuristic = heuristic or SEARCHES[search]
+    if heuristic not in HEURISTICS:
+        raise ValueError(f"unknown heuristic {heuristic!r}; choose one of {sorted(HEURISTICS)}")
+    start = time.perf_counter()
+    h = HEURISTICS[heuristic](task)
+    try:
+        ops, counters = _SEARCH_FUNCTIONS[search](task, h, time_limit)
+    except SearchTimeout:
+        return PlanResult(status="timeout", seconds=time.perf_counter() - start,
+                          planner=f"{search}({heuristic})")
+    seconds = time.perf_counter() - start
+    optimal = search == "astar" and heuristic in ADMISSIBLE
+    if ops is None:
+        return PlanResult(status="unsolvable", seconds=seconds, planner=f"{search}({heuristic})",
+                          **counters)
+    steps = [op for op in ops if not op.is_goal_operator]
+    return PlanResult(
+        status="solved",
+        plan=[(op.name, *op.args) for op in steps],
+        cost=sum(op.cost for op in steps),
+        seconds=seconds,
+        optimal=optimal,
+        planner=f"{search}({heuristic})",
+        **counters,
+    )
+
+
+def plan(
+    domain: Domain,
+    problem: Problem,
+    search: str = "astar",
+    heuristic: str | None = None,
+    time_limit: float | None = None,
+) -> PlanResult:
+    """Ground ``problem`` and search it; ``seconds`` covers grounding and search.
+
+    The time limit applies to the search; ``timings`` splits grounding from search.
+    """
+    start = time.perf_counter()
+    task = ground(domain, problem)
+    grounded = time.perf_counter()
+    result = plan_task(task, search, heuristic, time_limit)
+    result.timings = {"ground": grounded - start, "search": result.seconds}
+    result.seconds = time.perf_counter() - start
+    return result
