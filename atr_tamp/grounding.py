@@ -174,8 +174,11 @@ class _Grounder:
 
     # -- simplification to negation normal form over fluent literals -------------------
     def simplify(self, formula: tuple, binding: Mapping[str, str], negate: bool = False) -> tuple:
-        """Ground ``formula`` under ``binding``: expand quantifiers, decide static atoms and
-        equalities, and push negations down to ("pos", atom) / ("neg", atom) literals."""
+        """Ground ``formula`` under ``binding`` into negation normal form.
+
+        Quantifiers expand, static atoms and equalities are decided, and negations move
+        down to ("pos", atom) / ("neg", atom) literals.
+        """
         kind = formula[0]
         if kind == "atom":
             pred = formula[1]
@@ -199,7 +202,7 @@ class _Grounder:
             parts = []
             for combo in itertools.product(*domains):
                 inner = dict(binding)
-                inner.update(zip(names, combo))
+                inner.update(zip(names, combo, strict=True))
                 parts.append(self.simplify(body, inner, negate))
             conjunctive = (kind == "forall") != negate
             return _junction("and" if conjunctive else "or", parts)
@@ -240,7 +243,7 @@ class _Grounder:
             domains = [self.objects_of_type(types[v]) for v in free]
             for combo in itertools.product(*domains):
                 binding = dict(partial)
-                binding.update(zip(free, combo))
+                binding.update(zip(free, combo, strict=True))
                 yield binding
 
     def _fits(self, obj: str, type_name: str | None) -> bool:
@@ -258,7 +261,7 @@ class _Grounder:
             domains = [self.objects_of_type(t) for _, t in variables]
             for combo in itertools.product(*domains):
                 full = dict(binding)
-                full.update(zip(names, combo))
+                full.update(zip(names, combo, strict=True))
                 if condition is not None:
                     decided = self.simplify(condition, full)
                     if decided == _FALSE:
@@ -277,7 +280,7 @@ def _unify(partial: dict[str, str], pattern: tuple[str, ...], values: tuple[str,
     if len(pattern) != len(values):
         return None
     binding = partial
-    for term, value in zip(pattern, values):
+    for term, value in zip(pattern, values, strict=True):
         if term.startswith("?"):
             bound = binding.get(term)
             if bound is None:
@@ -393,7 +396,7 @@ def ground(domain: Domain, problem: Problem) -> StripsTask:
 def _index(problem, grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTask:
     """Number the fluent facts and build bitmask operators."""
     relevant: set[Atom] = set(fluent_init)
-    for disjuncts, adds, deletes in instances.values():
+    for disjuncts, adds, _ in instances.values():
         for pos, neg in disjuncts:
             relevant |= pos | neg
         relevant |= adds

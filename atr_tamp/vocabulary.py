@@ -37,8 +37,11 @@ _REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
 def default_domain_path() -> Path:
-    """Return the tabletop domain: ``domains/tabletop.pddl`` in the working directory if it
-    exists, else the copy in the source tree the package was installed from."""
+    """Return the path of the tabletop domain.
+
+    ``domains/tabletop.pddl`` in the working directory wins; otherwise the copy in the
+    source tree the package was installed from.
+    """
     local = Path("domains/tabletop.pddl")
     if local.is_file():
         return local

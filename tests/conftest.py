@@ -1,0 +1,44 @@
+"""Shared pytest setup: the ``slow`` marker is skipped unless ``--runslow`` is given."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _find_benchmarks() -> Path | None:
+    for candidate in (REPO.parent / "shared" / "pddl-benchmarks",
+                      REPO / "shared" / "pddl-benchmarks"):
+        if candidate.is_dir():
+            return candidate
+    return None
+
+
+BENCHMARKS = _find_benchmarks()
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--runslow", action="store_true", default=False,
+                     help="also run tests marked slow (long searches, training, benchmarks)")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if config.getoption("--runslow"):
+        return
+    skip = pytest.mark.skip(reason="slow: run with --runslow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
+
+
+@pytest.fixture(scope="session")
+def repo() -> Path:
+    return REPO
+
+
+@pytest.fixture(scope="session")
+def tabletop_domain_path() -> Path:
+    return REPO / "domains" / "tabletop.pddl"

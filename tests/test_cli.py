@@ -1,0 +1,83 @@
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+from conftest import REPO
+
+from atr_tamp import fast_downward
+from atr_tamp.cli import plan_main
+
+SALT = str(REPO / "problems" / "salt_in_container.pddl")
+
+
+def _last_json(text: str) -> dict:
+    return json.loads(text.strip().splitlines()[-1])
+
+
+def test_atr_plan_command_prints_the_plan_and_json():
+    # The real console script when installed, else the same module.
+    command = [shutil.which("atr-plan")] if shutil.which("atr-plan") else [
+        sys.executable, "-m", "atr_tamp.cli"]
+    done = subprocess.run([*command, "--symbolic", SALT, "--json"], capture_output=True,
+                          text=True, cwd=REPO, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "1. pull-with(salt, hook)" in done.stdout
+    report = _last_json(done.stdout)
+    assert report["plan"] == [["pull-with", "salt", "hook"], ["place-onto", "salt", "container"],
+                              ["push-under", "container", "rack"]]
+    assert report["cost"] == 3 and report["expanded"] >= 1 and report["seconds"] > 0
+
+
+@pytest.mark.parametrize("planner", ["astar", "gbfs"])
+def test_planners_from_the_command_line(planner, capsys):
+    assert plan_main(["--symbolic", SALT, "--planner", planner, "--json"]) == 0
+    assert len(_last_json(capsys.readouterr().out)["plan"]) == 3
+
+
+@pytest.mark.skipif(not fast_downward.available(), reason="up-fast-downward absent")
+def test_fast_downward_backend_from_the_command_line(capsys):
+    assert plan_main(["--symbolic", SALT, "--planner", "fast-downward", "--json"]) == 0
+    assert _last_json(capsys.readouterr().out)["cost"] == 3
+
+
+def test_unsolvable_problem_exits_1_and_says_why(tmp_path, capsys):
+    problem = tmp_path / "stuck.pddl"
+    problem.write_text("""(define (problem stuck) (:domain tabletop)
+      (:objects table - table salt - can container - container)
+      (:init (on salt table) (on container table) (beyondworkspace salt) (inworkspace container))
+      (:goal (on salt container)))""")
+    assert plan_main(["--symbolic", str(problem), "--json"]) == 1
+    out = capsys.readouterr().out
+    assert "No plan exists" in out and "exhausted" in out
+    assert _last_json(out)["plan"] is None and _last_json(out)["status"] == "unsolvable"
+
+
+def test_bad_pddl_exits_2_naming_the_file_and_line(tmp_path, capsys):
+    problem = tmp_path / "broken.pddl"
+    problem.write_text("(define (problem broken) (:domain tabletop)\n"
+                       "  (:objects salt - can)\n"
+                       "  (:init (on salt tabel))\n"
+                       "  (:goal (inworkspace salt)))\n")
+    assert plan_main(["--symbolic", str(problem)]) == 2
+    err = capsys.readouterr().err
+    assert "broken.pddl" in err and "tabel" in err and ":3" in err
+
+
+def test_missing_file_and_bad_flags_exit_2(tmp_path, capsys):
+    assert plan_main(["--symbolic", str(tmp_path / "nope.pddl")]) == 2
+    assert "nope.pddl" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:
+        plan_main(["--symbolic", SALT, "--planner", "dijkstra"])
+    assert exit_info.value.code == 2
+    with pytest.raises(SystemExit) as exit_info:
+        plan_main(["--symbolic", SALT, "--timeout", "-1"])
+    assert exit_info.value.code == 2
+
+
+def test_domain_mismatch_exits_2(tmp_path, capsys):
+    problem = tmp_path / "other.pddl"
+    problem.write_text("(define (problem p) (:domain blocks) (:objects a) (:init) (:goal (and)))")
+    assert plan_main(["--symbolic", str(problem)]) == 2
+    assert "blocks" in capsys.readouterr().err

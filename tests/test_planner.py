@@ -1,0 +1,246 @@
+import json
+import random
+import time
+
+import pytest
+from conftest import BENCHMARKS, REPO
+from validation import validate
+
+from atr_tamp import fast_downward
+from atr_tamp.grounding import Operator, StripsTask, ground
+from atr_tamp.heuristics import HEURISTICS, INFINITY
+from atr_tamp.pddl import load, make_problem
+from atr_tamp.planner import SearchTimeout, astar, gbfs, plan, plan_task
+
+DOMAIN = REPO / "domains" / "tabletop.pddl"
+SEQUENTIAL = sorted((REPO / "problems").glob("*.pddl"))
+SINGLE_STEP = sorted((REPO / "problems" / "single_step").glob("*/*.pddl"))
+OPTIMAL = json.loads((BENCHMARKS / "optimal_lengths.json").read_text()) if BENCHMARKS else {}
+# Instances whose optimal search takes more than a few seconds in pure Python.
+LONG_INSTANCES = {"gripper/prob04.pddl"}
+
+
+# -- the search on toy state spaces, no PDDL involved -------------------------------------
+
+def _chain_task(length: int, shortcut: bool) -> StripsTask:
+    """Facts 0..length; op i moves 'at i' to 'at i+1'; optionally a costly shortcut 0 -> end."""
+    ops = [Operator(f"step{i}", (), 1 << i, 0, 1 << (i + 1), 1 << i) for i in range(length)]
+    if shortcut:
+        ops.append(Operator("jump", (), 1, 0, 1 << length, 1, cost=length + 3))
+    return StripsTask(facts=tuple((f"at{i}",) for i in range(length + 1)), init=1,
+                      goal=1 << length, goal_neg=0, operators=tuple(ops))
+
+
+@pytest.mark.parametrize("heuristic", sorted(HEURISTICS))
+def test_astar_finds_the_cheapest_path_on_a_chain(heuristic):
+    task = _chain_task(6, shortcut=True)
+    result = plan_task(task, "astar", heuristic)
+    assert result.solved
+    assert [step[0] for step in result.plan] == [f"step{i}" for i in range(6)]
+    assert result.cost == 6
+
+
+def test_negative_preconditions_and_goals_are_respected():
+    # Fact 0 'door-open' forbids 'walk'; goal: at (fact 1) and door closed.
+    close = Operator("close", (), 1, 0, 0, 1)
+    walk = Operator("walk", (), 0, 1, 2, 0)
+    task = StripsTask(facts=(("door-open",), ("at",)), init=1, goal=2, goal_neg=1,
+                      operators=(walk, close))
+    result = plan_task(task)
+    assert result.plan == [("close",), ("walk",)]
+
+
+def test_exhausted_space_proves_unsolvability():
+    # Two states that toggle forever; the goal fact is never added.
+    flip = Operator("flip", (), 1, 0, 2, 1)
+    flop = Operator("flop", (), 2, 0, 1, 2)
+    task = StripsTask(facts=(("a",), ("b",), ("goal",)), init=1, goal=4, goal_neg=0,
+                      operators=(flip, flop))
+    for search in ("astar", "gbfs"):
+        assert plan_task(task, search).status == "unsolvable"
+
+
+def test_unsolvable_only_through_deletes_is_found_by_search():
+    # The relaxed task is solvable (h is finite) but each op destroys what the other needs.
+    use_key = Operator("use-key", (), 1, 0, 4, 1 | 2)
+    use_card = Operator("use-card", (), 2, 0, 8, 1 | 2)
+    task = StripsTask(facts=(("key",), ("card",), ("door1",), ("door2",)), init=3,
+                      goal=4 | 8, goal_neg=0, operators=(use_key, use_card))
+    assert HEURISTICS["lmcut"](task)(task.init) == 2
+    assert plan_task(task).status == "unsolvable"
+
+
+def test_lmcut_is_admissible_and_dominates_hmax_on_random_tasks():
+    rng = random.Random(0)
+    for _ in range(30):
+        n = 8
+        ops = []
+        for k in range(12):
+            pre = sum(1 << f for f in rng.sample(range(n), rng.randint(0, 2)))
+            add = sum(1 << f for f in rng.sample(range(n), rng.randint(1, 2)))
+            delete = sum(1 << f for f in rng.sample(range(n), rng.randint(0, 2)))
+            ops.append(Operator(f"o{k}", (), pre, 0, add, delete, cost=rng.randint(1, 3)))
+        task = StripsTask(facts=tuple((f"f{i}",) for i in range(n)), init=1,
+                          goal=(1 << 6) | (1 << 7), goal_neg=0, operators=tuple(ops))
+        optimal = plan_task(task, "astar", "hmax")
+        lmcut = HEURISTICS["lmcut"](task)(task.init)
+        hmax = HEURISTICS["hmax"](task)(task.init)
+        assert hmax <= lmcut
+        if optimal.solved:
+            assert lmcut <= optimal.cost
+            assert plan_task(task, "astar", "lmcut").cost == optimal.cost
+        else:
+            assert plan_task(task, "astar", "lmcut").status == "unsolvable"
+
+
+def _toggle_task(n: int) -> StripsTask:
+    """2^n reachable states; the goal needs bit 0 both set and clear, which only the
+    delete relaxation (ignoring negative preconditions) believes possible."""
+    ops = [Operator(f"set{i}", (), 0, 1 << i, 1 << i, 0) for i in range(n)]
+    ops.append(Operator("finish", (), (1 << n) - 1, 1, 1 << n, 0))
+    return StripsTask(facts=tuple((f"b{i}",) for i in range(n + 1)), init=0,
+                      goal=1 << n, goal_neg=0, operators=tuple(ops))
+
+
+def test_time_limit_is_reported_as_timeout():
+    def slow_blind(state):
+        time.sleep(0.001)
+        return 0
+
+    big = _toggle_task(14)
+    for search in (astar, gbfs):
+        with pytest.raises(SearchTimeout):
+            search(big, slow_blind, time_limit=0.05)
+    assert plan_task(big, "astar", "lmcut", time_limit=0.05).status == "timeout"
+    assert plan_task(_toggle_task(6), "astar", "lmcut").status == "unsolvable"
+
+
+# -- grounding and planning on the tabletop domain ----------------------------------------
+
+def _tabletop(name):
+    return load(DOMAIN, REPO / "problems" / name)
+
+
+def test_salt_in_container_has_the_papers_optimal_plan():
+    result = plan(*_tabletop("salt_in_container.pddl"))
+    assert result.plan == [("pull-with", "salt", "hook"), ("place-onto", "salt", "container"),
+                           ("push-under", "container", "rack")]
+    assert result.optimal and result.cost == 3
+
+
+@pytest.mark.parametrize("path", SEQUENTIAL + SINGLE_STEP, ids=lambda p: p.stem)
+@pytest.mark.parametrize("search", ["astar", "gbfs"])
+def test_tabletop_plans_validate(path, search):
+    result = plan(*load(DOMAIN, path), search=search)
+    assert result.solved
+    assert validate(DOMAIN, path, result.plan)
+
+
+@pytest.mark.parametrize("path", SINGLE_STEP, ids=lambda p: p.stem)
+def test_single_step_tasks_need_exactly_their_skill(path):
+    result = plan(*load(DOMAIN, path))
+    assert len(result.plan) == 1 and result.plan[0][0] == path.parent.name
+
+
+def test_sequential_problems_use_all_four_skills():
+    used = {step[0] for path in SEQUENTIAL for step in plan(*load(DOMAIN, path)).plan}
+    assert used == {"place-onto", "place-nextto", "push-under", "pull-with"}
+
+
+def test_grounding_prunes_unreachable_instances():
+    domain, problem = _tabletop("salt_in_container.pddl")
+    task = ground(domain, problem)
+    names = {(op.name, *op.args) for op in task.operators}
+    # Never a hook as a surface, the table or the rack as moved objects, or a push under a box.
+    assert not any(step[0] == "place-onto" and step[2] == "hook" for step in names)
+    assert ("pull-with", "salt", "hook") in names
+    assert ("pull-with", "hook", "hook") not in names
+    # The Cartesian product would have 5 movables x 5 objects per place action; far fewer here.
+    assert len(task.operators) < 40
+
+
+@pytest.mark.parametrize("init, goal, why", [
+    # The salt is beyond the workspace and there is no hook to fetch it.
+    ([("on", "salt", "table"), ("on", "container", "table"), ("beyondworkspace", "salt"),
+      ("inworkspace", "container")], [("on", "salt", "container")], "no tool"),
+    # The table is never moved.
+    ([("on", "sugar", "table"), ("inworkspace", "sugar")], [("on", "table", "sugar")],
+     "fixed furniture"),
+])
+def test_physically_impossible_goals_are_proven_unsolvable(init, goal, why):
+    domain, _ = _tabletop("salt_in_container.pddl")
+    objects = {"table": "table", "salt": "can", "container": "container", "sugar": "box"}
+    objects = {o: t for o, t in objects.items() if any(o in atom for atom in init + goal)}
+    problem = make_problem(domain, objects, init, goal)
+    for search in ("astar", "gbfs"):
+        assert plan(domain, problem, search=search).status == "unsolvable", why
+
+
+def test_boxes_must_be_cleared_before_they_are_picked():
+    domain, _ = _tabletop("salt_in_container.pddl")
+    objects = {"table": "table", "sugar": "box", "cream": "box", "milk": "box"}
+    init = [("on", "sugar", "table"), ("on", "cream", "sugar"), ("on", "milk", "table"),
+            ("inworkspace", "sugar"), ("inworkspace", "cream"), ("inworkspace", "milk")]
+    result = plan(domain, make_problem(domain, objects, init, [("on", "sugar", "milk")]))
+    assert len(result.plan) == 2 and result.plan[-1] == ("place-onto", "sugar", "milk")
+    assert result.plan[0][1] == "cream"
+
+
+# -- IPC instances: optimal lengths and validated plans ----------------------------------
+
+def _ipc_params():
+    params = []
+    for name in sorted(OPTIMAL):
+        marks = [pytest.mark.slow] if name in LONG_INSTANCES else []
+        params.append(pytest.param(name, marks=marks, id=name))
+    return params
+
+
+@pytest.mark.skipif(BENCHMARKS is None, reason="IPC benchmarks not found beside the repo")
+@pytest.mark.parametrize("name", _ipc_params())
+def test_ipc_instances_are_solved_optimally(name):
+    domain_path = BENCHMARKS / name.split("/")[0] / "domain.pddl"
+    problem_path = BENCHMARKS / name
+    result = plan(*load(domain_path, problem_path), time_limit=120)
+    assert result.solved and result.optimal
+    assert result.cost == OPTIMAL[name]
+    assert validate(domain_path, problem_path, result.plan)
+
+
+@pytest.mark.skipif(BENCHMARKS is None, reason="IPC benchmarks not found beside the repo")
+@pytest.mark.parametrize("name", ["blocks/probBLOCKS-8-0.pddl",
+                                  "logistics00/probLOGISTICS-6-0.pddl",
+                                  "depot/p02.pddl", "gripper/prob04.pddl"])
+def test_gbfs_finds_valid_plans_quickly(name):
+    domain_path = BENCHMARKS / name.split("/")[0] / "domain.pddl"
+    result = plan(*load(domain_path, BENCHMARKS / name), search="gbfs", time_limit=60)
+    assert result.solved and not result.optimal
+    assert result.cost >= OPTIMAL[name]
+    assert validate(domain_path, BENCHMARKS / name, result.plan)
+
+
+# -- the Fast Downward backend ------------------------------------------------------------
+
+needs_fd = pytest.mark.skipif(not fast_downward.available(), reason="up-fast-downward absent")
+
+
+@needs_fd
+def test_fast_downward_agrees_on_the_tabletop_and_falls_back_from_lmcut():
+    result = fast_downward.solve_files(DOMAIN, REPO / "problems" / "salt_in_container.pddl")
+    assert result.solved and result.cost == 3
+    assert "blind" in result.planner  # the domain's negated quantifiers become axioms
+    assert validate(DOMAIN, REPO / "problems" / "salt_in_container.pddl", result.plan)
+
+
+@needs_fd
+@pytest.mark.skipif(BENCHMARKS is None, reason="IPC benchmarks not found beside the repo")
+def test_fast_downward_uses_lmcut_on_strips():
+    name = "blocks/probBLOCKS-5-0.pddl"
+    result = fast_downward.solve_files(BENCHMARKS / "blocks" / "domain.pddl", BENCHMARKS / name)
+    assert result.solved and result.cost == OPTIMAL[name] and "lmcut" in result.planner
+
+
+def test_infinity_is_returned_for_relaxed_dead_ends():
+    task = StripsTask(facts=(("a",), ("b",)), init=1, goal=2, goal_neg=0, operators=())
+    for name, factory in HEURISTICS.items():
+        assert factory(task)(task.init) == INFINITY, name
