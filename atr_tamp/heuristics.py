@@ -159,6 +159,11 @@ def lmcut_heuristic(task: StripsTask) -> Heuristic:
         if fact_cost[goal_fact] == INFINITY:
             return INFINITY
         start = relaxed.start_facts(state)
+        # The operators each fact supports: the edges of the justification graph.
+        supported: list[list[int]] = [[] for _ in range(num_facts)]
+        for o, p in enumerate(supporter):
+            if p >= 0:
+                supported[p].append(o)
         total = 0
         while fact_cost[goal_fact] != 0:
             # Goal zone: facts from which the goal is reached by zero-cost justification edges.
@@ -181,9 +186,7 @@ def lmcut_heuristic(task: StripsTask) -> Heuristic:
             in_cut = set()
             while stack:
                 f = stack.pop()
-                for o in pre_of[f]:
-                    if supporter[o] != f:
-                        continue
+                for o in supported[f]:
                     for e in add[o]:
                         if zone[e]:
                             if o not in in_cut:
@@ -215,6 +218,9 @@ def lmcut_heuristic(task: StripsTask) -> Heuristic:
                     for p in pre[o]:
                         if fact_cost[p] > best_cost:
                             best, best_cost = p, fact_cost[p]
+                    if best != f:
+                        supported[f].remove(o)
+                        supported[best].append(o)
                     supporter[o] = best
                     supporter_cost[o] = best_cost
                     if best_cost != old:
