@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -57,7 +58,8 @@ def _report(result: PlanResult, problem_name: str, as_json: bool) -> None:
               f"({result.planner}).")
     else:
         print(f"No plan found for {problem_name}: the time limit ran out ({result.planner}).")
-    print(f"expanded {result.expanded} states in {result.seconds * 1000:.1f} ms")
+    print(f"expanded {result.expanded} states; planned in {result.seconds * 1000:.1f} ms "
+          f"(PDDL loaded in {result.timings.get('load', 0.0) * 1000:.1f} ms)")
     if as_json:
         print(json.dumps({
             "plan": [list(step) for step in result.plan] if result.plan is not None else None,
@@ -67,6 +69,7 @@ def _report(result: PlanResult, problem_name: str, as_json: bool) -> None:
             "planner": result.planner,
             "expanded": result.expanded,
             "seconds": round(result.seconds, 6),
+            "load_seconds": round(result.timings.get("load", 0.0), 6),
         }))
 
 
@@ -82,7 +85,9 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
               "run with --symbolic to plan on the symbolic state", file=sys.stderr)
         return EXIT_USAGE
     try:
+        started = time.perf_counter()
         domain, problem = load(domain_path, args.problem)
+        load_seconds = time.perf_counter() - started
         if args.planner == "fast-downward":
             result = fast_downward.solve_files(domain_path, args.problem,
                                                time_limit=args.timeout)
@@ -94,6 +99,7 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
     except fast_downward.FastDownwardUnavailable as error:
         print(f"atr-plan: error: {error}", file=sys.stderr)
         return EXIT_USAGE
+    result.timings["load"] = load_seconds
     _report(result, problem.name, args.json)
     return EXIT_OK if result.solved else EXIT_FAILED
 
