@@ -761,14 +761,14 @@ def _triple(values: Iterable[float], what: str) -> tuple[float, float, float]:
 class EnvironmentContext:
     """The environment part of a task: the camera pose and the point-cloud noise.
 
-    Coordinates are in the world frame, in metres. The defaults assume the origin at
-    the centre of the table top with z up, and put the camera 1 m in front of the
-    table and 0.8 m above it, looking at the centre.
+    Coordinates are in the world frame (the robot's base frame, see
+    ``atr_tamp.sim.layout``), in metres. The defaults put the camera across the table,
+    looking back at the robot's workspace.
     """
 
-    camera_position: tuple[float, float, float] = (1.0, 0.0, 0.8)
+    camera_position: tuple[float, float, float] = (1.35, 0.0, 0.85)
     """Position of the camera."""
-    camera_target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    camera_target: tuple[float, float, float] = (0.45, 0.0, 0.0)
     """Point the camera looks at."""
     point_noise: float = 0.0
     """Standard deviation of the Gaussian noise added to each point, in metres."""

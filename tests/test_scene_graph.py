@@ -239,7 +239,7 @@ def test_salt_scene_vector() -> None:
     assert vector[36:42].tolist() == [0, 1, 1, 1, 1, 0]
     assert vector[42:54].tolist() == [0] * 12
     assert vector[54:57].tolist() == [BUILTIN_SKILLS.index("pull-with") + 1, 4, 3]
-    assert vector[57:64].tolist() == [1.0, 0.0, 0.8, 0.0, 0.0, 0.0, 0.0]
+    assert vector[57:64].tolist() == [1.35, 0.0, 0.85, 0.45, 0.0, 0.0, 0.0]
 
 
 def test_sizes_travel_in_pddl_comments() -> None:

@@ -1,0 +1,1 @@
+"""The PyBullet tabletop world: objects, procedural task generation, perception, control."""

@@ -1,0 +1,993 @@
+"""Benchmark the built-in planner against Fast Downward and pyperplan, in one run.
+
+Run it from anywhere (paths are resolved against the repository)::
+
+    python benchmarks/planner.py [--quick] [--repeat N] [--out docs/benchmarks.md]
+
+It measures, in the same run, so that ratios compare figures taken on the same (shared,
+noisy) machine at the same time:
+
+1. every tabletop problem (``problems/*.pddl``, ``problems/single_step/*/*.pddl``) and every
+   IPC instance listed in ``pddl-benchmarks/optimal_lengths.json``, with
+
+   * the built-in planner in-process: ``atr_tamp.pddl.load`` (domain parse included) and
+     ``atr_tamp.planner.plan`` (grounding + A* with LM-cut), its cost and expanded states;
+   * Fast Downward ``astar(lmcut())`` through ``atr_tamp.fast_downward.solve_files``: the
+     whole process's wall time and its own search time (the tabletop domain's axioms make
+     the backend fall back to ``astar(blind())``);
+   * pyperplan ``-H lmcut -s astar`` as a subprocess: its wall time and the search time
+     from its log, where it can parse the domain;
+
+2. scaling on seeded, generated tabletop problems with 3 to 15 objects: the built-in
+   planner's planning time (grounding and search apart) against Fast Downward's
+   whole-process time.
+
+Each figure is the median of ``--repeat`` runs, interleaved across the planners; a run that
+takes over 5 s is not repeated. The results are printed, and the Markdown section between
+``<!-- planner-benchmark:start -->`` and ``<!-- planner-benchmark:end -->`` of ``--out`` is
+written or replaced, with the targets and a pass/fail mark per row.
+
+Exit status: 0 when every plan cost agrees (with the known optimum and between the built-in
+planner and Fast Downward), 1 when a cost disagrees or a planner failed to solve a task the
+others solved. Missed speed targets are reported, not turned into a failing exit status.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import platform
+import random
+import re
+import shlex
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter, defaultdict
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field, fields, replace
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+from typing import Protocol, TypeVar
+
+from atr_tamp import fast_downward, pddl, planner
+from atr_tamp.grounding import ground
+from atr_tamp.scene_graph import SceneGraph, to_pddl_problem
+from atr_tamp.vocabulary import FIXED_TYPES, RELATIONS
+
+REPO = Path(__file__).resolve().parents[1]
+TABLETOP_DOMAIN = REPO / "domains" / "tabletop.pddl"
+PROBLEMS = REPO / "problems"
+
+START_MARKER = "<!-- planner-benchmark:start -->"
+END_MARKER = "<!-- planner-benchmark:end -->"
+
+#: A run that takes longer than this (seconds) is taken once instead of ``--repeat`` times.
+SLOW_SECONDS = 5.0
+#: Target: every tabletop problem planned in-process (ground + search) under this (seconds).
+TABLETOP_PLAN_TARGET = 0.010
+#: Target: pyperplan's whole process takes at least this many times our load + plan.
+PYPERPLAN_FACTOR_TARGET = 10.0
+#: Target: our load + plan takes at most this many times Fast Downward's whole process.
+FAST_DOWNWARD_FACTOR_TARGET = 3.0
+
+SCALING_SIZES = (3, 6, 9, 12, 15)
+QUICK_SCALING_SIZES = (3, 6)
+PROBLEMS_PER_SIZE = 5
+#: Relative frequency of each movable type in generated scenes.
+MOVABLE_WEIGHTS = {"container": 1, "hook": 1, "box": 3, "can": 3}
+#: Predicates a generated goal may use.
+GOAL_PREDICATES = (*RELATIONS, "inworkspace")
+
+PASS, FAIL, UNKNOWN = "pass", "**FAIL**", "?"
+
+Atom = tuple[str, ...]
+
+
+# -- one run of each planner --------------------------------------------------------------------
+
+
+def _timing(default: float = 0.0) -> float:
+    """Declare a dataclass field that holds a time in seconds, aggregated by its median."""
+    return field(default=default, metadata={"timing": True})
+
+
+@dataclass
+class OursRun:
+    """One in-process run of the built-in planner (times in seconds)."""
+
+    status: str
+    cost: float | None = None
+    expanded: int = 0
+    load: float = _timing()
+    """``atr_tamp.pddl.load``, domain parse included; 0 for a problem built in memory."""
+    ground: float = _timing()
+    search: float = _timing()
+    plan: float = _timing()
+    """``atr_tamp.planner.plan``: grounding and search."""
+    repeats: int = 1
+
+    @property
+    def total(self) -> float:
+        """Return load + plan time."""
+        return self.load + self.plan
+
+    @property
+    def elapsed(self) -> float:
+        """Return the wall time this run took."""
+        return self.total
+
+
+@dataclass
+class FastDownwardRun:
+    """One Fast Downward process (times in seconds)."""
+
+    status: str
+    cost: float | None = None
+    config: str = ""
+    whole: float = _timing()
+    """Wall time of the whole process: driver, translator and search."""
+    search: float = _timing()
+    """Fast Downward's own search time, from its log."""
+    note: str = ""
+    repeats: int = 1
+
+    @property
+    def elapsed(self) -> float:
+        """Return the wall time this run took."""
+        return self.whole
+
+
+@dataclass
+class PyperplanRun:
+    """One pyperplan process (times in seconds).
+
+    ``status`` is ``"solved"``, ``"unsolvable"``, ``"timeout"`` (then ``whole`` is the time
+    limit, a lower bound) or ``"n/a"`` (pyperplan failed, e.g. on an unsupported domain;
+    ``note`` says why).
+    """
+
+    status: str
+    cost: float | None = None
+    whole: float = _timing()
+    search: float | None = None
+    note: str = ""
+    repeats: int = 1
+
+    @property
+    def elapsed(self) -> float:
+        """Return the wall time this run took."""
+        return self.whole
+
+
+class _Run(Protocol):
+    status: str
+    cost: float | None
+
+    @property
+    def elapsed(self) -> float: ...
+
+
+R = TypeVar("R", OursRun, FastDownwardRun, PyperplanRun)
+
+
+def run_ours_file(domain_path: Path, problem_path: Path, time_limit: float | None) -> OursRun:
+    """Load a domain and problem file and plan them in-process."""
+    gc.collect()
+    start = time.perf_counter()
+    domain, problem = pddl.load(domain_path, problem_path)
+    loaded = time.perf_counter() - start
+    return run_ours(domain, problem, time_limit, load_seconds=loaded)
+
+
+def run_ours(
+    domain: pddl.Domain,
+    problem: pddl.Problem,
+    time_limit: float | None,
+    load_seconds: float = 0.0,
+) -> OursRun:
+    """Plan an already loaded problem with ``planner.plan`` (optimal A* with LM-cut)."""
+    result = planner.plan(domain, problem, time_limit=time_limit)
+    return OursRun(
+        status=result.status,
+        cost=result.cost,
+        expanded=result.expanded,
+        load=load_seconds,
+        ground=result.timings.get("ground", 0.0),
+        search=result.timings.get("search", 0.0),
+        plan=result.seconds,
+    )
+
+
+def run_fast_downward(
+    domain_path: Path, problem_path: Path, search: str, time_limit: float | None
+) -> FastDownwardRun:
+    """Run Fast Downward once; ``config`` tells which search configuration actually ran."""
+    try:
+        result = fast_downward.solve_files(domain_path, problem_path, search=search,
+                                           time_limit=time_limit)
+    except RuntimeError as error:
+        return FastDownwardRun(status="error", note=str(error).splitlines()[0])
+    return FastDownwardRun(
+        status=result.status,
+        cost=result.cost,
+        config=result.planner.removeprefix("fast-downward "),
+        whole=result.seconds,
+        search=result.timings.get("search", 0.0),
+    )
+
+
+_FLOAT = r"([0-9.]+(?:[eE][-+]?[0-9]+)?)"
+
+
+def run_pyperplan(domain_path: Path, problem_path: Path, timeout: float) -> PyperplanRun:
+    """Run ``pyperplan -H lmcut -s astar`` as a subprocess and read its log."""
+    with tempfile.TemporaryDirectory(prefix="atr-bench-pyperplan-") as work:
+        # pyperplan writes PROBLEM.soln beside the problem: copy the files so the benchmark
+        # folders (read-only, or shared with others) stay untouched.
+        domain = Path(shutil.copy(domain_path, Path(work) / "domain.pddl"))
+        problem = Path(shutil.copy(problem_path, Path(work) / problem_path.name))
+        command = [sys.executable, "-m", "pyperplan", "-H", "lmcut", "-s", "astar",
+                   str(domain), str(problem)]
+        start = time.perf_counter()
+        try:
+            done = subprocess.run(command, cwd=work, capture_output=True, text=True,
+                                  timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return PyperplanRun(status="timeout", whole=timeout)
+        whole = time.perf_counter() - start
+    log = done.stdout + done.stderr
+    search = re.findall(r"Search time: " + _FLOAT, log)
+    length = re.findall(r"Plan length: ([0-9]+)", log)
+    if done.returncode != 0:
+        lines = [line.strip() for line in log.splitlines() if line.strip()]
+        return PyperplanRun(status="n/a", whole=whole, note=lines[-1] if lines else "")
+    if not length:
+        return PyperplanRun(status="unsolvable", whole=whole,
+                            search=float(search[-1]) if search else None)
+    return PyperplanRun(status="solved", cost=float(length[-1]), whole=whole,
+                        search=float(search[-1]) if search else None)
+
+
+def _median_run(runs: Sequence[R]) -> R:
+    """Return the first run with each timing field replaced by its median over ``runs``.
+
+    A run whose cost differs from the first one's (the planners are deterministic, so this
+    would be a bug) turns the status into ``"unstable"``.
+    """
+    first = runs[0]
+    medians = {
+        f.name: statistics.median(getattr(run, f.name) for run in runs)
+        for f in fields(first)
+        if f.metadata.get("timing")
+    }
+    if isinstance(first, PyperplanRun) and all(run.search is not None for run in runs):
+        medians["search"] = statistics.median(run.search for run in runs)
+    status = first.status
+    if any(run.cost != first.cost or run.status != first.status for run in runs):
+        status = "unstable"
+    return replace(first, status=status, repeats=len(runs), **medians)
+
+
+def measure_interleaved(
+    measures: dict[str, Callable[[], _Run]], repeats: int
+) -> dict[str, _Run]:
+    """Run each measure ``repeats`` times, round-robin, and return the median run of each.
+
+    Interleaving spreads a slow phase of a shared machine over all planners instead of
+    one. A measure is not repeated when its first run was unsuccessful or took over
+    ``SLOW_SECONDS``.
+    """
+    runs: dict[str, list[_Run]] = {name: [] for name in measures}
+    for index in range(repeats):
+        for name, measure in measures.items():
+            if index > 0:
+                first = runs[name][0]
+                if first.status != "solved" or first.elapsed > SLOW_SECONDS:
+                    continue
+            runs[name].append(measure())
+    return {name: _median_run(done) for name, done in runs.items()}
+
+
+# -- benchmark instances ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Instance:
+    """A problem file with its domain, and its optimal plan length where it is known."""
+
+    suite: str
+    """``"tabletop"`` or the IPC domain's folder name."""
+    name: str
+    domain: Path
+    problem: Path
+    optimal: int | None = None
+
+
+def find_ipc_dir(explicit: Path | None) -> Path | None:
+    """Return the folder of the IPC instances (with ``optimal_lengths.json``), if any."""
+    candidates = [explicit] if explicit else [REPO.parent / "shared" / "pddl-benchmarks",
+                                              REPO / "shared" / "pddl-benchmarks"]
+    for candidate in candidates:
+        if candidate is not None and (candidate / "optimal_lengths.json").is_file():
+            return candidate
+    return None
+
+
+def tabletop_instances(quick: bool) -> list[Instance]:
+    """Return the sequential problems and, unless ``quick``, the single-step ones."""
+    paths = sorted(PROBLEMS.glob("*.pddl"))
+    if not quick:
+        paths += sorted(PROBLEMS.glob("single_step/*/*.pddl"))
+    return [
+        Instance("tabletop", path.relative_to(PROBLEMS).with_suffix("").as_posix(),
+                 TABLETOP_DOMAIN, path)
+        for path in paths
+    ]
+
+
+def ipc_instances(ipc_dir: Path, quick: bool) -> list[Instance]:
+    """Return the instances of ``optimal_lengths.json``; with ``quick``, two small per domain.
+
+    "Small" is by optimal length, then by name.
+    """
+    lengths: dict[str, int] = json.loads((ipc_dir / "optimal_lengths.json").read_text())
+    by_domain: dict[str, list[tuple[int, str]]] = defaultdict(list)
+    for relative, length in lengths.items():
+        by_domain[relative.split("/")[0]].append((length, relative))
+    chosen = sorted(lengths)
+    if quick:
+        chosen = sorted(rel for items in by_domain.values() for _, rel in sorted(items)[:2])
+    instances = []
+    for relative in chosen:
+        problem = ipc_dir / relative
+        instances.append(Instance(relative.split("/")[0], Path(relative).with_suffix("")
+                                  .as_posix(), problem.parent / "domain.pddl", problem,
+                                  lengths[relative]))
+    return instances
+
+
+# -- rows and targets ---------------------------------------------------------------------------
+
+
+def _ratio(numerator: float | None, denominator: float | None) -> float | None:
+    """Return numerator / denominator, or None when either is missing or zero."""
+    if numerator is None or denominator is None or numerator <= 0 or denominator <= 0:
+        return None
+    return numerator / denominator
+
+
+@dataclass
+class InstanceRow:
+    """The measurements of one problem file by the three planners."""
+
+    instance: Instance
+    ours: OursRun
+    fd: FastDownwardRun
+    pyperplan: PyperplanRun
+
+    @property
+    def fd_ratio(self) -> float | None:
+        """Return our load + plan time over Fast Downward's whole-process time."""
+        return _ratio(self.ours.total, self.fd.whole) if self._both_solved(self.fd) else None
+
+    @property
+    def pyperplan_ratio(self) -> float | None:
+        """Return pyperplan's whole-process time over our load + plan time.
+
+        With a pyperplan time-out this is a lower bound.
+        """
+        if self.ours.status != "solved" or self.pyperplan.status not in ("solved", "timeout"):
+            return None
+        return _ratio(self.pyperplan.whole, self.ours.total)
+
+    @property
+    def fd_search_ratio(self) -> float | None:
+        """Return our search time over Fast Downward's own search time."""
+        return _ratio(self.ours.search, self.fd.search) if self._both_solved(self.fd) else None
+
+    @property
+    def pyperplan_search_ratio(self) -> float | None:
+        """Return pyperplan's search time over ours."""
+        if not self._both_solved(self.pyperplan):
+            return None
+        return _ratio(self.pyperplan.search, self.ours.search)
+
+    def _both_solved(self, other: FastDownwardRun | PyperplanRun) -> bool:
+        return self.ours.status == "solved" and other.status == "solved"
+
+    def mismatches(self) -> list[str]:
+        """Return every disagreement about the plan cost, or a failure to solve."""
+        problems = []
+        optimal = self.instance.optimal
+        if self.ours.status != "solved":
+            problems.append(f"ours: {self.ours.status}")
+        if self.fd.status != "solved":
+            problems.append(f"Fast Downward: {self.fd.status} {self.fd.note}".rstrip())
+        if self.pyperplan.status == "unstable":
+            problems.append("pyperplan: unstable cost")
+        for who, run in (("ours", self.ours), ("Fast Downward", self.fd),
+                         ("pyperplan", self.pyperplan)):
+            if optimal is not None and run.status == "solved" and run.cost != optimal:
+                problems.append(f"{who} cost {run.cost:g} != optimal {optimal}")
+        if self._both_solved(self.fd) and self.ours.cost != self.fd.cost:
+            problems.append(f"ours cost {self.ours.cost:g} != Fast Downward {self.fd.cost:g}")
+        return problems
+
+    def marks(self) -> dict[str, str]:
+        """Return this row's pass/fail mark against each target that applies to it."""
+        marks = {"optimal": FAIL if self.mismatches() else PASS}
+        if self.instance.suite == "tabletop":
+            fast = self.ours.status == "solved" and self.ours.plan < TABLETOP_PLAN_TARGET
+            marks["10 ms"] = PASS if fast else FAIL
+            return marks
+        factor = self.pyperplan_ratio
+        if factor is None:
+            marks["pyperplan"] = UNKNOWN
+        elif factor >= PYPERPLAN_FACTOR_TARGET:
+            marks["pyperplan"] = PASS
+        else:
+            # A pyperplan time-out only bounds the factor from below.
+            marks["pyperplan"] = UNKNOWN if self.pyperplan.status == "timeout" else FAIL
+        factor = self.fd_ratio
+        if factor is None:
+            marks["fd"] = UNKNOWN
+        else:
+            marks["fd"] = PASS if factor <= FAST_DOWNWARD_FACTOR_TARGET else FAIL
+        return marks
+
+
+def measure_instance(
+    instance: Instance, repeats: int, time_limit: float | None, pyperplan_timeout: float,
+    fd_configs: dict[Path, str],
+) -> InstanceRow:
+    """Measure one problem file with all three planners.
+
+    ``fd_configs`` remembers, per domain file, which Fast Downward configuration ran, so
+    that the LM-cut attempt the tabletop domain's axioms reject is made only once.
+    """
+    fd_search = fd_configs.get(instance.domain, fast_downward.DEFAULT_SEARCH)
+    results = measure_interleaved({
+        "ours": lambda: run_ours_file(instance.domain, instance.problem, time_limit),
+        "fd": lambda: run_fast_downward(instance.domain, instance.problem, fd_search,
+                                        time_limit),
+        "pyperplan": lambda: run_pyperplan(instance.domain, instance.problem,
+                                           pyperplan_timeout),
+    }, repeats)
+    fd = results["fd"]
+    if fd.config:
+        fd_configs[instance.domain] = fd.config
+    return InstanceRow(instance, results["ours"], fd, results["pyperplan"])
+
+
+# -- generated tabletop problems ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GeneratedProblem:
+    """A seeded, generated tabletop problem whose goal a short random walk reaches."""
+
+    name: str
+    n_objects: int
+    seed: int
+    objects: dict[str, str]
+    init: frozenset[Atom]
+    goal: tuple[Atom, ...]
+    walk: int
+    """Length of the random walk the goal was taken from: an upper bound on the optimum."""
+
+    def to_problem(self, domain: pddl.Domain) -> pddl.Problem:
+        """Build the problem in memory."""
+        return pddl.make_problem(domain, self.objects, self.init, self.goal, name=self.name)
+
+    def to_pddl(self) -> str:
+        """Return the problem as PDDL text (for Fast Downward)."""
+        scene = SceneGraph.from_propositions(self.objects, self.init)
+        return to_pddl_problem(scene, self.goal, name=self.name)
+
+
+def generate_scene(rng: random.Random, n_objects: int) -> tuple[dict[str, str], set[Atom]]:
+    """Return the typed objects and initial atoms of a valid random tabletop scene.
+
+    The table and a rack (standing on the table) count towards ``n_objects``; the rest are
+    random movables. A box or can stands on the table, on a box that stands on the table
+    and carries nothing else (stacks are at most one high), or in a container on the
+    table; containers and hooks stand on the table. When there is a hook, some movables on
+    the table that carry nothing lie beyond the workspace; every other movable is in it.
+
+    Raises:
+        ValueError: if ``n_objects`` is below 3.
+    """
+    if n_objects < 3:
+        raise ValueError(f"a generated scene needs at least 3 objects, not {n_objects}")
+    objects = {"table": "table", "rack": "rack"}
+    init: set[Atom] = {("on", "rack", "table")}
+    counts: Counter[str] = Counter()
+    kinds = rng.choices(list(MOVABLE_WEIGHTS), weights=list(MOVABLE_WEIGHTS.values()),
+                        k=n_objects - len(objects))
+    carried: dict[str, int] = {}  # movables on the table -> how many objects they carry
+    for kind in kinds:
+        counts[kind] += 1
+        name = f"{kind}{counts[kind]}"
+        objects[name] = kind
+        bases = [base for base, load in carried.items()
+                 if objects[base] == "container" or (objects[base] == "box" and load == 0)]
+        if kind in ("box", "can") and bases and rng.random() < 0.4:
+            base = rng.choice(bases)
+            carried[base] += 1
+            init.add(("on", name, base))
+        else:
+            carried[name] = 0
+            init.add(("on", name, "table"))
+    has_hook = "hook" in counts
+    for name, kind in objects.items():
+        if kind in FIXED_TYPES:
+            continue
+        beyond = (has_hook and kind != "hook" and carried.get(name) == 0
+                  and rng.random() < 0.3)
+        init.add(("beyondworkspace" if beyond else "inworkspace", name))
+    return objects, init
+
+
+def generate_problem(domain: pddl.Domain, n_objects: int, seed: int) -> GeneratedProblem:
+    """Return a solvable problem with a goal of 2-4 atoms reached by a 2-4 step walk.
+
+    The walk applies random applicable ground actions to the initial state, never
+    revisiting a state; the goal takes atoms made true along it (at least one, so the
+    goal does not already hold) and fills up with relations that held throughout.
+
+    Raises:
+        RuntimeError: if no suitable goal turns up in 100 attempts.
+    """
+    rng = random.Random(seed)
+    for _ in range(100):
+        objects, init = generate_scene(rng, n_objects)
+        task = ground(domain, pddl.make_problem(domain, objects, init, goal=()))
+        walk = rng.randint(2, 4)
+        state, visited = task.init, {task.init}
+        for _ in range(walk):
+            children = [child for _, child in task.successors(state) if child not in visited]
+            if not children:
+                break
+            state = rng.choice(children)
+            visited.add(state)
+        start, end = task.atoms(task.init), task.atoms(state)
+        made = sorted(a for a in end - start if a[0] in GOAL_PREDICATES)
+        kept = sorted(a for a in end & start
+                      if a[0] in RELATIONS and objects[a[1]] not in FIXED_TYPES)
+        size = rng.randint(2, 4)
+        goal = rng.sample(made, min(len(made), size))
+        goal += rng.sample(kept, min(len(kept), size - len(goal)))
+        if made and len(goal) >= 2:
+            return GeneratedProblem(f"generated-{n_objects}-{seed}", n_objects, seed, objects,
+                                    frozenset(init), tuple(sorted(goal)), len(visited) - 1)
+    raise RuntimeError(f"no goal found for a {n_objects}-object scene with seed {seed}")
+
+
+@dataclass
+class ScalingRow:
+    """One generated problem measured in-process and with Fast Downward."""
+
+    problem: GeneratedProblem
+    ours: OursRun
+    fd: FastDownwardRun
+
+    def mismatches(self) -> list[str]:
+        """Return every disagreement about the plan cost, or a failure to solve."""
+        problems = []
+        if self.ours.status != "solved":
+            problems.append(f"ours: {self.ours.status}")
+        elif self.ours.cost > self.problem.walk:
+            problems.append(f"ours cost {self.ours.cost:g} > walk {self.problem.walk}")
+        if self.fd.status != "solved":
+            problems.append(f"Fast Downward: {self.fd.status} {self.fd.note}".rstrip())
+        elif self.ours.status == "solved" and self.ours.cost != self.fd.cost:
+            problems.append(f"ours cost {self.ours.cost:g} != Fast Downward {self.fd.cost:g}")
+        return problems
+
+
+def measure_scaling(
+    domain: pddl.Domain, sizes: Iterable[int], seed: int, repeats: int,
+    time_limit: float | None, work: Path,
+) -> list[ScalingRow]:
+    """Generate ``PROBLEMS_PER_SIZE`` problems per size and measure them.
+
+    The domain is parsed once and each repeat plans a freshly built problem, as an
+    application planning from scene graphs would; Fast Downward reads files written to
+    ``work``.
+    """
+    rows = []
+    for n_objects in sizes:
+        for index in range(PROBLEMS_PER_SIZE):
+            problem = generate_problem(domain, n_objects, seed * 1000 + n_objects * 10 + index)
+            path = work / f"{problem.name}.pddl"
+            path.write_text(problem.to_pddl())
+            results = measure_interleaved({
+                "ours": lambda problem=problem: run_ours(domain, problem.to_problem(domain),
+                                                         time_limit),
+                "fd": lambda path=path: run_fast_downward(
+                    TABLETOP_DOMAIN, path, fast_downward.FALLBACK_SEARCH, time_limit),
+            }, repeats)
+            row = ScalingRow(problem, results["ours"], results["fd"])
+            rows.append(row)
+            _progress(f"scaling {problem.name}: cost {_cost(row.ours)}, plan "
+                      f"{_ms(row.ours.plan)} ms, FD {_ms(row.fd.whole)} ms"
+                      + "".join(f"  MISMATCH: {m}" for m in row.mismatches()))
+    return rows
+
+
+# -- formatting ---------------------------------------------------------------------------------
+
+
+def _ms(seconds: float | None) -> str:
+    """Format seconds as milliseconds with about three significant digits."""
+    if seconds is None:
+        return "–"
+    ms = seconds * 1000
+    return f"{ms:.2f}" if ms < 10 else f"{ms:.1f}" if ms < 100 else f"{ms:.0f}"
+
+
+def _factor(value: float | None, lower_bound: bool = False) -> str:
+    """Format a ratio as ``3.2x``; ``>3.2x`` for a lower bound, ``–`` when missing."""
+    if value is None:
+        return "–"
+    text = f"{value:.2f}x" if value < 10 else f"{value:.1f}x" if value < 100 else f"{value:.0f}x"
+    return ">" + text if lower_bound else text
+
+
+def _cost(run: OursRun | FastDownwardRun | PyperplanRun) -> str:
+    """Format a run's cost, or its status when it did not solve the task."""
+    return f"{run.cost:g}" if run.status == "solved" and run.cost is not None else run.status
+
+
+def _table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
+    """Return the lines of a Markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return lines
+
+
+def _progress(message: str) -> None:
+    """Report progress on stderr, so that stdout holds only the results."""
+    print(message, file=sys.stderr, flush=True)
+
+
+def _median(values: Iterable[float]) -> float:
+    return statistics.median(list(values))
+
+
+def _cpu_model() -> str:
+    """Return the CPU model name where the platform tells it."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or "unknown CPU"
+
+
+def _version(package: str) -> str:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def _pass_count(rows: Sequence[InstanceRow], key: str) -> str:
+    """Summarise one target's marks over ``rows``, naming the rows that miss it."""
+    marks = [(row.instance.name, row.marks()[key]) for row in rows]
+    passed = sum(mark == PASS for _, mark in marks)
+    failed = [name for name, mark in marks if mark == FAIL]
+    unknown = [name for name, mark in marks if mark == UNKNOWN]
+    text = f"{passed}/{len(marks)} pass"
+    if failed:
+        text += f"; **missed by {len(failed)}**: " + ", ".join(f"`{n}`" for n in failed)
+    if unknown:
+        text += "; undecided (pyperplan timed out or failed): " + ", ".join(
+            f"`{n}`" for n in unknown)
+    return text if marks else "no rows"
+
+
+def format_report(
+    command: str, args: argparse.Namespace, tabletop: Sequence[InstanceRow],
+    ipc: Sequence[InstanceRow], scaling: Sequence[ScalingRow], ipc_dir: Path | None,
+    load_average: tuple[float, float, float] | None,
+) -> str:
+    """Return the Markdown section, markers included."""
+    now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    load = "" if load_average is None else (
+        f"; load average at start {load_average[0]:.2f}")
+    lines = [
+        START_MARKER,
+        "## Planner: built-in A* / LM-cut vs Fast Downward and pyperplan",
+        "",
+        f"Produced by `{command}` on {now}.",
+        "",
+        f"Machine: {platform.platform()}, {os.cpu_count()} CPUs ({_cpu_model()}), "
+        f"Python {platform.python_version()}{load}. atr-tamp {_version('atr-tamp')}, "
+        f"up-fast-downward {_version('up-fast-downward')}, pyperplan {_version('pyperplan')}.",
+        "",
+        f"Each time is the median of {args.repeat} runs, interleaved across the planners "
+        f"(a run over {SLOW_SECONDS:g} s is taken once); ratios compare times measured in this "
+        "same run. Times are in milliseconds. *Ours* is `atr_tamp.planner.plan` in-process "
+        "(optimal A* with LM-cut): *load* is `atr_tamp.pddl.load` (domain parse included, "
+        "ANTLR warmed up first), *plan* is grounding + search. *FD* is Fast Downward "
+        "`astar(lmcut())` through `atr_tamp.fast_downward.solve_files`, timed as a whole "
+        "process (driver, translator, search) with its own search time beside it; "
+        "*pyperplan* is `pyperplan -H lmcut -s astar` as a subprocess "
+        f"(time-out {args.pyperplan_timeout:g} s).",
+        "",
+    ]
+    if args.quick:
+        lines += ["**Quick smoke run** (`--quick`): a subset of the problems, one repeat; "
+                  "not a benchmark result.", ""]
+
+    ipc_costs = [row for row in ipc if row.mismatches()]
+    all_rows = [*tabletop, *ipc]
+    scaling_bad = [row for row in scaling if row.mismatches()]
+    lines += ["### Targets", ""]
+    lines += _table(["Target", "Result"], [
+        [f"every tabletop problem planned in-process (plan = ground + search) in under "
+         f"{TABLETOP_PLAN_TARGET * 1000:g} ms", _pass_count(tabletop, "10 ms")],
+        [f"IPC: at least {PYPERPLAN_FACTOR_TARGET:g}x faster than pyperplan "
+         "(its whole process / our load + plan)", _pass_count(ipc, "pyperplan")],
+        [f"IPC: within {FAST_DOWNWARD_FACTOR_TARGET:g}x of Fast Downward's whole-process time "
+         "(our load + plan / FD whole)", _pass_count(ipc, "fd")],
+        ["same optimal lengths (IPC: `optimal_lengths.json`; every task: ours = FD)",
+         _pass_count(all_rows, "optimal")
+         + (f"; generated: {len(scaling) - len(scaling_bad)}/{len(scaling)} agree"
+            if scaling else "")],
+    ])
+    lines.append("")
+    mismatches = [(row.instance.name, m) for row in all_rows for m in row.mismatches()]
+    mismatches += [(row.problem.name, m) for row in scaling for m in row.mismatches()]
+    if mismatches:
+        lines += ["**COST MISMATCHES OR FAILURES:**", ""]
+        lines += [f"- `{name}`: {message}" for name, message in mismatches]
+        lines.append("")
+
+    if tabletop:
+        lines += ["### Tabletop problems", ""]
+        lines += _table(
+            ["Problem", "Cost (ours / FD)", "Expanded", "Load", "Plan (ground + search)",
+             "Load + plan", "FD whole[^fd-blind]", "FD search", "Ours / FD whole",
+             "Search ours / FD", "pyperplan[^pyperplan-na]",
+             f"Plan < {TABLETOP_PLAN_TARGET * 1000:g} ms", "Costs agree"],
+            ([f"`{row.instance.name}`", f"{_cost(row.ours)} / {_cost(row.fd)}",
+              str(row.ours.expanded), _ms(row.ours.load),
+              f"{_ms(row.ours.plan)} ({_ms(row.ours.ground)} + {_ms(row.ours.search)})",
+              _ms(row.ours.total), _ms(row.fd.whole), _ms(row.fd.search),
+              _factor(row.fd_ratio), _factor(row.fd_search_ratio),
+              _ms(row.pyperplan.whole) if row.pyperplan.status == "solved"
+              else row.pyperplan.status,
+              row.marks()["10 ms"], row.marks()["optimal"]] for row in tabletop))
+        lines += ["", "Tabletop medians: plan " + _ms(_median(r.ours.plan for r in tabletop))
+                  + " ms, load " + _ms(_median(r.ours.load for r in tabletop))
+                  + " ms, FD whole " + _ms(_median(r.fd.whole for r in tabletop)) + " ms.", ""]
+        fd_configs = sorted({row.fd.config for row in tabletop if row.fd.config})
+        notes = [row.pyperplan.note for row in tabletop if row.pyperplan.status == "n/a"]
+        lines += [
+            f"[^fd-blind]: Fast Downward ran `{', '.join(fd_configs) or '?'}` on the tabletop "
+            "domain: its LM-cut does not support the axioms its translator makes for the "
+            "negated quantified preconditions (\"nothing is on ?i\"), so the backend falls back "
+            "to `astar(blind())`, which is still optimal. The rejected LM-cut attempt is not "
+            "included in the times.",
+            "[^pyperplan-na]: pyperplan does not support the tabletop domain's quantified and "
+            "negative preconditions"
+            + (f"; it stops with `{notes[0]}`." if notes else "."),
+            "",
+        ]
+
+    if ipc:
+        lines += ["### IPC instances", ""]
+        lines += _table(
+            ["Instance", "Optimal", "Cost ours / FD / pyperplan", "Expanded", "Load",
+             "Plan (ground + search)", "Load + plan", "FD whole", "FD search",
+             "pyperplan whole", "pyperplan search", "Ours / FD whole", "pyperplan / ours",
+             "Search ours / FD", "Search pyperplan / ours",
+             f"≥ {PYPERPLAN_FACTOR_TARGET:g}x pyperplan",
+             f"≤ {FAST_DOWNWARD_FACTOR_TARGET:g}x FD", "Optimal"],
+            ([f"`{row.instance.name}`", str(row.instance.optimal),
+              f"{_cost(row.ours)} / {_cost(row.fd)} / {_cost(row.pyperplan)}",
+              str(row.ours.expanded), _ms(row.ours.load),
+              f"{_ms(row.ours.plan)} ({_ms(row.ours.ground)} + {_ms(row.ours.search)})",
+              _ms(row.ours.total), _ms(row.fd.whole), _ms(row.fd.search),
+              (">" if row.pyperplan.status == "timeout" else "") + _ms(row.pyperplan.whole),
+              _ms(row.pyperplan.search), _factor(row.fd_ratio),
+              _factor(row.pyperplan_ratio, row.pyperplan.status == "timeout"),
+              _factor(row.fd_search_ratio), _factor(row.pyperplan_search_ratio),
+              row.marks()["pyperplan"], row.marks()["fd"], row.marks()["optimal"]]
+             for row in ipc))
+        lines.append("")
+        repeated = Counter(row.ours.repeats for row in ipc)
+        lines += [f"Repeats of the in-process runs: {dict(sorted(repeated.items()))} "
+                  "(repeats: instances). Fast Downward's *Search* time excludes its "
+                  "translator and preprocessing, ours excludes grounding; pyperplan's "
+                  "excludes parsing and grounding.", ""]
+        if ipc_costs:
+            lines += [f"{len(ipc_costs)} IPC instance(s) with a cost problem, see above.", ""]
+    elif ipc_dir is None:
+        lines += ["### IPC instances", "", "Not measured: no `pddl-benchmarks` folder with "
+                  "`optimal_lengths.json` was found (give one with `--ipc-dir`).", ""]
+
+    if scaling:
+        lines += _scaling_section(scaling)
+    lines.append(END_MARKER)
+    return "\n".join(lines) + "\n"
+
+
+def _scaling_section(scaling: Sequence[ScalingRow]) -> list[str]:
+    """Return the Markdown lines of the scaling tables."""
+    lines = [
+        "### Scaling on generated tabletop problems", "",
+        f"{PROBLEMS_PER_SIZE} seeded problems per size; the object count includes the table "
+        "and a rack, the rest are random containers, hooks, boxes and cans (stacks at most "
+        "one high, some objects beyond the workspace when there is a hook). Each goal has 2-4 "
+        "atoms taken from the end of a random 2-4 step walk from the initial state. Ours "
+        "plans a problem built in memory with `atr_tamp.pddl.make_problem` (no parsing); "
+        "Fast Downward (`astar(blind())`, see above) reads it from a file. Medians over the "
+        "problems of each size.", "",
+    ]
+    by_size: dict[int, list[ScalingRow]] = defaultdict(list)
+    for row in scaling:
+        by_size[row.problem.n_objects].append(row)
+    summary = []
+    for n_objects, rows in sorted(by_size.items()):
+        solved = [row for row in rows if row.ours.status == "solved"]
+        ratios = [_ratio(row.ours.plan, row.fd.whole) for row in solved
+                  if row.fd.status == "solved"]
+        ratios = [r for r in ratios if r is not None]
+        summary.append([
+            str(n_objects), str(len(rows)),
+            ", ".join(_cost(row.ours) for row in rows),
+            _ms(_median(r.ours.plan for r in rows)), _ms(max(r.ours.plan for r in rows)),
+            _ms(_median(r.ours.ground for r in rows)), _ms(_median(r.ours.search for r in rows)),
+            f"{_median(r.ours.expanded for r in rows):g}",
+            _ms(_median(r.fd.whole for r in rows)), _ms(_median(r.fd.search for r in rows)),
+            _factor(_median(ratios)) if ratios else "–",
+            f"{sum(r.ours.plan < TABLETOP_PLAN_TARGET for r in rows)}/{len(rows)}",
+            PASS if not any(r.mismatches() for r in rows) else FAIL,
+        ])
+    lines += _table(["Objects", "Problems", "Optimal lengths", "Plan (median)", "Plan (max)",
+                     "Ground", "Search", "Expanded", "FD whole", "FD search",
+                     "Ours plan / FD whole",
+                     f"Plan < {TABLETOP_PLAN_TARGET * 1000:g} ms (informative)",
+                     "Costs agree"], summary)
+    lines += ["", "<details><summary>Per problem</summary>", ""]
+    lines += _table(
+        ["Problem", "Goal", "Walk", "Cost ours / FD", "Plan (ground + search)", "Expanded",
+         "FD whole", "Costs agree"],
+        ([f"`{row.problem.name}`", " ".join(f"({' '.join(a)})" for a in row.problem.goal),
+          str(row.problem.walk), f"{_cost(row.ours)} / {_cost(row.fd)}",
+          f"{_ms(row.ours.plan)} ({_ms(row.ours.ground)} + {_ms(row.ours.search)})",
+          str(row.ours.expanded), _ms(row.fd.whole),
+          PASS if not row.mismatches() else FAIL] for row in scaling))
+    lines += ["", "</details>", ""]
+    return lines
+
+
+def write_section(path: Path, section: str) -> None:
+    """Write or replace the benchmark section of ``path``, keeping the rest intact.
+
+    The file is created with a ``# Benchmarks`` header when missing, and replaced
+    atomically (temporary file, then ``os.replace``).
+
+    Raises:
+        ValueError: if the file has one marker without the other.
+    """
+    text = path.read_text() if path.is_file() else "# Benchmarks\n"
+    start, end = text.find(START_MARKER), text.find(END_MARKER)
+    if (start < 0) != (end < 0) or end < start:
+        raise ValueError(f"{path}: the markers {START_MARKER} and {END_MARKER} must both be "
+                         "present, in that order, or both absent; fix the file and rerun")
+    if start >= 0:
+        text = text[:start] + section + text[end + len(END_MARKER):].lstrip("\n")
+    else:
+        text = text.rstrip("\n") + "\n\n" + section
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(handle, "w") as stream:
+            stream.write(text)
+        os.replace(temporary, path)
+    except BaseException:
+        os.unlink(temporary)
+        raise
+
+
+# -- command line -------------------------------------------------------------------------------
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        description="Benchmark the built-in planner against Fast Downward and pyperplan; "
+                    "print the tables and write them into a Markdown file.")
+    parser.add_argument("--quick", action="store_true",
+                        help="smoke test: the 3 sequential tabletop problems, 2 small IPC "
+                             "instances per domain, sizes 3 and 6, one repeat")
+    parser.add_argument("--repeat", type=int, default=None, metavar="N",
+                        help="runs per measurement, of which the median is reported "
+                             f"(default 3, 1 with --quick; runs over {SLOW_SECONDS:g} s "
+                             "are taken once)")
+    parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md",
+                        help="Markdown file whose benchmark section is written "
+                             "(default: docs/benchmarks.md)")
+    parser.add_argument("--ipc-dir", type=Path, default=None,
+                        help="folder with the IPC instances and optimal_lengths.json "
+                             "(default: ../shared/pddl-benchmarks beside the repository)")
+    parser.add_argument("--pyperplan-timeout", type=float, default=120.0, metavar="S",
+                        help="time limit per pyperplan run in seconds (default 120)")
+    parser.add_argument("--time-limit", type=float, default=600.0, metavar="S",
+                        help="time limit per run of ours and Fast Downward (default 600)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of the generated scaling problems (default 0)")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark; return 1 when a plan cost disagrees, else 0."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = _parser().parse_args(argv)
+    if args.repeat is None:
+        args.repeat = 1 if args.quick else 3
+    if args.repeat < 1:
+        _parser().error("--repeat must be at least 1")
+    if not fast_downward.available():
+        _parser().error("Fast Downward is not installed: pip install 'atr-tamp[bench]'")
+    load_average = os.getloadavg() if hasattr(os, "getloadavg") else None
+    command = shlex.join(["python", "benchmarks/planner.py", *argv])
+    ipc_dir = find_ipc_dir(args.ipc_dir)
+    if ipc_dir is None:
+        _progress("no pddl-benchmarks folder found: the IPC instances are skipped")
+
+    tabletop = tabletop_instances(args.quick)
+    ipc = ipc_instances(ipc_dir, args.quick) if ipc_dir else []
+    # Warm up: ANTLR builds its parser tables on first use, the first planner call pays for
+    # imports, and the first process runs read their files from disk.
+    _progress("warming up")
+    warm = tabletop[0]
+    run_ours_file(warm.domain, warm.problem, None)
+    run_fast_downward(warm.domain, warm.problem, fast_downward.FALLBACK_SEARCH, None)
+    if ipc:
+        run_pyperplan(ipc[0].domain, ipc[0].problem, args.pyperplan_timeout)
+
+    fd_configs: dict[Path, str] = {}
+    rows = []
+    for instance in [*tabletop, *ipc]:
+        row = measure_instance(instance, args.repeat, args.time_limit,
+                               args.pyperplan_timeout, fd_configs)
+        rows.append(row)
+        _progress(f"{instance.name}: ours {_cost(row.ours)} in {_ms(row.ours.total)} ms "
+                  f"(plan {_ms(row.ours.plan)}), FD {_cost(row.fd)} in {_ms(row.fd.whole)} ms, "
+                  f"pyperplan {_cost(row.pyperplan)} in {_ms(row.pyperplan.whole)} ms"
+                  + "".join(f"  MISMATCH: {m}" for m in row.mismatches()))
+    tabletop_rows = [row for row in rows if row.instance.suite == "tabletop"]
+    ipc_rows = [row for row in rows if row.instance.suite != "tabletop"]
+
+    sizes = QUICK_SCALING_SIZES if args.quick else SCALING_SIZES
+    domain = pddl.load_domain(TABLETOP_DOMAIN)
+    with tempfile.TemporaryDirectory(prefix="atr-bench-generated-") as work:
+        scaling = measure_scaling(domain, sizes, args.seed, args.repeat, args.time_limit,
+                                  Path(work))
+
+    section = format_report(command, args, tabletop_rows, ipc_rows, scaling, ipc_dir,
+                            load_average)
+    print(section)
+    write_section(args.out, section)
+    _progress(f"wrote the planner benchmark section of {args.out}")
+    bad = [row.instance.name for row in rows if row.mismatches()]
+    bad += [row.problem.name for row in scaling if row.mismatches()]
+    if bad:
+        _progress("COST MISMATCH OR FAILURE in: " + ", ".join(bad))
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
