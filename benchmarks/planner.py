@@ -594,13 +594,13 @@ class ScalingRow:
 
 def measure_scaling(
     domain: pddl.Domain, sizes: Iterable[int], seed: int, repeats: int,
-    time_limit: float | None, work: Path,
+    time_limit: float | None, work: Path, fd_configs: dict[Path, str],
 ) -> list[ScalingRow]:
     """Generate ``PROBLEMS_PER_SIZE`` problems per size and measure them.
 
     The domain is parsed once and each repeat plans a freshly built problem, as an
     application planning from scene graphs would; Fast Downward reads files written to
-    ``work``.
+    ``work``. ``fd_configs`` is as for :func:`measure_instance`.
     """
     rows = []
     for n_objects in sizes:
@@ -608,13 +608,16 @@ def measure_scaling(
             problem = generate_problem(domain, n_objects, seed * 1000 + n_objects * 10 + index)
             path = work / f"{problem.name}.pddl"
             path.write_text(problem.to_pddl())
+            fd_search = fd_configs.get(TABLETOP_DOMAIN, fast_downward.DEFAULT_SEARCH)
             results = measure_interleaved({
                 "ours": lambda problem=problem: run_ours(domain, problem.to_problem(domain),
                                                          time_limit),
-                "fd": lambda path=path: run_fast_downward(
-                    TABLETOP_DOMAIN, path, fast_downward.FALLBACK_SEARCH, time_limit),
+                "fd": lambda path=path, fd_search=fd_search: run_fast_downward(
+                    TABLETOP_DOMAIN, path, fd_search, time_limit),
             }, repeats)
             row = ScalingRow(problem, results["ours"], results["fd"])
+            if row.fd.config:
+                fd_configs[TABLETOP_DOMAIN] = row.fd.config
             rows.append(row)
             _progress(f"scaling {problem.name}: cost {_cost(row.ours)}, plan "
                       f"{_ms(row.ours.plan)} ms, FD {_ms(row.fd.whole)} ms"
@@ -974,7 +977,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     domain = pddl.load_domain(TABLETOP_DOMAIN)
     with tempfile.TemporaryDirectory(prefix="atr-bench-generated-") as work:
         scaling = measure_scaling(domain, sizes, args.seed, args.repeat, args.time_limit,
-                                  Path(work))
+                                  Path(work), fd_configs)
 
     section = format_report(command, args, tabletop_rows, ipc_rows, scaling, ipc_dir,
                             load_average)

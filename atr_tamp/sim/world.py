@@ -1,0 +1,178 @@
+"""The PyBullet world: one physics client with the table, the Franka Panda and task objects.
+
+A ``World`` connects once (DIRECT by default, GUI on request) and is reset between
+episodes without reconnecting: task objects are removed, the arm returns home and the
+random generator is reseeded, so collection stays fast and deterministic under a seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pybullet
+import pybullet_data
+
+from atr_tamp.sim import layout
+
+#: Joint indices of the Panda in ``franka_panda/panda.urdf``.
+ARM_JOINTS = tuple(range(7))
+FINGER_JOINTS = (9, 10)
+#: The link between the fingertips; inverse kinematics targets it.
+GRASP_LINK = 11
+HAND_LINK = 8
+#: Arm configuration at rest: above the near table edge, gripper down and open.
+HOME_CONFIGURATION = (0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785)
+FINGER_OPEN = 0.04
+
+
+@dataclass
+class SimObject:
+    """A task object in the world: its scene-graph identity and its PyBullet body.
+
+    ``size`` is the object's bounding box (x, y, z) in metres; ``parts`` names link
+    indices of interest (e.g. the hook's ``handle`` and ``head``), -1 being the base.
+    """
+
+    name: str
+    type: str
+    size: tuple[float, float, float]
+    body: int
+    parts: dict[str, int] = field(default_factory=dict)
+    properties: dict[str, Any] = field(default_factory=dict)
+
+
+class World:
+    """One PyBullet client holding the table, the robot and the current task's objects."""
+
+    def __init__(self, gui: bool = False, seed: int | None = None) -> None:
+        self.client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
+        self.gui = gui
+        self.rng = np.random.default_rng(seed)
+        self.steps = 0
+        self.objects: dict[str, SimObject] = {}
+        p = self.client
+        pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=p)
+        pybullet.setGravity(0, 0, layout.GRAVITY, physicsClientId=p)
+        pybullet.setTimeStep(1.0 / layout.PHYSICS_HZ, physicsClientId=p)
+        if gui:
+            pybullet.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0, physicsClientId=p)
+        self.table = self._create_table()
+        self.robot = pybullet.loadURDF("franka_panda/panda.urdf", [0, 0, 0], useFixedBase=True,
+                                       flags=pybullet.URDF_USE_SELF_COLLISION,
+                                       physicsClientId=p)
+        for finger in FINGER_JOINTS:
+            pybullet.changeDynamics(self.robot, finger, lateralFriction=1.5,
+                                    spinningFriction=0.002, physicsClientId=p)
+        self.reset_robot()
+
+    # -- construction --------------------------------------------------------------------
+    def _create_table(self) -> int:
+        """Add the table as a fixed box whose top surface is the plane z = 0."""
+        (x0, x1), (y0, y1) = layout.TABLE_X, layout.TABLE_Y
+        half = [(x1 - x0) / 2, (y1 - y0) / 2, layout.TABLE_THICKNESS / 2]
+        p = self.client
+        shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half,
+                                              physicsClientId=p)
+        visual = pybullet.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
+                                            rgbaColor=[0.72, 0.6, 0.45, 1], physicsClientId=p)
+        table = pybullet.createMultiBody(0, shape, visual,
+                                         [(x0 + x1) / 2, (y0 + y1) / 2, -half[2]],
+                                         physicsClientId=p)
+        pybullet.changeDynamics(table, -1, lateralFriction=0.6, physicsClientId=p)
+        return table
+
+    # -- episodes ------------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> None:
+        """Remove every task object, send the arm home and reseed the generator."""
+        self.remove_objects()
+        self.reset_robot()
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+
+    def reset_robot(self) -> None:
+        """Put the arm at its home configuration with the gripper open, at rest."""
+        p = self.client
+        for joint, angle in zip(ARM_JOINTS, HOME_CONFIGURATION, strict=True):
+            pybullet.resetJointState(self.robot, joint, angle, 0.0, physicsClientId=p)
+            pybullet.setJointMotorControl2(self.robot, joint, pybullet.POSITION_CONTROL,
+                                           targetPosition=angle, force=240,
+                                           physicsClientId=p)
+        for finger in FINGER_JOINTS:
+            pybullet.resetJointState(self.robot, finger, FINGER_OPEN, 0.0, physicsClientId=p)
+            pybullet.setJointMotorControl2(self.robot, finger, pybullet.POSITION_CONTROL,
+                                           targetPosition=FINGER_OPEN, force=40,
+                                           physicsClientId=p)
+
+    def add_object(self, obj: SimObject) -> SimObject:
+        """Register a task object created in this world's client.
+
+        Raises:
+            ValueError: if an object of that name is already in the world.
+        """
+        if obj.name in self.objects:
+            raise ValueError(f"the world already holds an object named {obj.name!r}")
+        self.objects[obj.name] = obj
+        return obj
+
+    def remove_objects(self) -> None:
+        """Remove every task object from the simulation."""
+        for obj in self.objects.values():
+            pybullet.removeBody(obj.body, physicsClientId=self.client)
+        self.objects.clear()
+
+    # -- physics -------------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by ``n`` steps of 1/PHYSICS_HZ seconds."""
+        for _ in range(n):
+            pybullet.stepSimulation(physicsClientId=self.client)
+        self.steps += n
+
+    def object_speeds(self) -> dict[str, float]:
+        """Return each task object's linear speed plus angular speed times its size."""
+        speeds = {}
+        for name, obj in self.objects.items():
+            linear, angular = pybullet.getBaseVelocity(obj.body, physicsClientId=self.client)
+            speeds[name] = float(np.linalg.norm(linear)
+                                 + np.linalg.norm(angular) * max(obj.size))
+        return speeds
+
+    def settle(self, max_steps: int = 480, tolerance: float = 0.01, check_every: int = 12) -> int:
+        """Step until every task object moves slower than ``tolerance`` m/s; return steps run."""
+        done = 0
+        while done < max_steps:
+            self.step(check_every)
+            done += check_every
+            if all(speed < tolerance for speed in self.object_speeds().values()):
+                break
+        return done
+
+    def pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Return the position and (x, y, z, w) quaternion of a task object's base."""
+        position, orientation = pybullet.getBasePositionAndOrientation(
+            self.objects[name].body, physicsClientId=self.client)
+        return np.asarray(position), np.asarray(orientation)
+
+    def aabb(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Return the world axis-aligned bounding box (low, high) over all links of an object."""
+        obj = self.objects[name]
+        lows, highs = [], []
+        for link in range(-1, pybullet.getNumJoints(obj.body, physicsClientId=self.client)):
+            low, high = pybullet.getAABB(obj.body, link, physicsClientId=self.client)
+            lows.append(low)
+            highs.append(high)
+        return np.min(lows, axis=0), np.max(highs, axis=0)
+
+    # -- lifetime ------------------------------------------------------------------------
+    def close(self) -> None:
+        """Disconnect from the physics server."""
+        if self.client is not None and pybullet.isConnected(self.client):
+            pybullet.disconnect(self.client)
+        self.client = None
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
