@@ -1,0 +1,577 @@
+"""The Panda under control: Cartesian motions of the grasp point and a verified grasp.
+
+Every motion is closed-loop joint position control at ``layout.CONTROL_HZ``: a reference for
+the grasp point moves along a straight line (or a short polyline) with a trapezoidal speed
+profile, inverse kinematics turns it into joint targets each control tick, and the motion
+stops as soon as the arm has arrived and come to rest, or when its time bound runs out.
+The physics only ever advances through ``World.step``, so the world's step counter counts
+exactly what the motions took.
+
+The gripper always points straight down; its yaw about the world z axis is the only free
+rotation. Since the parallel gripper is symmetric, a yaw and that yaw plus pi are the same
+grasp; the controller turns the short way unless that would take the wrist joint near its
+limits.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet
+
+from atr_tamp.sim import layout
+from atr_tamp.sim.world import (
+    ARM_JOINTS,
+    FINGER_JOINTS,
+    FINGER_OPEN,
+    GRASP_LINK,
+    HAND_LINK,
+    HOME_CONFIGURATION,
+    SimObject,
+    World,
+)
+
+Vector = Sequence[float] | np.ndarray
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """Speeds, gains and limits of the arm and gripper controllers."""
+
+    free_speed: float = 1.0
+    """Peak Cartesian speed of ``move_to`` in free space, m/s."""
+    linear_speed: float = 0.5
+    """Default peak Cartesian speed of ``move_linear`` (approach, carry, push), m/s."""
+    acceleration: float = 5.0
+    """Cartesian acceleration and braking of the grasp point, m/s^2."""
+    angular_speed: float = 2.0
+    """Peak yaw rate of the gripper, rad/s."""
+    angular_acceleration: float = 10.0
+    """Yaw acceleration and braking of the gripper, rad/s^2."""
+    joint_speed: float = 1.5
+    """Peak joint speed of joint-space motions (``home``), rad/s."""
+    joint_acceleration: float = 8.0
+    """Joint acceleration and braking of joint-space motions, rad/s^2."""
+    safe_height: float = 0.25
+    """Height of the grasp point above the table for long free-space moves, m."""
+    far_distance: float = 0.15
+    """Horizontal distance beyond which ``move_to`` goes via ``safe_height``, m."""
+    ik_iterations: int = 5
+    """Inverse-kinematics iterations per control tick."""
+    position_gain: float = 0.15
+    """Position gain of the joint position controllers (PyBullet's ``positionGain``)."""
+    rest_speed: float = 0.15
+    """A joint-space motion has come to rest when no joint moves faster than this, rad/s."""
+    rest_linear_speed: float = 0.02
+    """A Cartesian motion has come to rest when the grasp point is slower than this, m/s."""
+    rest_angular_speed: float = 0.1
+    """... and the gripper turns slower than this, rad/s."""
+    wrist_band: float = 2.2
+    """Turn the short way only if the wrist then stays this close to its mid-range, rad."""
+    yaw_tolerance: float = 0.05
+    """A motion has arrived when the gripper's yaw is this close to the target, rad."""
+    settle_seconds: float = 0.75
+    """Time allowed beyond a motion's planned duration before it gives up, s."""
+    gripper_force: float = 20.0
+    """Force of each finger when closing, N (the URDF's effort limit)."""
+    gripper_speed: float = 0.2
+    """Finger speed, m/s (the URDF's velocity limit)."""
+    gripper_seconds: float = 0.5
+    """Time bound of opening or closing the gripper, s."""
+    hold_force: float = 200.0
+    """Largest force the fixed grasp constraint exerts on a held object, N."""
+    contact_alignment: float = 0.7
+    """A finger grips when a contact normal is this aligned with its closing axis (cosine)."""
+
+
+def down_orientation(yaw: float) -> tuple[float, float, float, float]:
+    """Return the quaternion of the gripper pointing down: roll pi about x, then yaw about z."""
+    return pybullet.getQuaternionFromEuler((math.pi, 0.0, yaw))
+
+
+def _wrap(angle: float) -> float:
+    """Return ``angle`` wrapped into [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _trapezoid(distance: float, speed: float, acceleration: float) -> tuple[float, float]:
+    """Return the duration and the accelerating fraction of a trapezoidal speed profile.
+
+    The profile covers ``distance`` accelerating at ``acceleration`` up to ``speed``,
+    cruising, and braking symmetrically; a short one never reaches ``speed`` (a triangle).
+    """
+    if distance <= 0.0:
+        return 0.0, 0.5
+    if distance >= speed * speed / acceleration:
+        accelerating = speed / acceleration
+        duration = distance / speed + accelerating
+    else:
+        accelerating = math.sqrt(distance / acceleration)
+        duration = 2.0 * accelerating
+    return duration, accelerating / duration
+
+
+def _progress(tau: float, fraction: float) -> float:
+    """Return the covered share of a trapezoidal profile at time share ``tau``.
+
+    Args:
+        tau: elapsed time over the duration, clipped to [0, 1].
+        fraction: share of the duration spent accelerating (and braking), in (0, 0.5].
+    """
+    tau = min(max(tau, 0.0), 1.0)
+    peak = 1.0 / (1.0 - fraction)
+    if tau < fraction:
+        return 0.5 * peak / fraction * tau * tau
+    if tau > 1.0 - fraction:
+        return 1.0 - 0.5 * peak / fraction * (1.0 - tau) ** 2
+    return peak * (tau - 0.5 * fraction)
+
+
+class Panda:
+    """The Franka Panda of a ``World`` under joint position control.
+
+    Args:
+        world: the world whose robot this controls.
+        config: controller speeds and gains; the defaults when omitted.
+    """
+
+    def __init__(self, world: World, config: ControlConfig | None = None) -> None:
+        self.world = world
+        self.config = config if config is not None else ControlConfig()
+        self._client = world.client
+        self._robot = world.robot
+        self._ticks = max(1, round(layout.PHYSICS_HZ / layout.CONTROL_HZ))
+        self._dt = self._ticks / layout.PHYSICS_HZ
+        self._constraint: int | None = None
+        self._held: str | None = None
+        self._held_body: int | None = None
+        self._arm_forces: list[float] = []
+        self._arm_speeds: list[float] = []
+        # Inverse kinematics wants one entry per movable joint (arm and fingers, in order).
+        self._dof_joints: list[int] = []
+        lower, upper = [], []
+        for joint in range(pybullet.getNumJoints(self._robot, physicsClientId=self._client)):
+            info = pybullet.getJointInfo(self._robot, joint, physicsClientId=self._client)
+            if info[2] == pybullet.JOINT_FIXED:
+                continue
+            self._dof_joints.append(joint)
+            lower.append(info[8])
+            upper.append(info[9])
+            if joint in ARM_JOINTS:
+                self._arm_forces.append(info[10])
+                self._arm_speeds.append(info[11])
+        self._lower = lower
+        self._upper = upper
+        self._ranges = [hi - lo for lo, hi in zip(lower, upper, strict=True)]
+        self._arm_slots = [self._dof_joints.index(joint) for joint in ARM_JOINTS]
+        self._couple_fingers()
+
+    def _couple_fingers(self) -> None:
+        """Gear the two fingers together, as the real gripper's mechanism does.
+
+        The URDF declares the right finger a mimic of the left one, which PyBullet ignores;
+        with independent fingers the first to touch an off-centre object shoves it along,
+        and a grasp ends off-centre. One gear constraint per robot is enough, so an existing
+        one (another ``Panda`` on the same world) is reused.
+        """
+        left, right = FINGER_JOINTS
+        for index in range(pybullet.getNumConstraints(physicsClientId=self._client)):
+            uid = pybullet.getConstraintUniqueId(index, physicsClientId=self._client)
+            info = pybullet.getConstraintInfo(uid, physicsClientId=self._client)
+            if (info[0], info[1], info[2], info[3], info[4]) == (
+                    self._robot, left, self._robot, right, pybullet.JOINT_GEAR):
+                return
+        gear = pybullet.createConstraint(self._robot, left, self._robot, right,
+                                         pybullet.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0],
+                                         physicsClientId=self._client)
+        pybullet.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50,
+                                  physicsClientId=self._client)
+
+    # -- state ---------------------------------------------------------------------------
+    @property
+    def holding(self) -> str | None:
+        """Return the name of the object held by the grasp constraint, or None."""
+        current = self.world.objects.get(self._held) if self._held is not None else None
+        if self._held is not None and (current is None or current.body != self._held_body):
+            # The object left the world (``World.reset``), and its constraint with it.
+            self._constraint = None
+            self._held = None
+            self._held_body = None
+        return self._held
+
+    def grasp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the world position and (x, y, z, w) quaternion of the grasp point."""
+        state = pybullet.getLinkState(self._robot, GRASP_LINK, computeForwardKinematics=True,
+                                      physicsClientId=self._client)
+        return np.asarray(state[4]), np.asarray(state[5])
+
+    def grasp_yaw(self) -> float:
+        """Return the gripper's current yaw about the world z axis."""
+        _, orientation = self.grasp_pose()
+        matrix = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
+        return math.atan2(matrix[1, 0], matrix[0, 0])
+
+    def joint_positions(self) -> np.ndarray:
+        """Return the seven arm joint angles."""
+        return np.array([state[0] for state in self._joint_states(ARM_JOINTS)])
+
+    def finger_opening(self) -> float:
+        """Return the sum of the two finger joint positions, m (0 closed, 0.08 open)."""
+        return float(sum(state[0] for state in self._joint_states(FINGER_JOINTS)))
+
+    def _joint_states(self, joints: Sequence[int]) -> list[tuple]:
+        return pybullet.getJointStates(self._robot, list(joints), physicsClientId=self._client)
+
+    def _arm_at_rest(self) -> bool:
+        speeds = [abs(state[1]) for state in self._joint_states(ARM_JOINTS)]
+        return max(speeds) < self.config.rest_speed
+
+    # -- arm motions ---------------------------------------------------------------------
+    def move_to(self, position: Vector, yaw: float = 0.0, max_seconds: float | None = None,
+                tolerance: float = 0.01) -> bool:
+        """Move the grasp point quickly through free space to ``position``, gripper down.
+
+        A long move (farther than ``config.far_distance`` horizontally) that starts or ends
+        below ``config.safe_height`` goes up to that height first, across, then down.
+
+        Args:
+            position: world target of the grasp point, m.
+            yaw: gripper yaw about the world z axis, rad (taken modulo pi).
+            max_seconds: time bound of the motion; when None, its planned duration plus
+                ``config.settle_seconds``.
+            tolerance: largest distance from the target that counts as arrived, m.
+
+        Returns:
+            Whether the grasp point arrived within ``tolerance`` and the arm came to rest.
+        """
+        target = np.asarray(position, dtype=float)
+        start, _ = self.grasp_pose()
+        waypoints = [target]
+        height = self.config.safe_height
+        if (np.linalg.norm(target[:2] - start[:2]) > self.config.far_distance
+                and min(start[2], target[2]) < height):
+            waypoints = [np.array([start[0], start[1], max(start[2], height)]),
+                         np.array([target[0], target[1], max(target[2], height)]), target]
+        return self._follow(waypoints, yaw, self.config.free_speed, max_seconds, tolerance)
+
+    def move_linear(self, position: Vector, yaw: float | None = None,
+                    speed: float | None = None, max_seconds: float | None = None,
+                    tolerance: float = 0.01) -> bool:
+        """Move the grasp point along a straight line to ``position``, gripper down.
+
+        Use it to approach, lift, carry and push: the grasp point stays on the segment, so a
+        held object does not swing and a push goes where it points.
+
+        Args:
+            position: world target of the grasp point, m.
+            yaw: gripper yaw about the world z axis, rad (taken modulo pi); None keeps the
+                current yaw.
+            speed: peak speed along the line, m/s; ``config.linear_speed`` when None.
+            max_seconds: time bound of the motion; when None, its planned duration plus
+                ``config.settle_seconds``.
+            tolerance: largest distance from the target that counts as arrived, m.
+
+        Returns:
+            Whether the grasp point arrived within ``tolerance`` and the arm came to rest.
+        """
+        if yaw is None:
+            yaw = self.grasp_yaw()
+        speed = self.config.linear_speed if speed is None else speed
+        if speed <= 0:
+            raise ValueError(f"move_linear needs a positive speed, got {speed}")
+        return self._follow([np.asarray(position, dtype=float)], yaw, speed, max_seconds,
+                            tolerance)
+
+    def home(self, max_seconds: float | None = None, tolerance: float = 0.01) -> bool:
+        """Drive the arm back to ``HOME_CONFIGURATION`` in joint space under control.
+
+        Args:
+            max_seconds: time bound; when None, the planned duration plus
+                ``config.settle_seconds``.
+            tolerance: largest joint error that counts as arrived, rad.
+
+        Returns:
+            Whether every joint arrived within ``tolerance`` and the arm came to rest.
+        """
+        start = self.joint_positions()
+        goal = np.asarray(HOME_CONFIGURATION)
+        duration, fraction = _trapezoid(float(np.max(np.abs(goal - start))),
+                                        self.config.joint_speed, self.config.joint_acceleration)
+        duration = max(duration, self._dt)
+        previous = start
+        for tick in range(self._tick_budget(duration, max_seconds)):
+            elapsed = (tick + 1) * self._dt
+            reference = start + (goal - start) * _progress(elapsed / duration, fraction)
+            self._command_arm(reference, (reference - previous) / self._dt)
+            previous = reference
+            self.world.step(self._ticks)
+            if (elapsed >= duration and self._arm_at_rest()
+                    and np.max(np.abs(self.joint_positions() - goal)) < tolerance):
+                return True
+        return False
+
+    def _follow(self, waypoints: list[np.ndarray], yaw: float, speed: float,
+                max_seconds: float | None, tolerance: float) -> bool:
+        """Track a polyline from the grasp point through ``waypoints``; see ``move_to``."""
+        start, _ = self.grasp_pose()
+        points = [start, *waypoints]
+        lengths = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:], strict=False)]
+        total = sum(lengths)
+        start_yaw = self.grasp_yaw()
+        turn = self._plan_turn(start, start_yaw, waypoints[-1], yaw)
+        goal_yaw = start_yaw + turn
+        # Translation and rotation share one time profile: the slower of the two sets it.
+        duration, fraction = max(
+            _trapezoid(total, speed, self.config.acceleration),
+            _trapezoid(abs(turn), self.config.angular_speed, self.config.angular_acceleration))
+        duration = max(duration, self._dt)
+        previous = self.joint_positions()
+        for tick in range(self._tick_budget(duration, max_seconds)):
+            # Command where the reference will be at the end of this tick.
+            elapsed = (tick + 1) * self._dt
+            progress = _progress(elapsed / duration, fraction)
+            reference = self._along(points, lengths, progress * total)
+            solution = self._inverse_kinematics(reference, start_yaw + progress * turn)
+            targets = np.array([solution[slot] for slot in self._arm_slots])
+            self._command_arm(targets, (targets - previous) / self._dt)
+            previous = targets
+            self.world.step(self._ticks)
+            if elapsed >= duration and self._arrived(waypoints[-1], goal_yaw, tolerance):
+                return True
+        return False
+
+    def _tick_budget(self, duration: float, max_seconds: float | None) -> int:
+        """Return the number of control ticks a motion planned to last ``duration`` may take."""
+        return self._ticks_for(duration + self.config.settle_seconds if max_seconds is None
+                               else max_seconds)
+
+    def _ticks_for(self, seconds: float) -> int:
+        """Return the number of control ticks in ``seconds`` (at least one)."""
+        # Count whole ticks: adding up 1/240 s in floating point drifts by a tick now and then.
+        return max(1, math.ceil(round(seconds / self._dt, 6)))
+
+    def _arrived(self, target: np.ndarray, yaw: float, tolerance: float) -> bool:
+        position, _ = self.grasp_pose()
+        if (float(np.linalg.norm(position - target)) >= tolerance
+                or abs(_wrap(self.grasp_yaw() - yaw)) >= self.config.yaw_tolerance):
+            return False
+        # Judge rest by the grasp point, not the joints: after arrival the null-space pull
+        # toward the home posture may keep the elbow moving while the gripper stays put.
+        state = pybullet.getLinkState(self._robot, GRASP_LINK, computeLinkVelocity=True,
+                                      physicsClientId=self._client)
+        return (float(np.linalg.norm(state[6])) < self.config.rest_linear_speed
+                and float(np.linalg.norm(state[7])) < self.config.rest_angular_speed)
+
+    @staticmethod
+    def _along(points: list[np.ndarray], lengths: list[float], distance: float) -> np.ndarray:
+        """Return the point ``distance`` along the polyline ``points``."""
+        for a, b, length in zip(points, points[1:], lengths, strict=False):
+            if distance <= length and length > 0:
+                return a + (b - a) * (distance / length)
+            distance -= length
+        return points[-1]
+
+    def _plan_turn(self, start: np.ndarray, start_yaw: float, target: np.ndarray,
+                   yaw: float) -> float:
+        """Return the yaw change to make, choosing between ``yaw`` and ``yaw + pi``.
+
+        The gripper is symmetric, so either serves. Take the shorter turn while it leaves
+        the wrist (joint 7) within ``config.wrist_band`` of the middle of its range;
+        otherwise take the one that ends with the wrist nearest the middle. The wrist turns
+        against the gripper's yaw relative to the bearing of the grasp point from the base
+        (the base joint follows the bearing), which predicts where it ends up.
+        """
+        bearing_change = _wrap(math.atan2(target[1], target[0])
+                               - math.atan2(start[1], start[0]))
+        slot = self._arm_slots[-1]
+        middle = 0.5 * (self._lower[slot] + self._upper[slot])
+        wrist = float(self._joint_states([ARM_JOINTS[-1]])[0][0])
+
+        def off_middle(turn: float) -> float:
+            return abs(wrist - (turn - bearing_change) - middle)
+
+        short = _wrap(yaw - start_yaw)
+        if off_middle(short) <= self.config.wrist_band:
+            return short
+        return min((short + k * math.pi for k in (-2, -1, 1, 2)), key=off_middle)
+
+    def _joint_positions_all(self) -> list[float]:
+        return [state[0] for state in self._joint_states(self._dof_joints)]
+
+    def _inverse_kinematics(self, position: np.ndarray, yaw: float) -> list[float]:
+        """Return joint positions (all movable joints) putting the grasp point at the pose.
+
+        The solver starts from the arm's current state. Passing it the previous solution
+        instead (``currentPositions``) leaves a steady error of centimetres, so the closed
+        loop relies on re-solving from the measured state every tick.
+        """
+        rest = self._joint_positions_all()
+        for slot, angle in zip(self._arm_slots, HOME_CONFIGURATION, strict=True):
+            rest[slot] = angle
+        solution = pybullet.calculateInverseKinematics(
+            self._robot, GRASP_LINK, list(position), down_orientation(yaw),
+            lowerLimits=self._lower, upperLimits=self._upper, jointRanges=self._ranges,
+            restPoses=rest,
+            maxNumIterations=self.config.ik_iterations, residualThreshold=1e-4,
+            physicsClientId=self._client)
+        return [min(max(q, lo), hi)
+                for q, lo, hi in zip(solution, self._lower, self._upper, strict=True)]
+
+    def _command_arm(self, targets: Vector, velocities: Vector) -> None:
+        """Send joint position targets, with the reference's joint velocities as feed-forward."""
+        for joint, target, velocity, force, speed in zip(
+                ARM_JOINTS, targets, velocities, self._arm_forces, self._arm_speeds, strict=True):
+            pybullet.setJointMotorControl2(self._robot, joint, pybullet.POSITION_CONTROL,
+                                           targetPosition=float(target),
+                                           targetVelocity=min(max(float(velocity), -speed), speed),
+                                           force=force, maxVelocity=speed,
+                                           positionGain=self.config.position_gain,
+                                           physicsClientId=self._client)
+
+    # -- gripper -------------------------------------------------------------------------
+    def open_gripper(self, max_seconds: float | None = None) -> float:
+        """Open the fingers until they stop; return the finger opening (see ``finger_opening``).
+
+        A held object stays fixed to the hand; ``release`` lets go of it.
+
+        Args:
+            max_seconds: time bound; ``config.gripper_seconds`` when None.
+        """
+        return self._drive_fingers(FINGER_OPEN, self.config.gripper_force, max_seconds)
+
+    def close_gripper(self, force: float | None = None, max_seconds: float | None = None
+                      ) -> float:
+        """Close the fingers until they stop; return the finger opening (see ``finger_opening``).
+
+        Args:
+            force: squeezing force of each finger, N; ``config.gripper_force`` when None.
+            max_seconds: time bound; ``config.gripper_seconds`` when None.
+        """
+        force = self.config.gripper_force if force is None else force
+        return self._drive_fingers(0.0, force, max_seconds)
+
+    def _drive_fingers(self, target: float, force: float, max_seconds: float | None) -> float:
+        """Drive both fingers toward ``target`` until they reach it or stall."""
+        ticks = self._ticks_for(self.config.gripper_seconds if max_seconds is None
+                                else max_seconds)
+        for finger in FINGER_JOINTS:
+            pybullet.setJointMotorControl2(self._robot, finger, pybullet.POSITION_CONTROL,
+                                           targetPosition=target, force=force,
+                                           maxVelocity=self.config.gripper_speed,
+                                           physicsClientId=self._client)
+        # A finger has stalled when it moves less than a tenth of its commanded speed.
+        stall = 0.1 * self.config.gripper_speed
+        still = 0
+        for tick in range(ticks):
+            self.world.step(self._ticks)
+            states = self._joint_states(FINGER_JOINTS)
+            if all(abs(state[0] - target) < 1e-3 for state in states):
+                break
+            # Two still ticks in a row, after the fingers had time to start moving.
+            still = still + 1 if all(abs(state[1]) < stall for state in states) else 0
+            if still >= 2 and tick >= 3:
+                break
+        return self.finger_opening()
+
+    # -- grasping ------------------------------------------------------------------------
+    def grasp(self, obj: SimObject, force: float | None = None) -> bool:
+        """Close the gripper on ``obj`` and hold it if both fingers squeeze it.
+
+        The grasp holds only when each finger touches the object with a contact whose normal
+        points along that finger's closing direction (a finger resting on top of an object
+        too wide for the gripper does not count). A held object is then fixed to the hand
+        with a constraint at its pose relative to the hand, so carrying it is reliable.
+        On failure the gripper opens again.
+
+        Args:
+            obj: the object to grasp.
+            force: squeezing force of each finger, N; ``config.gripper_force`` when None.
+
+        Returns:
+            Whether the object is now held.
+
+        Raises:
+            RuntimeError: if the gripper already holds an object.
+        """
+        if self.holding is not None:
+            raise RuntimeError(f"the gripper already holds {self._held!r}; release() it "
+                               f"before grasping {obj.name!r}")
+        self.close_gripper(force)
+        if not self._squeezes(obj):
+            self.open_gripper()
+            return False
+        hand = pybullet.getLinkState(self._robot, HAND_LINK, computeForwardKinematics=True,
+                                     physicsClientId=self._client)
+        # Constraint frames are relative to the link's centre of mass (state[0], state[1]),
+        # and a body's base pose as PyBullet reports it is its centre-of-mass frame too.
+        body_position, body_orientation = pybullet.getBasePositionAndOrientation(
+            obj.body, physicsClientId=self._client)
+        inverse_position, inverse_orientation = pybullet.invertTransform(hand[0], hand[1])
+        relative_position, relative_orientation = pybullet.multiplyTransforms(
+            inverse_position, inverse_orientation, body_position, body_orientation)
+        self._constraint = pybullet.createConstraint(
+            self._robot, HAND_LINK, obj.body, -1, pybullet.JOINT_FIXED, [0, 0, 0],
+            parentFramePosition=relative_position, childFramePosition=[0, 0, 0],
+            parentFrameOrientation=relative_orientation,
+            childFrameOrientation=[0, 0, 0, 1], physicsClientId=self._client)
+        pybullet.changeConstraint(self._constraint, maxForce=self.config.hold_force,
+                                  physicsClientId=self._client)
+        # The constraint carries the object; the fingers stop squeezing and hold their place
+        # rather than fight it.
+        for finger, state in zip(FINGER_JOINTS, self._joint_states(FINGER_JOINTS), strict=True):
+            pybullet.setJointMotorControl2(self._robot, finger, pybullet.POSITION_CONTROL,
+                                           targetPosition=state[0],
+                                           force=self.config.gripper_force,
+                                           physicsClientId=self._client)
+        self._held = obj.name
+        self._held_body = obj.body
+        return True
+
+    def release(self) -> float:
+        """Let go of the held object (if any) and open the gripper; return the opening."""
+        body = self._held_body if self.holding is not None else None
+        if body is not None and self._constraint is not None:
+            pybullet.removeConstraint(self._constraint, physicsClientId=self._client)
+        self._constraint = None
+        self._held = None
+        self._held_body = None
+        if body is None:
+            return self.open_gripper()
+        # Bullet keeps a contact's normal in world coordinates for as long as the contact
+        # persists, so after the hand has turned with the object in it the finger contacts
+        # push along stale directions (after a half turn, inward) and can jam the opening
+        # fingers. Open with the gripper's collisions with the object off, then restore
+        # them; restoring them here matters, because PyBullet keeps a disabled pair even
+        # after the body is removed and applies it to the next body that reuses its id.
+        self._set_gripper_collisions(body, enable=False)
+        try:
+            return self.open_gripper()
+        finally:
+            self._set_gripper_collisions(body, enable=True)
+
+    def _set_gripper_collisions(self, body: int, enable: bool) -> None:
+        """Switch collisions between the hand and fingers and every link of ``body``."""
+        links = range(-1, pybullet.getNumJoints(body, physicsClientId=self._client))
+        for gripper_link in (HAND_LINK, *FINGER_JOINTS):
+            for link in links:
+                pybullet.setCollisionFilterPair(self._robot, body, gripper_link, link,
+                                                int(enable), physicsClientId=self._client)
+
+    def _squeezes(self, obj: SimObject) -> bool:
+        """Return whether both fingers press on ``obj`` from opposite sides."""
+        _, hand_orientation = self.grasp_pose()
+        matrix = np.reshape(pybullet.getMatrixFromQuaternion(hand_orientation), (3, 3))
+        # The left finger (joint 9) opens along the hand's +y axis, the right one along -y;
+        # a contact normal on the object points from the object toward the finger.
+        closing_axis = matrix[:, 1]
+        for finger, side in zip(FINGER_JOINTS, (1.0, -1.0), strict=True):
+            contacts = pybullet.getContactPoints(bodyA=self._robot, bodyB=obj.body,
+                                                 linkIndexA=finger,
+                                                 physicsClientId=self._client)
+            if not any(side * float(np.dot(contact[7], closing_axis))
+                       > self.config.contact_alignment for contact in contacts):
+                return False
+        return True

@@ -1,0 +1,215 @@
+"""The Panda under control: reaching, a verified grasp, pick-and-place, bounded motions."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pybullet
+import pytest
+
+from atr_tamp.sim import layout
+from atr_tamp.sim.control import ControlConfig, Panda
+from atr_tamp.sim.world import HOME_CONFIGURATION, SimObject, World
+
+BOX = (0.05, 0.05, 0.10)
+PICK = (0.45, 0.10)
+PLACE = (0.45, -0.15)
+#: The grasp point 3 cm below the top of a 10 cm box; carrying and approaching 7 cm higher.
+GRASP_Z = 0.07
+ABOVE_Z = 0.14
+
+
+@pytest.fixture(scope="module")
+def world() -> Iterator[World]:
+    with World(seed=0) as shared:
+        yield shared
+
+
+@pytest.fixture
+def panda(world: World) -> Panda:
+    world.reset(seed=0)
+    return Panda(world)
+
+
+def add_box(world: World, name: str, xy: tuple[float, float],
+            size: tuple[float, float, float] = BOX, mass: float = 0.2,
+            yaw: float = 0.0) -> SimObject:
+    half = [extent / 2 for extent in size]
+    shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half,
+                                          physicsClientId=world.client)
+    body = pybullet.createMultiBody(mass, shape, -1, [xy[0], xy[1], half[2]],
+                                    pybullet.getQuaternionFromEuler((0.0, 0.0, yaw)),
+                                    physicsClientId=world.client)
+    pybullet.changeDynamics(body, -1, lateralFriction=1.0, physicsClientId=world.client)
+    obj = world.add_object(SimObject(name, "box", size, body))
+    world.settle()
+    return obj
+
+
+def tilt(orientation: np.ndarray) -> float:
+    """Return the angle between a body's z axis and the world's."""
+    matrix = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
+    return math.acos(min(1.0, matrix[2, 2]))
+
+
+@pytest.mark.parametrize("target, yaw", [((0.50, 0.20, 0.20), 0.0),
+                                         ((0.40, -0.25, 0.10), 0.6),
+                                         ((0.60, 0.00, 0.05), -1.0)])
+def test_grasp_point_reaches_workspace_targets(panda: Panda, target: tuple, yaw: float) -> None:
+    assert panda.move_to(target, yaw)
+    position, orientation = panda.grasp_pose()
+    assert np.linalg.norm(position - target) < 0.015
+    # Pointing straight down, at the commanded yaw.
+    assert math.pi - tilt(orientation) < 0.05
+    assert abs(panda.grasp_yaw() - yaw) < 0.05
+
+
+def test_move_linear_stays_on_the_segment(panda: Panda, world: World,
+                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    assert panda.move_to((0.45, 0.15, ABOVE_Z))
+    start, goal = np.array([0.45, 0.15, ABOVE_Z]), np.array([0.45, -0.15, ABOVE_Z])
+    deviations = []
+    step = world.step
+
+    def traced_step(n: int = 1) -> None:
+        step(n)
+        position, _ = panda.grasp_pose()
+        along = np.clip(np.dot(position - start, goal - start) / np.sum((goal - start) ** 2),
+                        0.0, 1.0)
+        deviations.append(np.linalg.norm(position - (start + along * (goal - start))))
+
+    monkeypatch.setattr(world, "step", traced_step)
+    assert panda.move_linear(goal)
+    assert max(deviations) < 0.01
+
+
+def test_pick_and_place_moves_the_box(panda: Panda, world: World,
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    box = add_box(world, "box", PICK)
+    start_position, _ = world.pose("box")
+    physics_steps = 0
+    step_simulation = pybullet.stepSimulation
+
+    def counted(*args: object, **kwargs: object) -> None:
+        nonlocal physics_steps
+        physics_steps += 1
+        step_simulation(*args, **kwargs)
+
+    monkeypatch.setattr(pybullet, "stepSimulation", counted)
+    steps_before, wall = world.steps, time.perf_counter()
+    assert panda.move_to((*PICK, ABOVE_Z))
+    assert panda.move_linear((*PICK, GRASP_Z))
+    assert panda.grasp(box)
+    assert panda.holding == "box"
+    assert panda.move_linear((*PICK, ABOVE_Z))
+    lifted, _ = world.pose("box")
+    assert lifted[2] > start_position[2] + 0.05
+    assert panda.move_linear((*PLACE, ABOVE_Z))
+    assert panda.move_linear((*PLACE, GRASP_Z + 0.002))
+    panda.release()
+    assert panda.holding is None
+    assert panda.move_linear((*PLACE, ABOVE_Z))
+    steps, wall = world.steps - steps_before, time.perf_counter() - wall
+    # Every physics step went through World.step, so its counter is exact.
+    assert steps == physics_steps
+    print(f"\npick-and-place: {steps} steps = {steps / layout.PHYSICS_HZ:.2f} s simulated, "
+          f"{wall * 1000:.0f} ms wall")
+
+    world.settle()
+    position, orientation = world.pose("box")
+    assert np.linalg.norm(position[:2] - PLACE) < 0.015
+    assert np.linalg.norm(position[:2] - start_position[:2]) > 0.2
+    assert position[2] == pytest.approx(BOX[2] / 2, abs=0.003)
+    assert tilt(orientation) < 0.05
+    assert world.object_speeds()["box"] < 0.01
+
+
+def test_release_after_a_half_turn_with_the_box(panda: Panda, world: World) -> None:
+    # A carry across the base that flips the gripper by half a turn (the wrist would hit
+    # its limit otherwise). Bullet's stale contact normals then jam the fingers shut at
+    # release unless release() handles them, and the box comes up with the gripper.
+    size, pick, place, yaw = (0.05, 0.04, 0.044), (0.36, -0.315), (0.416, 0.267), -1.69
+    box = add_box(world, "box", pick, size=size, yaw=yaw)
+    assert panda.move_to((*pick, 0.094), yaw)
+    assert panda.move_linear((*pick, 0.022))
+    assert panda.grasp(box)
+    assert panda.move_linear((*pick, 0.094))
+    assert panda.move_to((*place, 0.094), yaw)
+    assert abs(abs(panda.grasp_yaw() - yaw) - math.pi) < 0.1
+    assert panda.move_linear((*place, 0.025))
+    assert panda.release() > 0.075
+    assert panda.move_linear((*place, 0.094))
+    position, _ = world.pose("box")
+    assert position[2] == pytest.approx(size[2] / 2, abs=0.003)
+    assert np.linalg.norm(position[:2] - place) < 0.015
+
+
+def test_grasp_beside_the_box_misses(panda: Panda, world: World) -> None:
+    box = add_box(world, "box", PICK)
+    start_position, _ = world.pose("box")
+    assert panda.move_to((PICK[0], PICK[1] + 0.10, GRASP_Z))
+    assert not panda.grasp(box)
+    assert panda.holding is None
+    assert panda.finger_opening() > 0.075
+    position, _ = world.pose("box")
+    assert np.linalg.norm(position - start_position) < 0.001
+
+
+def test_grasp_on_a_box_too_wide_fails(panda: Panda, world: World) -> None:
+    box = add_box(world, "wide", PICK, size=(0.12, 0.12, 0.10))
+    assert panda.move_to((*PICK, 0.18))
+    # The fingers land on the top face and cannot get down to the grasp height.
+    assert not panda.move_linear((*PICK, GRASP_Z), max_seconds=0.5)
+    assert not panda.grasp(box)
+    assert panda.holding is None
+
+
+def test_off_centre_grasp_is_centred_by_the_coupled_fingers(panda: Panda,
+                                                            world: World) -> None:
+    box = add_box(world, "box", PICK)
+    grasp_at = (PICK[0], PICK[1] + 0.008)
+    assert panda.move_to((*grasp_at, ABOVE_Z))
+    assert panda.move_linear((*grasp_at, GRASP_Z))
+    assert panda.grasp(box)
+    position, _ = world.pose("box")
+    assert position[1] == pytest.approx(grasp_at[1], abs=0.003)
+    assert panda.finger_opening() == pytest.approx(BOX[1], abs=0.004)
+
+
+def test_motions_are_bounded_in_time(panda: Panda, world: World) -> None:
+    # Out of reach: each motion runs exactly its time bound, then gives up.
+    before = world.steps
+    assert not panda.move_to((1.5, 0.0, 0.1), max_seconds=0.5)
+    assert world.steps - before == round(0.5 * layout.PHYSICS_HZ)
+    before = world.steps
+    assert not panda.move_linear((1.5, 0.0, 0.1), max_seconds=0.25)
+    assert world.steps - before == round(0.25 * layout.PHYSICS_HZ)
+
+
+def test_home_returns_under_control(panda: Panda, world: World) -> None:
+    assert panda.move_to((0.5, -0.2, 0.1), yaw=0.8)
+    before = world.steps
+    assert panda.home()
+    assert world.steps > before
+    assert np.max(np.abs(panda.joint_positions() - HOME_CONFIGURATION)) < 0.01
+
+
+def test_grasp_while_holding_is_refused(panda: Panda, world: World) -> None:
+    box = add_box(world, "box", PICK)
+    other = add_box(world, "other", PLACE)
+    assert panda.move_to((*PICK, ABOVE_Z))
+    assert panda.move_linear((*PICK, GRASP_Z))
+    assert panda.grasp(box)
+    with pytest.raises(RuntimeError, match="release"):
+        panda.grasp(other)
+    world.reset()
+    assert panda.holding is None
+
+
+def test_config_is_frozen() -> None:
+    config = ControlConfig()
+    with pytest.raises(AttributeError):
+        config.free_speed = 2.0  # type: ignore[misc]
