@@ -8,7 +8,9 @@ as the tabletop domain's "nothing is on ?i"; for such tasks the backend falls ba
 
 from __future__ import annotations
 
+import os
 import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -75,6 +77,23 @@ def _counter(pattern: str, text: str) -> float | None:
     return float(match[-1]) if match else None
 
 
+def _run(command: list[str], workdir: str, time_limit: float | None) -> tuple[int, str]:
+    """Run the driver in its own process group; on time-out kill the whole group.
+
+    The driver starts the translator and the search as child processes: killing the
+    driver alone would leave the search running.
+    """
+    process = subprocess.Popen(command, cwd=workdir, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        output, _ = process.communicate(timeout=time_limit)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.communicate()
+        return _DRIVER_TIMEOUT, ""
+    return process.returncode, output
+
+
 def solve_files(
     domain_path: str | Path,
     problem_path: str | Path,
@@ -97,12 +116,7 @@ def solve_files(
         plan_file = Path(workdir) / "plan"
         command = [sys.executable, str(driver), "--plan-file", str(plan_file),
                    str(domain_path), str(problem_path), "--search", search]
-        try:
-            done = subprocess.run(command, cwd=workdir, capture_output=True, text=True,
-                                  timeout=time_limit)
-            code, output = done.returncode, done.stdout + done.stderr
-        except subprocess.TimeoutExpired:
-            code, output = _DRIVER_TIMEOUT, ""
+        code, output = _run(command, workdir, time_limit)
         seconds = time.perf_counter() - start
         if code == _SEARCH_UNSUPPORTED and search != FALLBACK_SEARCH:
             remaining = None if time_limit is None else max(time_limit - seconds, 0.001)

@@ -27,9 +27,11 @@ takes over 5 s is not repeated. The results are printed, and the Markdown sectio
 ``<!-- planner-benchmark:start -->`` and ``<!-- planner-benchmark:end -->`` of ``--out`` is
 written or replaced, with the targets and a pass/fail mark per row.
 
-Exit status: 0 when every plan cost agrees (with the known optimum and between the built-in
-planner and Fast Downward), 1 when a cost disagrees or a planner failed to solve a task the
-others solved. Missed speed targets are reported, not turned into a failing exit status.
+Exit status: 1 when a plan cost disagrees (with the known optimum, or between the built-in
+planner and Fast Downward), when the built-in planner does not solve a task, or when a
+baseline fails or calls a solvable task unsolvable; else 0. A baseline's time-out leaves a
+cost unchecked (marked ``?``), and missed speed targets are reported, not turned into a
+failing exit status.
 """
 
 from __future__ import annotations
@@ -37,12 +39,15 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import multiprocessing
+import multiprocessing.connection
 import os
 import platform
 import random
 import re
 import shlex
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -54,7 +59,7 @@ from dataclasses import dataclass, field, fields, replace
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
-from typing import Protocol, TypeVar
+from typing import Any, Protocol, TypeVar
 
 from atr_tamp import fast_downward, pddl, planner
 from atr_tamp.grounding import ground
@@ -93,7 +98,7 @@ Atom = tuple[str, ...]
 # -- one run of each planner --------------------------------------------------------------------
 
 
-def _timing(default: float = 0.0) -> float:
+def _timing(default: float | None = 0.0) -> Any:
     """Declare a dataclass field that holds a time in seconds, aggregated by its median."""
     return field(default=default, metadata={"timing": True})
 
@@ -156,7 +161,8 @@ class PyperplanRun:
     status: str
     cost: float | None = None
     whole: float = _timing()
-    search: float | None = None
+    search: float | None = _timing(None)
+    """pyperplan's search time from its log, None when it logged none."""
     note: str = ""
     repeats: int = 1
 
@@ -193,6 +199,7 @@ def run_ours(
     load_seconds: float = 0.0,
 ) -> OursRun:
     """Plan an already loaded problem with ``planner.plan`` (optimal A* with LM-cut)."""
+    gc.collect()  # so that a collection of earlier garbage does not land inside the timing
     result = planner.plan(domain, problem, time_limit=time_limit)
     return OursRun(
         status=result.status,
@@ -208,19 +215,55 @@ def run_ours(
 def run_fast_downward(
     domain_path: Path, problem_path: Path, search: str, time_limit: float | None
 ) -> FastDownwardRun:
-    """Run Fast Downward once; ``config`` tells which search configuration actually ran."""
+    """Run Fast Downward once; ``config`` tells which search configuration actually ran.
+
+    The call runs in a forked child that leads its own process group, and the time limit
+    is enforced by killing that group: ``solve_files``' own limit stops only the driver
+    and leaves the search process running, which would slow down every later measurement
+    on the machine.
+    """
+    context = multiprocessing.get_context("fork")
+    receiver, sender = context.Pipe(duplex=False)
+    child = context.Process(target=_fast_downward_child,
+                            args=(domain_path, problem_path, search, sender), daemon=True)
+    start = time.perf_counter()
+    child.start()
+    sender.close()
     try:
-        result = fast_downward.solve_files(domain_path, problem_path, search=search,
-                                           time_limit=time_limit)
+        if receiver.poll(time_limit):
+            return receiver.recv()
+        return FastDownwardRun(status="timeout", config=search,
+                               whole=time.perf_counter() - start)
+    except EOFError:
+        return FastDownwardRun(status="error", note=f"child exited with {child.exitcode}")
+    finally:
+        receiver.close()
+        try:
+            os.killpg(child.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass  # the group has already exited (or was never made)
+        if child.is_alive():
+            child.kill()
+        child.join()
+
+
+def _fast_downward_child(domain_path: Path, problem_path: Path, search: str,
+                         sender: multiprocessing.connection.Connection) -> None:
+    """Run ``solve_files`` as the leader of a new process group and send back the run."""
+    os.setsid()
+    try:
+        result = fast_downward.solve_files(domain_path, problem_path, search=search)
+        run = FastDownwardRun(
+            status=result.status,
+            cost=result.cost,
+            config=result.planner.removeprefix("fast-downward "),
+            whole=result.seconds,
+            search=result.timings.get("search", 0.0),
+        )
     except RuntimeError as error:
-        return FastDownwardRun(status="error", note=str(error).splitlines()[0])
-    return FastDownwardRun(
-        status=result.status,
-        cost=result.cost,
-        config=result.planner.removeprefix("fast-downward "),
-        whole=result.seconds,
-        search=result.timings.get("search", 0.0),
-    )
+        run = FastDownwardRun(status="error", note=str(error).splitlines()[0])
+    sender.send(run)
+    sender.close()
 
 
 _FLOAT = r"([0-9.]+(?:[eE][-+]?[0-9]+)?)"
@@ -262,13 +305,11 @@ def _median_run(runs: Sequence[R]) -> R:
     would be a bug) turns the status into ``"unstable"``.
     """
     first = runs[0]
-    medians = {
-        f.name: statistics.median(getattr(run, f.name) for run in runs)
-        for f in fields(first)
-        if f.metadata.get("timing")
-    }
-    if isinstance(first, PyperplanRun) and all(run.search is not None for run in runs):
-        medians["search"] = statistics.median(run.search for run in runs)
+    medians = {}
+    for f in fields(first):
+        values = [getattr(run, f.name) for run in runs]
+        if f.metadata.get("timing") and None not in values:
+            medians[f.name] = statistics.median(values)
     status = first.status
     if any(run.cost != first.cost or run.status != first.status for run in runs):
         status = "unstable"
@@ -363,6 +404,28 @@ def _ratio(numerator: float | None, denominator: float | None) -> float | None:
     return numerator / denominator
 
 
+def _disagreements(
+    ours: OursRun, fd: FastDownwardRun, optimal: int | None = None
+) -> list[str]:
+    """Return what is wrong with our and Fast Downward's outcomes on a solvable task."""
+    problems = []
+    if ours.status != "solved":
+        problems.append(f"ours: {ours.status}")
+    if fd.status not in ("solved", "timeout"):
+        problems.append(f"Fast Downward: {fd.status} {fd.note}".rstrip())
+    for who, run in (("ours", ours), ("Fast Downward", fd)):
+        if optimal is not None and run.status == "solved" and run.cost != optimal:
+            problems.append(f"{who} cost {run.cost:g} != optimal {optimal}")
+    if ours.status == "solved" and fd.status == "solved" and ours.cost != fd.cost:
+        problems.append(f"ours cost {ours.cost:g} != Fast Downward {fd.cost:g}")
+    return problems
+
+
+def _agreement(problems: Sequence[str], checked: bool) -> str:
+    """Return the mark of a cost check: FAIL on a problem, UNKNOWN when nothing to compare."""
+    return FAIL if problems else PASS if checked else UNKNOWN
+
+
 @dataclass
 class InstanceRow:
     """The measurements of one problem file by the three planners."""
@@ -403,26 +466,27 @@ class InstanceRow:
         return self.ours.status == "solved" and other.status == "solved"
 
     def mismatches(self) -> list[str]:
-        """Return every disagreement about the plan cost, or a failure to solve."""
-        problems = []
+        """Return every disagreement about the plan cost, or a failure to solve.
+
+        A baseline's time-out is not one: it leaves the cost unchecked (see ``checked``).
+        """
+        problems = _disagreements(self.ours, self.fd, self.instance.optimal)
         optimal = self.instance.optimal
-        if self.ours.status != "solved":
-            problems.append(f"ours: {self.ours.status}")
-        if self.fd.status != "solved":
-            problems.append(f"Fast Downward: {self.fd.status} {self.fd.note}".rstrip())
-        if self.pyperplan.status == "unstable":
-            problems.append("pyperplan: unstable cost")
-        for who, run in (("ours", self.ours), ("Fast Downward", self.fd),
-                         ("pyperplan", self.pyperplan)):
-            if optimal is not None and run.status == "solved" and run.cost != optimal:
-                problems.append(f"{who} cost {run.cost:g} != optimal {optimal}")
-        if self._both_solved(self.fd) and self.ours.cost != self.fd.cost:
-            problems.append(f"ours cost {self.ours.cost:g} != Fast Downward {self.fd.cost:g}")
+        if self.pyperplan.status in ("unstable", "unsolvable") and self.ours.status == "solved":
+            problems.append(f"pyperplan: {self.pyperplan.status}")
+        if (optimal is not None and self.pyperplan.status == "solved"
+                and self.pyperplan.cost != optimal):
+            problems.append(f"pyperplan cost {self.pyperplan.cost:g} != optimal {optimal}")
         return problems
+
+    @property
+    def checked(self) -> bool:
+        """Return whether our cost was checked against the optimum or Fast Downward's."""
+        return self.instance.optimal is not None or self.fd.status == "solved"
 
     def marks(self) -> dict[str, str]:
         """Return this row's pass/fail mark against each target that applies to it."""
-        marks = {"optimal": FAIL if self.mismatches() else PASS}
+        marks = {"optimal": _agreement(self.mismatches(), self.checked)}
         if self.instance.suite == "tabletop":
             fast = self.ours.status == "solved" and self.ours.plan < TABLETOP_PLAN_TARGET
             marks["10 ms"] = PASS if fast else FAIL
@@ -536,11 +600,12 @@ def generate_scene(rng: random.Random, n_objects: int) -> tuple[dict[str, str], 
 
 
 def generate_problem(domain: pddl.Domain, n_objects: int, seed: int) -> GeneratedProblem:
-    """Return a solvable problem with a goal of 2-4 atoms reached by a 2-4 step walk.
+    """Return a solvable problem with a goal of 2-4 atoms reached by a walk of 2-4 steps.
 
     The walk applies random applicable ground actions to the initial state, never
-    revisiting a state; the goal takes atoms made true along it (at least one, so the
-    goal does not already hold) and fills up with relations that held throughout.
+    revisiting a state (and stops early in a dead end); the goal takes atoms that hold at
+    its end but not at the start (at least one, so the goal does not already hold), then
+    relations that held at both.
 
     Raises:
         RuntimeError: if no suitable goal turns up in 100 attempts.
@@ -559,11 +624,15 @@ def generate_problem(domain: pddl.Domain, n_objects: int, seed: int) -> Generate
             visited.add(state)
         start, end = task.atoms(task.init), task.atoms(state)
         made = sorted(a for a in end - start if a[0] in GOAL_PREDICATES)
+        # place-nextto also puts its object on the table; such an atom says little beside
+        # the nextto one, so it only fills up the goal.
+        on_table = [a for a in made if a[0] == "on" and a[2] == "table"]
         kept = sorted(a for a in end & start
                       if a[0] in RELATIONS and objects[a[1]] not in FIXED_TYPES)
         size = rng.randint(2, 4)
-        goal = rng.sample(made, min(len(made), size))
-        goal += rng.sample(kept, min(len(kept), size - len(goal)))
+        goal: list[Atom] = []
+        for pool in ([a for a in made if a not in on_table], on_table, kept):
+            goal += rng.sample(pool, min(len(pool), size - len(goal)))
         if made and len(goal) >= 2:
             return GeneratedProblem(f"generated-{n_objects}-{seed}", n_objects, seed, objects,
                                     frozenset(init), tuple(sorted(goal)), len(visited) - 1)
@@ -579,17 +648,18 @@ class ScalingRow:
     fd: FastDownwardRun
 
     def mismatches(self) -> list[str]:
-        """Return every disagreement about the plan cost, or a failure to solve."""
-        problems = []
-        if self.ours.status != "solved":
-            problems.append(f"ours: {self.ours.status}")
-        elif self.ours.cost > self.problem.walk:
-            problems.append(f"ours cost {self.ours.cost:g} > walk {self.problem.walk}")
-        if self.fd.status != "solved":
-            problems.append(f"Fast Downward: {self.fd.status} {self.fd.note}".rstrip())
-        elif self.ours.status == "solved" and self.ours.cost != self.fd.cost:
-            problems.append(f"ours cost {self.ours.cost:g} != Fast Downward {self.fd.cost:g}")
+        """Return every disagreement about the plan cost, or a failure to solve.
+
+        A Fast Downward time-out is not one: it leaves the cost unchecked.
+        """
+        problems = _disagreements(self.ours, self.fd)
+        if self.ours.status == "solved" and self.ours.cost > self.problem.walk:
+            problems.append(f"ours cost {self.ours.cost:g} > walk length {self.problem.walk}")
         return problems
+
+    def agreement(self) -> str:
+        """Return the pass/fail/unknown mark of the cost check."""
+        return _agreement(self.mismatches(), self.fd.status == "solved")
 
 
 def measure_scaling(
@@ -620,7 +690,7 @@ def measure_scaling(
                 fd_configs[TABLETOP_DOMAIN] = row.fd.config
             rows.append(row)
             _progress(f"scaling {problem.name}: cost {_cost(row.ours)}, plan "
-                      f"{_ms(row.ours.plan)} ms, FD {_ms(row.fd.whole)} ms"
+                      f"{_ms(row.ours.plan)} ms, FD {_wall(row.fd)} ms"
                       + "".join(f"  MISMATCH: {m}" for m in row.mismatches()))
     return rows
 
@@ -636,12 +706,24 @@ def _ms(seconds: float | None) -> str:
     return f"{ms:.2f}" if ms < 10 else f"{ms:.1f}" if ms < 100 else f"{ms:.0f}"
 
 
-def _factor(value: float | None, lower_bound: bool = False) -> str:
-    """Format a ratio as ``3.2x``; ``>3.2x`` for a lower bound, ``–`` when missing."""
+def _factor(value: float | None, bound: str = "") -> str:
+    """Format a ratio as ``3.2x``, after ``bound`` (``">"``, ``"<"``); ``–`` when missing."""
     if value is None:
         return "–"
     text = f"{value:.2f}x" if value < 10 else f"{value:.1f}x" if value < 100 else f"{value:.0f}x"
-    return ">" + text if lower_bound else text
+    return bound + text
+
+
+def _search(run: FastDownwardRun | PyperplanRun) -> str:
+    """Format a process's own search time, ``–`` when it did not finish."""
+    return _ms(run.search) if run.status == "solved" else "–"
+
+
+def _wall(run: FastDownwardRun | PyperplanRun) -> str:
+    """Format a process's wall time: ``>`` before a time-out's, the status if it failed."""
+    if run.status == "timeout":
+        return ">" + _ms(run.whole)
+    return _ms(run.whole) if run.status in ("solved", "unsolvable") else run.status
 
 
 def _cost(run: OursRun | FastDownwardRun | PyperplanRun) -> str:
@@ -692,7 +774,7 @@ def _pass_count(rows: Sequence[InstanceRow], key: str) -> str:
     if failed:
         text += f"; **missed by {len(failed)}**: " + ", ".join(f"`{n}`" for n in failed)
     if unknown:
-        text += "; undecided (pyperplan timed out or failed): " + ", ".join(
+        text += "; undecided (a planner timed out or failed): " + ", ".join(
             f"`{n}`" for n in unknown)
     return text if marks else "no rows"
 
@@ -716,9 +798,11 @@ def format_report(
         f"Python {platform.python_version()}{load}. atr-tamp {_version('atr-tamp')}, "
         f"up-fast-downward {_version('up-fast-downward')}, pyperplan {_version('pyperplan')}.",
         "",
-        f"Each time is the median of {args.repeat} runs, interleaved across the planners "
-        f"(a run over {SLOW_SECONDS:g} s is taken once); ratios compare times measured in this "
-        "same run. Times are in milliseconds. *Ours* is `atr_tamp.planner.plan` in-process "
+        (f"Each time is the median of {args.repeat} runs, interleaved across the planners "
+         f"(a run over {SLOW_SECONDS:g} s is taken once)" if args.repeat > 1
+         else "Each time is from a single run")
+        + "; ratios compare times measured in this same run. Times are in milliseconds. "
+        "*Ours* is `atr_tamp.planner.plan` in-process "
         "(optimal A* with LM-cut): *load* is `atr_tamp.pddl.load` (domain parse included, "
         "ANTLR warmed up first), *plan* is grounding + search. *FD* is Fast Downward "
         "`astar(lmcut())` through `atr_tamp.fast_downward.solve_files`, timed as a whole "
@@ -728,16 +812,17 @@ def format_report(
         "",
     ]
     if args.quick:
-        lines += ["**Quick smoke run** (`--quick`): a subset of the problems, one repeat; "
-                  "not a benchmark result.", ""]
+        lines += ["**Quick smoke run** (`--quick`): a subset of the problems; not a benchmark "
+                  "result.", ""]
 
     ipc_costs = [row for row in ipc if row.mismatches()]
     all_rows = [*tabletop, *ipc]
     scaling_bad = [row for row in scaling if row.mismatches()]
     lines += ["### Targets", ""]
     lines += _table(["Target", "Result"], [
-        [f"every tabletop problem planned in-process (plan = ground + search) in under "
-         f"{TABLETOP_PLAN_TARGET * 1000:g} ms", _pass_count(tabletop, "10 ms")],
+        [f"every tabletop problem planned in-process in under {TABLETOP_PLAN_TARGET * 1000:g} "
+         "ms (plan = grounding + search; loading is shown apart)",
+         _pass_count(tabletop, "10 ms")],
         [f"IPC: at least {PYPERPLAN_FACTOR_TARGET:g}x faster than pyperplan "
          "(its whole process / our load + plan)", _pass_count(ipc, "pyperplan")],
         [f"IPC: within {FAST_DOWNWARD_FACTOR_TARGET:g}x of Fast Downward's whole-process time "
@@ -765,10 +850,9 @@ def format_report(
             ([f"`{row.instance.name}`", f"{_cost(row.ours)} / {_cost(row.fd)}",
               str(row.ours.expanded), _ms(row.ours.load),
               f"{_ms(row.ours.plan)} ({_ms(row.ours.ground)} + {_ms(row.ours.search)})",
-              _ms(row.ours.total), _ms(row.fd.whole), _ms(row.fd.search),
+              _ms(row.ours.total), _wall(row.fd), _search(row.fd),
               _factor(row.fd_ratio), _factor(row.fd_search_ratio),
-              _ms(row.pyperplan.whole) if row.pyperplan.status == "solved"
-              else row.pyperplan.status,
+              _wall(row.pyperplan),
               row.marks()["10 ms"], row.marks()["optimal"]] for row in tabletop))
         lines += ["", "Tabletop medians: plan " + _ms(_median(r.ours.plan for r in tabletop))
                   + " ms, load " + _ms(_median(r.ours.load for r in tabletop))
@@ -788,31 +872,36 @@ def format_report(
         ]
 
     if ipc:
-        lines += ["### IPC instances", ""]
+        lines += ["### IPC instances: times", ""]
         lines += _table(
             ["Instance", "Optimal", "Cost ours / FD / pyperplan", "Expanded", "Load",
              "Plan (ground + search)", "Load + plan", "FD whole", "FD search",
-             "pyperplan whole", "pyperplan search", "Ours / FD whole", "pyperplan / ours",
-             "Search ours / FD", "Search pyperplan / ours",
-             f"≥ {PYPERPLAN_FACTOR_TARGET:g}x pyperplan",
-             f"≤ {FAST_DOWNWARD_FACTOR_TARGET:g}x FD", "Optimal"],
+             "pyperplan whole", "pyperplan search"],
             ([f"`{row.instance.name}`", str(row.instance.optimal),
               f"{_cost(row.ours)} / {_cost(row.fd)} / {_cost(row.pyperplan)}",
               str(row.ours.expanded), _ms(row.ours.load),
               f"{_ms(row.ours.plan)} ({_ms(row.ours.ground)} + {_ms(row.ours.search)})",
-              _ms(row.ours.total), _ms(row.fd.whole), _ms(row.fd.search),
-              (">" if row.pyperplan.status == "timeout" else "") + _ms(row.pyperplan.whole),
-              _ms(row.pyperplan.search), _factor(row.fd_ratio),
-              _factor(row.pyperplan_ratio, row.pyperplan.status == "timeout"),
+              _ms(row.ours.total), _wall(row.fd), _search(row.fd), _wall(row.pyperplan),
+              _search(row.pyperplan)] for row in ipc))
+        lines.append("")
+        repeated = Counter(row.ours.repeats for row in ipc)
+        lines += ["In-process runs per instance: " + ", ".join(
+                      f"{runs} for {count}" for runs, count in sorted(repeated.items()))
+                  + ". Fast Downward's *search* time excludes its translator and "
+                  "preprocessing, ours excludes grounding, pyperplan's excludes parsing and "
+                  "grounding.", ""]
+        lines += ["### IPC instances: ratios and targets", ""]
+        lines += _table(
+            ["Instance", "Ours (load + plan) / FD whole", "pyperplan whole / ours (load + plan)",
+             "Search ours / FD", "Search pyperplan / ours",
+             f"≥ {PYPERPLAN_FACTOR_TARGET:g}x faster than pyperplan",
+             f"≤ {FAST_DOWNWARD_FACTOR_TARGET:g}x FD", "Optimal"],
+            ([f"`{row.instance.name}`", _factor(row.fd_ratio),
+              _factor(row.pyperplan_ratio, ">" if row.pyperplan.status == "timeout" else ""),
               _factor(row.fd_search_ratio), _factor(row.pyperplan_search_ratio),
               row.marks()["pyperplan"], row.marks()["fd"], row.marks()["optimal"]]
              for row in ipc))
         lines.append("")
-        repeated = Counter(row.ours.repeats for row in ipc)
-        lines += [f"Repeats of the in-process runs: {dict(sorted(repeated.items()))} "
-                  "(repeats: instances). Fast Downward's *Search* time excludes its "
-                  "translator and preprocessing, ours excludes grounding; pyperplan's "
-                  "excludes parsing and grounding.", ""]
         if ipc_costs:
             lines += [f"{len(ipc_costs)} IPC instance(s) with a cost problem, see above.", ""]
     elif ipc_dir is None:
@@ -827,6 +916,7 @@ def format_report(
 
 def _scaling_section(scaling: Sequence[ScalingRow]) -> list[str]:
     """Return the Markdown lines of the scaling tables."""
+    configs = ", ".join(sorted({row.fd.config for row in scaling if row.fd.config})) or "?"
     lines = [
         "### Scaling on generated tabletop problems", "",
         f"{PROBLEMS_PER_SIZE} seeded problems per size; the object count includes the table "
@@ -834,7 +924,7 @@ def _scaling_section(scaling: Sequence[ScalingRow]) -> list[str]:
         "one high, some objects beyond the workspace when there is a hook). Each goal has 2-4 "
         "atoms taken from the end of a random 2-4 step walk from the initial state. Ours "
         "plans a problem built in memory with `atr_tamp.pddl.make_problem` (no parsing); "
-        "Fast Downward (`astar(blind())`, see above) reads it from a file. Medians over the "
+        f"Fast Downward (`{configs}`, see above) reads it from a file. Medians over the "
         "problems of each size.", "",
     ]
     by_size: dict[int, list[ScalingRow]] = defaultdict(list)
@@ -842,20 +932,27 @@ def _scaling_section(scaling: Sequence[ScalingRow]) -> list[str]:
         by_size[row.problem.n_objects].append(row)
     summary = []
     for n_objects, rows in sorted(by_size.items()):
-        solved = [row for row in rows if row.ours.status == "solved"]
-        ratios = [_ratio(row.ours.plan, row.fd.whole) for row in solved
-                  if row.fd.status == "solved"]
+        # A Fast Downward time-out bounds its time from below, so the median of the
+        # whole-process times becomes a lower bound and that of the ratios an upper one.
+        timed_out = any(row.fd.status == "timeout" for row in rows)
+        ratios = [_ratio(row.ours.plan, row.fd.whole) for row in rows
+                  if row.ours.status == "solved" and row.fd.status in ("solved", "timeout")]
         ratios = [r for r in ratios if r is not None]
+        fd_solved = [row for row in rows if row.fd.status == "solved"]
+        fd_search = _ms(_median(r.fd.search for r in fd_solved)) if fd_solved else "–"
+        if len(fd_solved) < len(rows):
+            fd_search += f" ({len(fd_solved)} solved)"
         summary.append([
             str(n_objects), str(len(rows)),
             ", ".join(_cost(row.ours) for row in rows),
             _ms(_median(r.ours.plan for r in rows)), _ms(max(r.ours.plan for r in rows)),
             _ms(_median(r.ours.ground for r in rows)), _ms(_median(r.ours.search for r in rows)),
             f"{_median(r.ours.expanded for r in rows):g}",
-            _ms(_median(r.fd.whole for r in rows)), _ms(_median(r.fd.search for r in rows)),
-            _factor(_median(ratios)) if ratios else "–",
+            (">" if timed_out else "") + _ms(_median(r.fd.whole for r in rows)), fd_search,
+            _factor(_median(ratios), "<" if timed_out else "") if ratios else "–",
             f"{sum(r.ours.plan < TABLETOP_PLAN_TARGET for r in rows)}/{len(rows)}",
-            PASS if not any(r.mismatches() for r in rows) else FAIL,
+            _agreement([m for r in rows for m in r.mismatches()],
+                       all(r.fd.status == "solved" for r in rows)),
         ])
     lines += _table(["Objects", "Problems", "Optimal lengths", "Plan (median)", "Plan (max)",
                      "Ground", "Search", "Expanded", "FD whole", "FD search",
@@ -869,8 +966,8 @@ def _scaling_section(scaling: Sequence[ScalingRow]) -> list[str]:
         ([f"`{row.problem.name}`", " ".join(f"({' '.join(a)})" for a in row.problem.goal),
           str(row.problem.walk), f"{_cost(row.ours)} / {_cost(row.fd)}",
           f"{_ms(row.ours.plan)} ({_ms(row.ours.ground)} + {_ms(row.ours.search)})",
-          str(row.ours.expanded), _ms(row.fd.whole),
-          PASS if not row.mismatches() else FAIL] for row in scaling))
+          str(row.ours.expanded), _wall(row.fd),
+          row.agreement()] for row in scaling))
     lines += ["", "</details>", ""]
     return lines
 
@@ -890,14 +987,16 @@ def write_section(path: Path, section: str) -> None:
         raise ValueError(f"{path}: the markers {START_MARKER} and {END_MARKER} must both be "
                          "present, in that order, or both absent; fix the file and rerun")
     if start >= 0:
-        text = text[:start] + section + text[end + len(END_MARKER):].lstrip("\n")
+        text = text[:start] + section.rstrip("\n") + text[end + len(END_MARKER):]
     else:
         text = text.rstrip("\n") + "\n\n" + section
     path.parent.mkdir(parents=True, exist_ok=True)
+    mode = path.stat().st_mode & 0o777 if path.is_file() else 0o644
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
         with os.fdopen(handle, "w") as stream:
             stream.write(text)
+        os.chmod(temporary, mode)  # mkstemp makes the file private (0600)
         os.replace(temporary, path)
     except BaseException:
         os.unlink(temporary)
@@ -926,8 +1025,8 @@ def _parser() -> argparse.ArgumentParser:
                              "(default: ../shared/pddl-benchmarks beside the repository)")
     parser.add_argument("--pyperplan-timeout", type=float, default=120.0, metavar="S",
                         help="time limit per pyperplan run in seconds (default 120)")
-    parser.add_argument("--time-limit", type=float, default=600.0, metavar="S",
-                        help="time limit per run of ours and Fast Downward (default 600)")
+    parser.add_argument("--time-limit", type=float, default=120.0, metavar="S",
+                        help="time limit per run of ours and of Fast Downward (default 120)")
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the generated scaling problems (default 0)")
     return parser
@@ -967,8 +1066,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                args.pyperplan_timeout, fd_configs)
         rows.append(row)
         _progress(f"{instance.name}: ours {_cost(row.ours)} in {_ms(row.ours.total)} ms "
-                  f"(plan {_ms(row.ours.plan)}), FD {_cost(row.fd)} in {_ms(row.fd.whole)} ms, "
-                  f"pyperplan {_cost(row.pyperplan)} in {_ms(row.pyperplan.whole)} ms"
+                  f"(plan {_ms(row.ours.plan)}), FD {_cost(row.fd)} in {_wall(row.fd)} ms, "
+                  f"pyperplan {_cost(row.pyperplan)} in {_wall(row.pyperplan)} ms"
                   + "".join(f"  MISMATCH: {m}" for m in row.mismatches()))
     tabletop_rows = [row for row in rows if row.instance.suite == "tabletop"]
     ipc_rows = [row for row in rows if row.instance.suite != "tabletop"]

@@ -244,3 +244,18 @@ def test_infinity_is_returned_for_relaxed_dead_ends():
     task = StripsTask(facts=(("a",), ("b",)), init=1, goal=2, goal_neg=0, operators=())
     for name, factory in HEURISTICS.items():
         assert factory(task)(task.init) == INFINITY, name
+
+
+@needs_fd
+@pytest.mark.skipif(BENCHMARKS is None, reason="IPC benchmarks not found beside the repo")
+def test_fast_downward_time_out_leaves_no_process_behind():
+    import subprocess as sp
+
+    # Blind search on logistics takes Fast Downward many seconds: cut it off mid-search.
+    domain = BENCHMARKS / "logistics00" / "domain.pddl"
+    problem = BENCHMARKS / "logistics00" / "probLOGISTICS-6-0.pddl"
+    result = fast_downward.solve_files(domain, problem, search="astar(blind())", time_limit=1.0)
+    assert result.status == "timeout"
+    time.sleep(0.2)
+    running = sp.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    assert "probLOGISTICS-6-0" not in running and "--internal-plan-file" not in running
