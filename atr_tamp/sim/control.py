@@ -231,7 +231,7 @@ class Panda:
 
     # -- arm motions ---------------------------------------------------------------------
     def move_to(self, position: Vector, yaw: float = 0.0, max_seconds: float | None = None,
-                tolerance: float = 0.01) -> bool:
+                tolerance: float = 0.01, symmetric: bool = True) -> bool:
         """Move the grasp point quickly through free space to ``position``, gripper down.
 
         A long move (farther than ``config.far_distance`` horizontally) that starts or ends
@@ -243,6 +243,8 @@ class Panda:
             max_seconds: time bound of the motion; when None, its planned duration plus
                 ``config.settle_seconds``.
             tolerance: largest distance from the target that counts as arrived, m.
+            symmetric: whether ``yaw + pi`` serves as well (an empty gripper); pass False
+                when the held object's heading matters (the hook) to turn exactly to ``yaw``.
 
         Returns:
             Whether the grasp point arrived within ``tolerance`` and the arm came to rest.
@@ -255,11 +257,12 @@ class Panda:
                 and min(start[2], target[2]) < height):
             waypoints = [np.array([start[0], start[1], max(start[2], height)]),
                          np.array([target[0], target[1], max(target[2], height)]), target]
-        return self._follow(waypoints, yaw, self.config.free_speed, max_seconds, tolerance)
+        return self._follow(waypoints, yaw, self.config.free_speed, max_seconds, tolerance,
+                            symmetric)
 
     def move_linear(self, position: Vector, yaw: float | None = None,
                     speed: float | None = None, max_seconds: float | None = None,
-                    tolerance: float = 0.01) -> bool:
+                    tolerance: float = 0.01, symmetric: bool = True) -> bool:
         """Move the grasp point along a straight line to ``position``, gripper down.
 
         Use it to approach, lift, carry and push: the grasp point stays on the segment, so a
@@ -273,6 +276,7 @@ class Panda:
             max_seconds: time bound of the motion; when None, its planned duration plus
                 ``config.settle_seconds``.
             tolerance: largest distance from the target that counts as arrived, m.
+            symmetric: as for ``move_to``.
 
         Returns:
             Whether the grasp point arrived within ``tolerance`` and the arm came to rest.
@@ -283,7 +287,7 @@ class Panda:
         if speed <= 0:
             raise ValueError(f"move_linear needs a positive speed, got {speed}")
         return self._follow([np.asarray(position, dtype=float)], yaw, speed, max_seconds,
-                            tolerance)
+                            tolerance, symmetric)
 
     def home(self, max_seconds: float | None = None, tolerance: float = 0.01) -> bool:
         """Drive the arm back to ``HOME_CONFIGURATION`` in joint space under control.
@@ -314,14 +318,15 @@ class Panda:
         return False
 
     def _follow(self, waypoints: list[np.ndarray], yaw: float, speed: float,
-                max_seconds: float | None, tolerance: float) -> bool:
+                max_seconds: float | None, tolerance: float, symmetric: bool = True) -> bool:
         """Track a polyline from the grasp point through ``waypoints``; see ``move_to``."""
         start, _ = self.grasp_pose()
         points = [start, *waypoints]
         lengths = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:], strict=False)]
         total = sum(lengths)
         start_yaw = self.grasp_yaw()
-        turn = self._plan_turn(start, start_yaw, waypoints[-1], yaw)
+        turn = (self._plan_turn(start, start_yaw, waypoints[-1], yaw) if symmetric
+                else _wrap(yaw - start_yaw))
         goal_yaw = start_yaw + turn
         # Translation and rotation share one time profile: the slower of the two sets it.
         duration, fraction = max(
