@@ -1,0 +1,271 @@
+"""The four manipulation primitives, each driven by the paper's 6-D action.
+
+An action is two 3-D positions ``(p_i, p_j)``, each relative to its target object:
+an offset, in world-aligned axes, from the object's *reference point* (the centre of its
+bounding box; for the table, the centre of the workspace on the table top).
+
+* ``place-onto(i, j)``: grasp i at ``ref_i + p_i``, carry it, release it with the grasp
+  point at ``ref_j + p_j``.
+* ``place-nextto(i, j)``: the same, with a target region beside j.
+* ``push-under(i, j)``: close the gripper, lower it at ``ref_i + p_i`` (behind i), push in
+  a straight line to ``ref_j + p_j`` (relative to rack j).
+* ``pull-with(i, j)``: grasp hook j at ``ref_j + p_j``, turn it so its handle points away
+  from the robot along the bearing of i, put the inner face of its head at
+  ``ref_i + p_i`` (beyond i), and pull it straight toward the robot.
+
+The primitive picks the gripper's yaw itself: across an object's narrower side, across a
+hook's handle. Every skill has bounds on its action; an action outside them is clipped
+and the outcome says so.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet
+
+from atr_tamp.sim.control import Panda
+from atr_tamp.sim.objects import bbox_pose
+from atr_tamp.sim.world import World
+
+#: Reference point of the table: the middle of the workspace on the table top.
+TABLE_REFERENCE = np.array([0.45, 0.0, 0.0])
+#: Height of approach and retreat above a grasp or release point, m.
+APPROACH_HEIGHT = 0.10
+#: How far the hook is pulled toward the robot, m.
+PULL_DISTANCE = 0.35
+#: Lowest the grasp point goes while pushing: the closed fingertips just clear the table, m.
+MIN_PUSH_HEIGHT = 0.03
+#: Speed of pushes and pulls, m/s.
+CONTACT_SPEED = 0.25
+
+
+@dataclass(frozen=True)
+class ActionBounds:
+    """Box bounds on a 6-D action ``(p_i, p_j)``."""
+
+    low: tuple[float, ...]
+    high: tuple[float, ...]
+
+    def clip(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Return the action clipped into the bounds and whether clipping changed it."""
+        action = np.asarray(action, dtype=float).reshape(6)
+        clipped = np.clip(action, self.low, self.high)
+        return clipped, bool(np.any(clipped != action))
+
+    def contains(self, action: np.ndarray) -> bool:
+        """Return whether ``action`` lies inside the bounds."""
+        action = np.asarray(action, dtype=float).reshape(6)
+        return bool(np.all(action >= self.low) and np.all(action <= self.high))
+
+
+#: Action bounds per skill: (p_i xyz, p_j xyz), metres.
+ACTION_BOUNDS: dict[str, ActionBounds] = {
+    "place-onto": ActionBounds((-0.10, -0.10, -0.06, -0.30, -0.40, 0.0),
+                               (0.10, 0.10, 0.12, 0.30, 0.40, 0.30)),
+    "place-nextto": ActionBounds((-0.10, -0.10, -0.06, -0.35, -0.35, 0.0),
+                                 (0.10, 0.10, 0.12, 0.35, 0.35, 0.25)),
+    "push-under": ActionBounds((-0.25, -0.25, -0.05, -0.20, -0.25, -0.15),
+                               (0.25, 0.25, 0.08, 0.20, 0.25, 0.05)),
+    "pull-with": ActionBounds((-0.10, -0.25, -0.06, -0.25, -0.15, -0.03),
+                              (0.25, 0.25, 0.06, 0.25, 0.15, 0.05)),
+}
+
+
+@dataclass
+class Outcome:
+    """What a primitive did: whether its motions completed, and why not."""
+
+    completed: bool
+    clipped: bool
+    action: np.ndarray
+    steps: int
+    message: str = ""
+    grasped: bool | None = None
+
+
+def reference_point(world: World, name: str) -> np.ndarray:
+    """Return the point an action offset for object ``name`` is relative to."""
+    if name == "table":
+        return TABLE_REFERENCE.copy()
+    centre, _ = bbox_pose(world, name)
+    return centre
+
+
+def object_yaw(world: World, name: str) -> float:
+    """Return the heading of an object's x axis about the world z axis."""
+    _, rotation = bbox_pose(world, name)
+    return math.atan2(rotation[1, 0], rotation[0, 0])
+
+
+def grasp_yaw(world: World, name: str) -> float:
+    """Return the gripper yaw that closes the fingers across the object's narrower side.
+
+    At yaw 0 the fingers close along the world y axis. A hook is gripped across its
+    handle, which runs along its x axis.
+    """
+    obj = world.objects[name]
+    yaw = object_yaw(world, name)
+    if obj.type == "hook" or obj.size[1] <= obj.size[0]:
+        return yaw
+    return yaw + math.pi / 2
+
+
+def hook_inner_face(world: World, name: str) -> np.ndarray:
+    """Return the world position of the middle of the inner (handle-side) face of a hook's head.
+
+    The hook's base frame is its handle's centre; the head runs along +y at the handle's
+    +x end (see ``atr_tamp.sim.objects``).
+    """
+    handle, head, thickness = world.objects[name].size
+    position, orientation = world.pose(name)
+    rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
+    local = np.array([handle / 2 - thickness, head / 2, 0.0])
+    return position + rotation @ local
+
+
+class _Run:
+    """Bookkeeping of one primitive execution: stop at the first failed motion."""
+
+    def __init__(self, world: World, arm: Panda, action: np.ndarray, clipped: bool) -> None:
+        self.world, self.arm = world, arm
+        self.start_steps = world.steps
+        self.action, self.clipped = action, clipped
+        self.grasped: bool | None = None
+
+    def outcome(self, completed: bool, message: str = "") -> Outcome:
+        if self.arm.holding is not None:
+            self.arm.release()
+        if not self.arm.home():
+            message = message or "the arm did not get back home"
+        self.world.settle(max_steps=240)
+        return Outcome(completed, self.clipped, self.action, self.world.steps - self.start_steps,
+                       message, self.grasped)
+
+
+def _above(point: np.ndarray, height: float = APPROACH_HEIGHT) -> np.ndarray:
+    return point + np.array([0.0, 0.0, height])
+
+
+def _pick(run: _Run, name: str, point: np.ndarray, yaw: float) -> str:
+    """Grasp object ``name`` with the grasp point at ``point``; return an error or ''."""
+    arm = run.arm
+    arm.open_gripper()
+    if not arm.move_to(_above(point), yaw):
+        return f"could not reach above {name}"
+    if not arm.move_linear(point):
+        return f"could not reach the grasp point on {name}"
+    run.grasped = arm.grasp(run.world.objects[name])
+    if not run.grasped:
+        arm.move_linear(_above(point))
+        return f"the fingers did not close on {name}"
+    return ""
+
+
+def _place(world: World, arm: Panda, i: str, j: str, action: np.ndarray,
+           bounds: ActionBounds) -> Outcome:
+    """Pick i at ``ref_i + p_i`` and release it at ``ref_j + p_j``."""
+    action, clipped = bounds.clip(action)
+    run = _Run(world, arm, action, clipped)
+    grasp_point = reference_point(world, i) + action[:3]
+    release_point = reference_point(world, j) + action[3:]
+    error = _pick(run, i, grasp_point, grasp_yaw(world, i))
+    if error:
+        return run.outcome(False, error)
+    lift = max(grasp_point[2], release_point[2]) + APPROACH_HEIGHT
+    if not arm.move_linear(np.array([*grasp_point[:2], lift])):
+        return run.outcome(False, f"could not lift {i}")
+    if not arm.move_to(np.array([*release_point[:2], lift])):
+        return run.outcome(False, f"could not carry {i} to {j}")
+    if not arm.move_linear(release_point, speed=CONTACT_SPEED):
+        # Lowering stops early when i touches down on j: that is fine, let go there.
+        pass
+    arm.release()
+    arm.move_linear(_above(arm.grasp_pose()[0]))
+    return run.outcome(True)
+
+
+def place_onto(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> Outcome:
+    """Put object i on (or into) object j."""
+    return _place(world, arm, i, j, action, ACTION_BOUNDS["place-onto"])
+
+
+def place_nextto(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> Outcome:
+    """Put object i on the table next to object j."""
+    return _place(world, arm, i, j, action, ACTION_BOUNDS["place-nextto"])
+
+
+def push_under(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> Outcome:
+    """Push object i in a straight line from behind it to a point under rack j."""
+    action, clipped = ACTION_BOUNDS["push-under"].clip(action)
+    run = _Run(world, arm, action, clipped)
+    start = reference_point(world, i) + action[:3]
+    end = reference_point(world, j) + action[3:]
+    start[2] = max(start[2], MIN_PUSH_HEIGHT)
+    end[2] = max(end[2], MIN_PUSH_HEIGHT)
+    direction = end[:2] - start[:2]
+    if np.linalg.norm(direction) < 1e-3:
+        return run.outcome(False, "the push has no length")
+    # Close the fingers across the push direction: they push with their flat side.
+    yaw = math.atan2(direction[1], direction[0])
+    arm.close_gripper()
+    if not arm.move_to(_above(start), yaw):
+        return run.outcome(False, f"could not reach above the start of the push behind {i}")
+    if not arm.move_linear(start):
+        return run.outcome(False, f"could not lower the gripper behind {i}")
+    if not arm.move_linear(end, speed=CONTACT_SPEED):
+        return run.outcome(False, f"the push of {i} toward {j} was blocked")
+    arm.move_linear(_above(end, 0.05))
+    arm.open_gripper()
+    return run.outcome(True)
+
+
+def pull_with(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> Outcome:
+    """Grasp hook j, put its head beyond object i and pull i toward the robot."""
+    action, clipped = ACTION_BOUNDS["pull-with"].clip(action)
+    run = _Run(world, arm, action, clipped)
+    grasp_point = reference_point(world, j) + action[3:]
+    error = _pick(run, j, grasp_point, grasp_yaw(world, j))
+    if error:
+        return run.outcome(False, error)
+    # Turn the hook so that its handle points away from the robot along i's bearing.
+    target = reference_point(world, i)
+    bearing = math.atan2(target[1], target[0])
+    turn = math.remainder(bearing - object_yaw(world, j), 2 * math.pi)
+    lift = grasp_point[2] + APPROACH_HEIGHT
+    # From here on every motion turns exactly: the hook's heading matters, a box's doesn't.
+    if not arm.move_linear(np.array([*grasp_point[:2], lift]), symmetric=False):
+        return run.outcome(False, f"could not lift {j}")
+    if not arm.move_to(np.array([*arm.grasp_pose()[0][:2], lift]), arm.grasp_yaw() + turn,
+                       symmetric=False):
+        return run.outcome(False, f"could not turn {j} toward {i}")
+    # Where the gripper must be for the head's inner face to be at ref_i + p_i.
+    inner_face = hook_inner_face(world, j)
+    head_offset = inner_face - arm.grasp_pose()[0]
+    head_target = target + action[:3]
+    grasp_target = head_target - head_offset
+    if not arm.move_to(np.array([*grasp_target[:2], lift]), arm.grasp_yaw(), symmetric=False):
+        return run.outcome(False, f"could not bring {j} beyond {i}")
+    if not arm.move_linear(grasp_target, symmetric=False):
+        return run.outcome(False, f"could not lower {j} behind {i}")
+    toward_robot = -np.array([math.cos(bearing), math.sin(bearing), 0.0])
+    if not arm.move_linear(grasp_target + PULL_DISTANCE * toward_robot, speed=CONTACT_SPEED,
+                           symmetric=False):
+        return run.outcome(False, f"the pull of {i} with {j} was blocked")
+    arm.release()
+    arm.move_linear(_above(arm.grasp_pose()[0]))
+    return run.outcome(True)
+
+
+Primitive = Callable[[World, Panda, str, str, np.ndarray], Outcome]
+
+#: The primitive of each skill.
+PRIMITIVES: dict[str, Primitive] = {
+    "place-onto": place_onto,
+    "place-nextto": place_nextto,
+    "push-under": push_under,
+    "pull-with": pull_with,
+}

@@ -1,0 +1,167 @@
+"""Scripted policies: heuristics that read poses and sizes and pick each skill's action.
+
+They prove the primitives work, bootstrap data and serve as oracles in tests. Each one
+returns the 6-D action ``(p_i, p_j)`` of ``atr_tamp.sim.primitives`` for the current
+state of the world; they see the simulator's ground truth, not the point cloud.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet
+
+from atr_tamp.sim import layout
+from atr_tamp.sim.objects import bbox_pose
+from atr_tamp.sim.primitives import TABLE_REFERENCE, reference_point
+from atr_tamp.sim.world import World
+
+#: How far below an object's top the fingertips grip it, m.
+GRIP_DEPTH = 0.025
+#: Drop height above the support when releasing, m.
+RELEASE_CLEARANCE = 0.012
+#: Gap left between objects placed next to each other, m.
+NEXTTO_GAP = 0.015
+#: Height of the fingertips above the table while pushing, m.
+PUSH_HEIGHT = 0.04
+#: Where along its handle the hook is gripped, from the handle's near end, m.
+HOOK_GRIP = 0.06
+
+
+def _half_extents(world: World, name: str) -> np.ndarray:
+    """Return the half extents (x, y, z) of an object's world axis-aligned bounding box."""
+    low, high = world.aabb(name)
+    return (high - low) / 2
+
+
+def _support_top(world: World, name: str) -> float:
+    """Return the world height of the surface that holds objects placed on ``name``."""
+    if name == "table":
+        return 0.0
+    obj = world.objects[name]
+    centre, _ = bbox_pose(world, name)
+    if obj.type == "container":
+        return centre[2] - obj.size[2] / 2 + obj.properties.get("floor_thickness", 0.012)
+    return centre[2] + obj.size[2] / 2
+
+
+def _grip_height(world: World, name: str) -> float:
+    """Return the height below the object's top at which to grip it."""
+    return min(GRIP_DEPTH, world.objects[name].size[2] / 2)
+
+
+def _pick_offset(world: World, name: str) -> np.ndarray:
+    """Return p for grasping an object just below its top, at its centre."""
+    return np.array([0.0, 0.0, world.objects[name].size[2] / 2 - _grip_height(world, name)])
+
+
+def _release_height(world: World, held: str) -> float:
+    """Return how far above the support the grasp point is when the held object touches it."""
+    return world.objects[held].size[2] - _grip_height(world, held) + RELEASE_CLEARANCE
+
+
+def place_onto(world: World, i: str, j: str) -> np.ndarray:
+    """Grip i at the top of its centre and release it centred on j."""
+    p_i = _pick_offset(world, i)
+    reference = reference_point(world, j)
+    if j == "table":
+        spot = _free_table_spot(world, i)
+        p_j = np.array([spot[0] - reference[0], spot[1] - reference[1], 0.0])
+    else:
+        p_j = np.zeros(3)
+    p_j[2] = _support_top(world, j) + _release_height(world, i) - reference[2]
+    return np.concatenate([p_i, p_j])
+
+
+def place_nextto(world: World, i: str, j: str) -> np.ndarray:
+    """Grip i and release it on the table beside j, on the side with the most room."""
+    p_i = _pick_offset(world, i)
+    reference = reference_point(world, j)
+    reach_j = _half_extents(world, j)
+    reach_i = _half_extents(world, i)
+    best, best_room = None, -math.inf
+    for axis, sign in ((1, 1.0), (1, -1.0), (0, -1.0), (0, 1.0)):
+        offset = np.zeros(3)
+        offset[axis] = sign * (reach_j[axis] + reach_i[axis] + NEXTTO_GAP)
+        spot = reference + offset
+        if not layout.WORKSPACE.contains(spot[0], spot[1]):
+            continue
+        room = _clearance(world, spot, ignore={i, j})
+        if room > best_room:
+            best, best_room = offset, room
+    if best is None:
+        best = np.array([0.0, reach_j[1] + reach_i[1] + NEXTTO_GAP, 0.0])
+    best[2] = _release_height(world, i) - reference[2]
+    return np.concatenate([p_i, best])
+
+
+def push_under(world: World, i: str, j: str) -> np.ndarray:
+    """Push i from behind along the line to the rack's centre until it is just under the plate.
+
+    The hand is taller than the gap under the plate, so the push ends with the fingertips
+    at the plate's near edge: i, ahead of them, is then under the rack.
+    """
+    start_ref, rack_ref = reference_point(world, i), reference_point(world, j)
+    direction = rack_ref[:2] - start_ref[:2]
+    direction /= max(np.linalg.norm(direction), 1e-6)
+    behind = float(np.max(_half_extents(world, i)[:2])) + 0.03
+    plate_reach = float(np.abs(direction) @ _half_extents(world, j)[:2])
+    p_i = np.array([*(-direction * behind), PUSH_HEIGHT - start_ref[2]])
+    p_j = np.array([*(-direction * (plate_reach + 0.01)), PUSH_HEIGHT - rack_ref[2]])
+    return np.concatenate([p_i, p_j])
+
+
+def pull_with(world: World, i: str, j: str) -> np.ndarray:
+    """Grip the hook near the end of its handle; put the head's inner face just beyond i."""
+    hook = world.objects[j]
+    handle, head, thickness = hook.size
+    position, orientation = world.pose(j)
+    rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
+    grip_local = np.array([-handle / 2 + HOOK_GRIP, 0.0, 0.0])
+    grip = position + rotation @ grip_local
+    p_j = grip - reference_point(world, j)
+    target = reference_point(world, i)
+    bearing = math.atan2(target[1], target[0])
+    outward = np.array([math.cos(bearing), math.sin(bearing), 0.0])
+    reach = float(np.max(_half_extents(world, i)[:2]))
+    p_i = outward * (reach + thickness / 2 + 0.02)
+    p_i[2] = thickness / 2 + 0.004 - target[2]
+    return np.concatenate([p_i, p_j])
+
+
+def _clearance(world: World, point: np.ndarray, ignore: set[str]) -> float:
+    """Return the horizontal distance from ``point`` to the nearest other object's box."""
+    nearest = math.inf
+    for name in world.objects:
+        if name in ignore:
+            continue
+        low, high = world.aabb(name)
+        dx = max(low[0] - point[0], 0.0, point[0] - high[0])
+        dy = max(low[1] - point[1], 0.0, point[1] - high[1])
+        nearest = min(nearest, math.hypot(dx, dy))
+    return nearest
+
+
+def _free_table_spot(world: World, held: str) -> np.ndarray:
+    """Return a point in the workspace far from every other object."""
+    best, best_room = TABLE_REFERENCE[:2], -math.inf
+    for radius in np.linspace(layout.WORKSPACE.min_radius + 0.08, layout.WORKSPACE.max_radius
+                              - 0.08, 5):
+        for angle in np.linspace(-0.8, 0.8, 9):
+            spot = np.array([radius * math.cos(angle), radius * math.sin(angle), 0.0])
+            if not layout.WORKSPACE.contains(spot[0], spot[1]):
+                continue
+            room = _clearance(world, spot, ignore={held})
+            if room > best_room:
+                best, best_room = spot[:2], room
+    return best
+
+
+#: The scripted policy of each skill: (world, i, j) -> 6-D action.
+SCRIPTED_POLICIES = {
+    "place-onto": place_onto,
+    "place-nextto": place_nextto,
+    "push-under": push_under,
+    "pull-with": pull_with,
+}
