@@ -1,7 +1,9 @@
-"""Command-line tools. ``atr-plan`` plans a PDDL problem.
+"""Command-line tools. ``atr-plan`` plans a PDDL problem; ``atr-eval`` evaluates a skill.
 
-Exit codes: 0 a plan was found; 1 no plan exists or time ran out (the message says
-which); 2 bad input (unreadable or invalid PDDL, bad flag).
+Exit codes of ``atr-plan``: 0 a plan was found; 1 no plan exists or time ran out (the
+message says which); 2 bad input (unreadable or invalid PDDL, bad flag).
+Exit codes of ``atr-eval``: 0 the episodes ran (whatever the success rate); 2 bad input
+(unknown skill or policy, bad flag, unreadable task folder).
 """
 
 from __future__ import annotations
@@ -102,6 +104,103 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
     result.timings["load"] = load_seconds
     _report(result, problem.name, args.json)
     return EXIT_OK if result.solved else EXIT_FAILED
+
+
+def _eval_parser() -> argparse.ArgumentParser:
+    from atr_tamp.sim.primitives import PRIMITIVES
+
+    parser = argparse.ArgumentParser(
+        prog="atr-eval",
+        description="Run a skill's policy on feasible single-step tasks and print its "
+                    "success rate.",
+    )
+    parser.add_argument("--skill", required=True, choices=list(PRIMITIVES),
+                        help="the skill to evaluate")
+    parser.add_argument("--policy", choices=["scripted"], default="scripted",
+                        help="scripted: the heuristic oracle (default)")
+    parser.add_argument("--episodes", type=int, default=10, metavar="N",
+                        help="number of episodes (default 10)")
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed")
+    parser.add_argument("--tasks", type=Path, default=None, metavar="DIR",
+                        help="cycle over the single-step problem files in DIR instead of "
+                             "sampling tasks")
+    parser.add_argument("--record", type=Path, default=None, metavar="OUT.gif",
+                        help="write an animated GIF of the episodes")
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object as the last line of stdout")
+    return parser
+
+
+def eval_main(argv: Sequence[str] | None = None) -> int:
+    """Run ``atr-eval`` and return its exit code."""
+    parser = _eval_parser()
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error("--episodes must be at least 1")
+    if args.record is not None and args.record.suffix.lower() != ".gif":
+        parser.error("--record writes a GIF: give a file name ending in .gif")
+    # The simulator is imported here so that ``atr-plan`` does not pay for PyBullet.
+    from atr_tamp.sim.env import SkillEnv
+    from atr_tamp.sim.scripted import SCRIPTED_POLICIES
+    from atr_tamp.sim.tasks import task_from_problem
+
+    tasks = None
+    if args.tasks is not None:
+        files = sorted(args.tasks.glob("*.pddl")) if args.tasks.is_dir() else []
+        if not files:
+            print(f"atr-eval: error: {args.tasks} is not a folder of .pddl problem files",
+                  file=sys.stderr)
+            return EXIT_USAGE
+        try:
+            tasks = [task_from_problem(path, args.skill) for path in files]
+        except (PDDLError, ValueError) as error:
+            print(f"atr-eval: error: {error}", file=sys.stderr)
+            return EXIT_USAGE
+    policy = SCRIPTED_POLICIES[args.skill]
+    recording = args.record is not None
+    env = SkillEnv(args.skill, render_mode="rgb_array" if recording else None,
+                   record_every=20 if recording else None)
+    frames = []
+    successes = 0
+    started = time.perf_counter()
+    try:
+        for episode in range(args.episodes):
+            options = {"task": tasks[episode % len(tasks)]} if tasks else None
+            _, reset_info = env.reset(seed=args.seed + episode, options=options)
+            task = reset_info["task"]
+            action = policy(env.world, task.i, task.j)
+            _, reward, _, _, info = env.step(action)
+            successes += reward > 0
+            verdict = "success" if reward > 0 else "failure: " + "; ".join(
+                filter(None, [info["message"], *info["reasons"]]))
+            print(f"episode {episode + 1}/{args.episodes} {args.skill}({task.i}, {task.j}) "
+                  f"[{task.name}]: {verdict}")
+            frames.extend(env.frames)
+            if recording:
+                frames.append(env.render())
+    finally:
+        env.close()
+    seconds = time.perf_counter() - started
+    rate = successes / args.episodes
+    print(f"{args.skill} with the {args.policy} policy: {successes}/{args.episodes} "
+          f"succeeded ({rate:.0%}) in {seconds:.1f} s "
+          f"({args.episodes / seconds:.2f} episodes/s)")
+    if recording:
+        _write_gif(args.record, frames)
+        print(f"wrote {len(frames)} frames to {args.record}")
+    if args.json:
+        print(json.dumps({"skill": args.skill, "policy": args.policy,
+                          "episodes": args.episodes, "success_rate": rate,
+                          "seconds": round(seconds, 3)}))
+    return EXIT_OK
+
+
+def _write_gif(path: Path, frames: Sequence) -> None:
+    """Write RGB frames as an animated GIF, 12 frames per second."""
+    from PIL import Image
+
+    images = [Image.fromarray(frame) for frame in frames]
+    images[0].save(path, save_all=True, append_images=images[1:], duration=83, loop=0)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -25,6 +25,8 @@ RELEASE_CLEARANCE = 0.012
 NEXTTO_GAP = 0.015
 #: Height of the fingertips above the table while pushing, m.
 PUSH_HEIGHT = 0.04
+#: Distance of the fingertips from the plate's edge where a push ends, m.
+PUSH_END_GAP = 0.03
 #: Where along its handle the hook is gripped, from the handle's near end, m.
 HOOK_GRIP = 0.06
 
@@ -106,10 +108,22 @@ def push_under(world: World, i: str, j: str) -> np.ndarray:
     direction = rack_ref[:2] - start_ref[:2]
     direction /= max(np.linalg.norm(direction), 1e-6)
     behind = float(np.max(_half_extents(world, i)[:2])) + 0.03
-    plate_reach = float(np.abs(direction) @ _half_extents(world, j)[:2])
+    plate_reach = _plate_reach(world, j, direction)
     p_i = np.array([*(-direction * behind), PUSH_HEIGHT - start_ref[2]])
-    p_j = np.array([*(-direction * (plate_reach + 0.01)), PUSH_HEIGHT - rack_ref[2]])
+    p_j = np.array([*(-direction * (plate_reach + PUSH_END_GAP)), PUSH_HEIGHT - rack_ref[2]])
     return np.concatenate([p_i, p_j])
+
+
+def _plate_reach(world: World, rack: str, direction: np.ndarray) -> float:
+    """Return the distance from the rack's centre to its plate's edge against ``direction``.
+
+    The plate is a rotated rectangle: its world bounding box overstates the reach of a
+    turned rack, and a push that stops at the box's edge leaves the object short.
+    """
+    _, rotation = bbox_pose(world, rack)
+    half = np.asarray(world.objects[rack].size[:2]) / 2
+    local = np.abs(rotation[:2, :2].T @ direction[:2])
+    return float(min(h / d for h, d in zip(half, local, strict=True) if d > 1e-6))
 
 
 def pull_with(world: World, i: str, j: str) -> np.ndarray:

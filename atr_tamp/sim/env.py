@@ -1,0 +1,191 @@
+"""Each skill as a one-step ``gymnasium.Env``.
+
+``reset(seed=..., options={"task": w})`` builds the task ``w`` (a
+:class:`~atr_tamp.sim.tasks.SkillTask`; without one, a feasible task is drawn with
+:func:`~atr_tamp.sim.tasks.sample_task`) and returns the observation; ``step(action)``
+runs the skill's primitive once, returns reward 1.0 on success and 0.0 otherwise
+(:func:`~atr_tamp.sim.success.check`), and always terminates.
+
+Observation (a ``Dict`` space; objects in the task vector's slot order, the table in
+slot 0):
+
+* ``points``: ``(MAX_OBJECTS, P, 3)`` float32, each object's segmented point cloud in
+  the robot's base frame; zeros for empty slots and unseen objects;
+* ``mask``: ``(MAX_OBJECTS,)`` int8, 1 where a slot holds an object;
+* ``targets``: the slot indices of the skill's targets ``(i, j)``;
+* ``scene``: the task vector (``TaskVectorLayout``, one skill context) of the perceived
+  scene, float32.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium
+import numpy as np
+import pybullet
+from gymnasium import spaces
+
+from atr_tamp.scene_graph import TaskVectorLayout
+from atr_tamp.sim.control import Panda
+from atr_tamp.sim.generate import InfeasibleScene, generate_scene
+from atr_tamp.sim.perception import Camera, perceive, segmented_point_clouds
+from atr_tamp.sim.primitives import ACTION_BOUNDS, PRIMITIVES
+from atr_tamp.sim.success import check
+from atr_tamp.sim.tasks import SkillTask, sample_task
+from atr_tamp.sim.world import World
+from atr_tamp.vocabulary import MAX_OBJECTS
+
+#: Bound on every coordinate of a point and every task-vector entry in the spaces.
+_POINT_LIMIT = 5.0
+_SCENE_LIMIT = 100.0
+#: Sampled tasks whose scene cannot be built are drawn again, at most this often.
+_MAX_DRAWS = 20
+#: The viewer camera of ``render()``: a three-quarter view of the workspace.
+_VIEW = dict(position=(1.25, -0.9, 0.9), target=(0.45, 0.0, 0.05))
+
+
+class _RecordingWorld(World):
+    """A world that calls ``on_frame`` every ``every`` physics steps, when set."""
+
+    on_frame: Callable[[], None] | None = None
+    every: int = 20
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            super().step(1)
+            if self.on_frame is not None and self.steps % self.every == 0:
+                self.on_frame()
+
+
+class SkillEnv(gymnasium.Env):
+    """One skill as a single-step environment; see the module docstring.
+
+    Args:
+        skill: The skill, a key of ``PRIMITIVES``.
+        points_per_object: Points in each object's cloud.
+        render_mode: ``"rgb_array"`` to allow :meth:`render`, or ``None``.
+        record_every: When set, keep a rendered frame every this many physics steps
+            of :meth:`step` in :attr:`frames` (needs ``render_mode="rgb_array"``).
+        gui: Open PyBullet's GUI.
+
+    Raises:
+        KeyError: If the skill is unknown.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 12}
+
+    def __init__(self, skill: str, points_per_object: int = 128,
+                 render_mode: str | None = None, record_every: int | None = None,
+                 gui: bool = False) -> None:
+        if skill not in PRIMITIVES:
+            raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(PRIMITIVES)}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.skill = skill
+        self.render_mode = render_mode
+        self.points_per_object = points_per_object
+        self.layout = TaskVectorLayout(max_skill_contexts=1)
+        bounds = ACTION_BOUNDS[skill]
+        self.action_space = spaces.Box(np.array(bounds.low, dtype=np.float32),
+                                       np.array(bounds.high, dtype=np.float32),
+                                       dtype=np.float32)
+        self.observation_space = spaces.Dict({
+            "points": spaces.Box(-_POINT_LIMIT, _POINT_LIMIT,
+                                 (MAX_OBJECTS, points_per_object, 3), np.float32),
+            "mask": spaces.MultiBinary(MAX_OBJECTS),
+            "targets": spaces.MultiDiscrete([MAX_OBJECTS, MAX_OBJECTS]),
+            "scene": spaces.Box(-_SCENE_LIMIT, _SCENE_LIMIT, (self.layout.length,),
+                                np.float32),
+        })
+        self.world = _RecordingWorld(gui=gui)
+        self.arm = Panda(self.world)
+        self.task: SkillTask | None = None
+        self.frames: list[np.ndarray] = []
+        self.record_every = record_every
+        self._viewer = Camera(**_VIEW, width=192, height=144)
+        self._rng = np.random.default_rng()
+
+    # -- episodes ------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict]:
+        """Build a task and return its observation and ``info`` (``task``, ``draws``)."""
+        super().reset(seed=seed)
+        self._rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+        self.world.reset(seed=int(self._rng.integers(2**63)))
+        task = (options or {}).get("task")
+        if task is not None and task.skill != self.skill:
+            raise ValueError(f"the task is for {task.skill}, this environment runs {self.skill}")
+        draws = 0
+        while True:
+            draws += 1
+            current = task if task is not None else sample_task(self.skill, self._rng)
+            try:
+                generate_scene(self.world, current.scene, self._rng)
+                break
+            except InfeasibleScene:
+                if task is not None or draws >= _MAX_DRAWS:
+                    raise
+        self.task = current
+        self.frames = []
+        return self._observation(), {"task": current, "draws": draws}
+
+    def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict]:
+        """Run the primitive once; return the observation, reward, True, False and ``info``.
+
+        ``info`` holds ``clipped``, ``message``, ``steps``, ``completed``, ``success`` and
+        ``reasons`` (why the success check failed).
+        """
+        if self.task is None:
+            raise RuntimeError("call reset() before step()")
+        task = self.task
+        if self.record_every and self.render_mode == "rgb_array":
+            self.world.every = self.record_every
+            self.world.on_frame = lambda: self.frames.append(self.render())
+            self.frames.append(self.render())
+        try:
+            outcome = PRIMITIVES[self.skill](self.world, self.arm, task.i, task.j,
+                                             np.asarray(action, dtype=float))
+            verdict = check(self.world, self.skill, task.i, task.j)
+        finally:
+            self.world.on_frame = None
+        info = {"clipped": outcome.clipped, "message": outcome.message,
+                "steps": outcome.steps, "completed": outcome.completed,
+                "success": verdict.success, "reasons": verdict.reasons}
+        return self._observation(), float(verdict.success), True, False, info
+
+    def render(self) -> np.ndarray | None:
+        """Return an RGB frame (height, width, 3) uint8 from the viewer camera."""
+        if self.render_mode != "rgb_array":
+            return None
+        camera = self._viewer
+        _, _, rgb, _, _ = pybullet.getCameraImage(
+            camera.width, camera.height, camera.view_matrix(), camera.projection_matrix(),
+            renderer=pybullet.ER_TINY_RENDERER, physicsClientId=self.world.client)
+        return np.asarray(rgb, dtype=np.uint8).reshape(camera.height, camera.width, 4)[..., :3]
+
+    def close(self) -> None:
+        """Disconnect the simulator."""
+        self.world.close()
+
+    # -- observation ---------------------------------------------------------------------
+    def _observation(self) -> dict[str, np.ndarray]:
+        assert self.task is not None
+        task = self.task
+        scene = perceive(self.world)
+        order = self.layout.slot_order(scene)
+        clouds = segmented_point_clouds(self.world, Camera.from_context(task.env_context),
+                                        self.points_per_object, rng=self._rng)
+        points = np.zeros((MAX_OBJECTS, self.points_per_object, 3), dtype=np.float32)
+        mask = np.zeros(MAX_OBJECTS, dtype=np.int8)
+        for slot, name in enumerate(order):
+            points[slot] = np.clip(clouds[name], -_POINT_LIMIT, _POINT_LIMIT)
+            mask[slot] = 1
+        vector = self.layout.encode(scene, [(self.skill, task.i, task.j)], task.env_context)
+        return {
+            "points": points,
+            "mask": mask,
+            "targets": np.array([order.index(task.i), order.index(task.j)], dtype=np.int64),
+            "scene": np.clip(vector, -_SCENE_LIMIT, _SCENE_LIMIT).astype(np.float32),
+        }

@@ -1,0 +1,185 @@
+"""Single-step tasks for one skill: a scene, the skill's targets, and its goal.
+
+:func:`sample_task` draws a *feasible* task for a skill: a random scene graph (the
+table and 2..5 objects with real-world sizes jittered a little, a camera near the
+default pose, a little point noise) in which the skill's PDDL action ``(k, i, j)`` is
+applicable symbolically (checked on the grounded domain) and which
+:func:`~atr_tamp.sim.generate.check_realisable` accepts. Building it in PyBullet may
+still fail (rejection sampling can run out of attempts); callers draw again then.
+
+:func:`task_from_problem` reads a single-step problem file instead.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from atr_tamp.grounding import ground
+from atr_tamp.pddl import Domain, load_domain, make_problem
+from atr_tamp.scene_graph import EnvironmentContext, SceneGraph, from_pddl_problem
+from atr_tamp.sim.generate import InfeasibleScene, check_realisable
+from atr_tamp.sim.objects import TABLE_SIZE, default_size
+from atr_tamp.sim.success import goal_atom
+from atr_tamp.vocabulary import BUILTIN_SKILLS, default_domain_path
+
+#: Relative jitter applied to every default size.
+SIZE_JITTER = 0.12
+#: Largest displacement of the camera from its default position, m.
+CAMERA_JITTER = 0.05
+#: Largest point-cloud noise, m.
+MAX_POINT_NOISE = 0.003
+#: Products a random scene draws its boxes and cans from.
+_PRODUCTS = ("sugar", "yogurt", "cream", "milk", "icecream", "pasta", "salt")
+_PRODUCT_TYPES = {"salt": "can"}
+
+
+@dataclass(frozen=True)
+class SkillTask:
+    """One single-step task ``w``: the initial scene, the skill context and the environment."""
+
+    skill: str
+    """The skill to run."""
+    scene: SceneGraph
+    """The initial scene graph, with sizes."""
+    i: str
+    """The skill's first target object."""
+    j: str
+    """The skill's second target object."""
+    env_context: EnvironmentContext = field(default_factory=EnvironmentContext)
+    """Camera pose and point noise."""
+    name: str = "sampled"
+    """Where the task came from (a problem name, or ``"sampled"``)."""
+
+    @property
+    def goal(self) -> tuple[str, ...]:
+        """Return the atom the skill must make true."""
+        return goal_atom(self.skill, self.i, self.j)
+
+
+@functools.lru_cache(maxsize=1)
+def _domain() -> Domain:
+    return load_domain(default_domain_path())
+
+
+def applicable_actions(graph: SceneGraph, skill: str) -> list[tuple[str, str]]:
+    """Return every ``(i, j)`` for which the PDDL action ``(skill i j)`` applies in ``graph``."""
+    domain = _domain()
+    # The goal does not matter for applicability; any atom of the scene will do.
+    goal = sorted(graph.to_propositions())[:1]
+    problem = make_problem(domain, graph.objects(), graph.to_propositions(), goal)
+    strips = ground(domain, problem)
+    return [(op.args[0], op.args[1]) for op in strips.operators
+            if op.name == skill and op.applicable(strips.init)]
+
+
+def applicable(graph: SceneGraph, skill: str, i: str, j: str) -> bool:
+    """Return whether the PDDL action ``(skill i j)`` is applicable in ``graph``."""
+    return (i, j) in applicable_actions(graph, skill)
+
+
+def _jittered(rng: np.random.Generator, type_: str, name: str) -> tuple[float, float, float]:
+    size = np.asarray(default_size(type_, name), dtype=float)
+    size = np.round(size * rng.uniform(1 - SIZE_JITTER, 1 + SIZE_JITTER, 3), 3)
+    if type_ == "can":
+        size[1] = size[0]
+    return (float(size[0]), float(size[1]), float(size[2]))
+
+
+def _env_context(rng: np.random.Generator) -> EnvironmentContext:
+    base = EnvironmentContext()
+    position = np.asarray(base.camera_position) + rng.uniform(-CAMERA_JITTER, CAMERA_JITTER, 3)
+    return EnvironmentContext(tuple(float(v) for v in position), base.camera_target,
+                              float(rng.uniform(0.0, MAX_POINT_NOISE)))
+
+
+def _random_scene(rng: np.random.Generator, skill: str) -> SceneGraph:
+    """Return a random scene that contains what ``skill`` needs (a rack, a hook)."""
+    graph = SceneGraph()
+    graph.add_object("table", "table", TABLE_SIZE)
+    count = int(rng.integers(2, 6))
+    fixed: list[str] = []
+    if skill == "push-under" or rng.random() < 0.3:
+        fixed.append("rack")
+    if skill == "pull-with":
+        fixed.append("hook")
+    elif rng.random() < 0.15:
+        fixed.append("container")
+    products = [str(name) for name in rng.permutation(_PRODUCTS)]
+    names = fixed + products[: max(count - len(fixed), 1)]
+    if skill == "pull-with" and len(names) < 3 and rng.random() < 0.5:
+        names.append(products[len(names)])
+    types = {name: _PRODUCT_TYPES.get(name, "box") if name in _PRODUCTS else name
+             for name in names}
+    for name in names:
+        workspace = None if types[name] == "rack" else "inworkspace"
+        graph.add_object(name, types[name], _jittered(rng, types[name], name), workspace)
+    movable = [name for name in names if types[name] != "rack"]
+    for name in names:
+        support = "table"
+        if types[name] in ("box", "can"):
+            draw = rng.random()
+            if "rack" in types and draw < 0.2:
+                support = "rack"
+            elif "container" in types and draw < 0.35:
+                support = "container"
+        graph.add_relation("on", name, support)
+    if skill == "pull-with":
+        far = [n for n in movable if types[n] in ("box", "can", "container")
+               and graph.targets("on", n) == ("table",)]
+        if far:
+            graph.set_workspace(str(rng.choice(far)), "beyondworkspace")
+    standing = [n for n in movable if graph.targets("on", n) == ("table",)
+                and graph.workspace(n) == "inworkspace"]
+    if len(standing) >= 2 and rng.random() < 0.3:
+        a, b = rng.choice(standing, 2, replace=False)
+        graph.add_relation("nextto", str(a), str(b))
+    return graph
+
+
+def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200) -> SkillTask:
+    """Return a random feasible single-step task for ``skill``.
+
+    Raises:
+        KeyError: If the skill is unknown.
+        RuntimeError: If no feasible task was found in ``max_tries`` scenes.
+    """
+    if skill not in BUILTIN_SKILLS:
+        raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(BUILTIN_SKILLS)}")
+    for _ in range(max_tries):
+        graph = _random_scene(rng, skill)
+        try:
+            check_realisable(graph)
+        except InfeasibleScene:
+            continue
+        pairs = applicable_actions(graph, skill)
+        if skill == "pull-with":
+            pairs = [(i, j) for i, j in pairs if graph.workspace(i) == "beyondworkspace"]
+        if not pairs:
+            continue
+        i, j = pairs[int(rng.integers(len(pairs)))]
+        return SkillTask(skill, graph, i, j, _env_context(rng))
+    raise RuntimeError(f"no feasible {skill} task in {max_tries} random scenes")
+
+
+def task_from_problem(path: str | Path, skill: str | None = None) -> SkillTask:
+    """Return the single-step task of a problem file whose goal is one skill's effect.
+
+    The skill's targets are read off the goal atom; ``skill`` defaults to the name of
+    the problem's folder (``problems/single_step/<skill>/...``).
+
+    Raises:
+        ValueError: If the goal is not the effect of one applicable action of the skill.
+    """
+    path = Path(path)
+    skill = skill or path.parent.name
+    parsed = from_pddl_problem(path.read_text(), str(path))
+    graph = parsed.start
+    for i, j in applicable_actions(graph, skill):
+        if goal_atom(skill, i, j) in parsed.goal:
+            return SkillTask(skill, graph, i, j, EnvironmentContext(), parsed.name)
+    raise ValueError(f"{path}: no applicable {skill} action achieves the goal "
+                     f"{sorted(parsed.goal)}")

@@ -1,0 +1,68 @@
+"""atr-eval: the real command on a tiny budget, its JSON line, exit codes and --record."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from atr_tamp.cli import eval_main
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_json_line_reports_the_success_rate(capsys: pytest.CaptureFixture[str]) -> None:
+    assert eval_main(["--skill", "place-onto", "--episodes", "2", "--seed", "3", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(report) == {"skill", "policy", "episodes", "success_rate", "seconds"}
+    assert report["skill"] == "place-onto" and report["policy"] == "scripted"
+    assert report["episodes"] == 2 and report["success_rate"] == 1.0
+    assert report["seconds"] > 0
+
+
+def test_tasks_folder_cycles_over_problem_files(capsys: pytest.CaptureFixture[str]) -> None:
+    folder = REPO / "problems" / "single_step" / "place-nextto"
+    code = eval_main(["--skill", "place-nextto", "--tasks", str(folder), "--episodes", "2",
+                      "--json"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "[place-nextto-cream-off-rack-beside-pasta]" in out
+    assert "[place-nextto-icecream-beside-milk]" in out
+    assert json.loads(out.strip().splitlines()[-1])["episodes"] == 2
+
+
+def test_record_writes_an_animated_gif(tmp_path: Path) -> None:
+    from PIL import Image
+
+    out = tmp_path / "episodes.gif"
+    assert eval_main(["--skill", "place-onto", "--episodes", "1", "--record", str(out)]) == 0
+    with Image.open(out) as gif:
+        assert gif.n_frames > 10
+
+
+@pytest.mark.parametrize("argv", [
+    ["--skill", "juggle"],
+    ["--skill", "place-onto", "--policy", "learned"],
+    ["--skill", "place-onto", "--episodes", "0"],
+    ["--skill", "place-onto", "--bogus"],
+])
+def test_bad_input_exits_2(argv: list[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        eval_main(argv)
+    assert exit_info.value.code == 2
+
+
+def test_empty_task_folder_exits_2(tmp_path: Path) -> None:
+    assert eval_main(["--skill", "place-onto", "--tasks", str(tmp_path)]) == 2
+
+
+def test_console_script_runs() -> None:
+    result = subprocess.run(
+        [sys.executable, "-c", "import sys; from atr_tamp.cli import eval_main; "
+         "sys.exit(eval_main())", "--skill", "place-nextto", "--episodes", "1", "--json"],
+        capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout.strip().splitlines()[-1])["skill"] == "place-nextto"

@@ -1,0 +1,142 @@
+"""Skills in real physics: scripted success rates, bad actions, success predicates."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pybullet
+import pytest
+
+from atr_tamp.sim.env import SkillEnv
+from atr_tamp.sim.objects import bbox_pose
+from atr_tamp.sim.scripted import SCRIPTED_POLICIES
+from atr_tamp.sim.success import check, fallen, goal_atom
+from atr_tamp.sim.tasks import applicable, sample_task, task_from_problem
+from atr_tamp.vocabulary import BUILTIN_SKILLS
+
+
+def run(env: SkillEnv, seed: int, action: np.ndarray | None = None) -> tuple[float, dict]:
+    env.reset(seed=seed)
+    if action is None:
+        action = SCRIPTED_POLICIES[env.skill](env.world, env.task.i, env.task.j)
+    _, reward, _, _, info = env.step(action)
+    return reward, info
+
+
+@pytest.fixture(scope="module")
+def envs() -> Iterator[dict[str, SkillEnv]]:
+    made = {skill: SkillEnv(skill, points_per_object=16) for skill in BUILTIN_SKILLS}
+    yield made
+    for env in made.values():
+        env.close()
+
+
+# ----------------------------------------------------------------------- tasks
+
+
+@pytest.mark.parametrize("skill", BUILTIN_SKILLS)
+def test_sampled_tasks_are_symbolically_applicable(skill: str) -> None:
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        task = sample_task(skill, rng)
+        assert applicable(task.scene, skill, task.i, task.j)
+        assert 3 <= len(task.scene.objects()) <= 6
+        assert not task.scene.has(*task.goal)
+
+
+def test_problem_file_gives_its_targets(repo) -> None:
+    task = task_from_problem(repo / "problems/single_step/place-onto/cream_onto_sugar.pddl")
+    assert (task.skill, task.i, task.j) == ("place-onto", "cream", "sugar")
+    assert task.goal == ("on", "cream", "sugar")
+
+
+# ------------------------------------------------------------- scripted policies
+
+
+@pytest.mark.parametrize("skill", ["place-onto", "place-nextto"])
+def test_scripted_policy_succeeds_on_most_seeded_tasks(envs, skill: str) -> None:
+    rewards = [run(envs[skill], seed)[0] for seed in range(5)]
+    assert sum(rewards) >= 4, rewards
+
+
+def test_scripted_push_moves_the_object_toward_the_rack(envs) -> None:
+    env = envs["push-under"]
+    closer = 0
+    for seed in range(3):
+        env.reset(seed=seed)
+        i, j = env.task.i, env.task.j
+        before = np.linalg.norm(bbox_pose(env.world, i)[0][:2] - bbox_pose(env.world, j)[0][:2])
+        env.step(SCRIPTED_POLICIES["push-under"](env.world, i, j))
+        after = np.linalg.norm(bbox_pose(env.world, i)[0][:2] - bbox_pose(env.world, j)[0][:2])
+        closer += after < before - 0.05
+    assert closer >= 2
+
+
+def test_scripted_pull_succeeds_on_some_seeded_tasks(envs) -> None:
+    rewards = [run(envs["pull-with"], seed)[0] for seed in (5, 6, 7)]
+    assert sum(rewards) >= 1, rewards
+
+
+@pytest.mark.parametrize("skill", BUILTIN_SKILLS)
+def test_a_grasp_or_push_far_from_the_object_fails(envs, skill: str) -> None:
+    env = envs[skill]
+    env.reset(seed=3)
+    action = SCRIPTED_POLICIES[skill](env.world, env.task.i, env.task.j)
+    # Aim everything at the far corner of the action bounds: nothing is grasped or pushed
+    # where it should be.
+    wrong = np.array(env.action_space.high, dtype=float)
+    wrong[2] = action[2]
+    _, reward, _, _, info = env.step(wrong)
+    assert reward == 0.0, info
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("skill", BUILTIN_SKILLS)
+def test_scripted_success_rate_over_30_episodes(skill: str) -> None:
+    env = SkillEnv(skill, points_per_object=16)
+    try:
+        rate = np.mean([run(env, 100 + seed)[0] for seed in range(30)])
+    finally:
+        env.close()
+    print(f"{skill}: scripted success rate {rate:.2f} over 30 episodes")
+    if skill in ("place-onto", "place-nextto"):
+        assert rate >= 0.8
+
+
+# ------------------------------------------------------------ success predicates
+
+
+def test_fresh_scene_does_not_count_as_success(envs) -> None:
+    env = envs["place-onto"]
+    env.reset(seed=4)
+    verdict = check(env.world, "place-onto", env.task.i, env.task.j)
+    assert not verdict
+    assert f"({' '.join(goal_atom('place-onto', env.task.i, env.task.j))}) is not perceived" \
+        in verdict.reasons
+
+
+def test_an_object_knocked_off_the_table_fails_every_skill(envs) -> None:
+    env = envs["place-nextto"]
+    env.reset(seed=4)
+    name = env.task.j if env.task.j in env.world.objects else env.task.i
+    body = env.world.objects[name].body
+    pybullet.resetBasePositionAndOrientation(body, [0.5, 0.9, -0.3], [0, 0, 0, 1],
+                                             physicsClientId=env.world.client)
+    assert name in fallen(env.world)
+    verdict = check(env.world, "place-nextto", env.task.i, env.task.j, settle=False)
+    assert any("off the table" in reason for reason in verdict.reasons)
+
+
+def test_a_toppled_object_is_not_placed_onto(envs) -> None:
+    env = envs["place-onto"]
+    env.reset(seed=1)
+    reward, _ = run(env, 1)
+    i = env.task.i
+    body = env.world.objects[i].body
+    position, _ = pybullet.getBasePositionAndOrientation(body, physicsClientId=env.world.client)
+    tilted = pybullet.getQuaternionFromEuler([np.pi / 2, 0, 0])
+    pybullet.resetBasePositionAndOrientation(body, position, tilted,
+                                             physicsClientId=env.world.client)
+    verdict = check(env.world, "place-onto", i, env.task.j, settle=False)
+    assert f"{i} is not upright" in verdict.reasons
