@@ -49,7 +49,7 @@ class Workspace:
 WORKSPACE = Workspace()
 
 #: Band of the table beyond the workspace where objects can lie for the hook to fetch.
-BEYOND_RADIUS = (0.74, 1.02)
+BEYOND_RADIUS = (0.72, 0.90)
 
 #: The default external camera: across the table, looking back at the robot's workspace.
 DEFAULT_CAMERA_POSITION = (1.35, 0.0, 0.85)
