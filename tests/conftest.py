@@ -34,6 +34,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             item.add_marker(skip)
 
 
+@pytest.fixture(scope="module")
+def world():
+    """One PyBullet world (DIRECT) per test module; tests reset it as they need."""
+    from atr_tamp.sim.world import World
+
+    with World(seed=0) as shared:
+        yield shared
+
+
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO

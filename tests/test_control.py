@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator
 
 import numpy as np
 import pybullet
@@ -20,12 +19,6 @@ PLACE = (0.45, -0.15)
 #: The grasp point 3 cm below the top of a 10 cm box; carrying and approaching 7 cm higher.
 GRASP_Z = 0.07
 ABOVE_Z = 0.14
-
-
-@pytest.fixture(scope="module")
-def world() -> Iterator[World]:
-    with World(seed=0) as shared:
-        yield shared
 
 
 @pytest.fixture

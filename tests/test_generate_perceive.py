@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -28,12 +27,6 @@ from atr_tamp.sim.world import World
 REPO = Path(__file__).resolve().parent.parent
 PROBLEMS = sorted((REPO / "problems").rglob("*.pddl"))
 PRODUCTS = ("sugar", "yogurt", "cream", "milk", "icecream", "pasta", "salt")
-
-
-@pytest.fixture(scope="module")
-def world() -> Iterator[World]:
-    with World(seed=0) as w:
-        yield w
 
 
 def start_scene(path: Path) -> SceneGraph:

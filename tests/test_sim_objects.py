@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import pybullet
 import pytest
@@ -23,12 +21,6 @@ from atr_tamp.sim.world import World
 from atr_tamp.vocabulary import OBJECT_TYPES
 
 BUILDABLE = ("rack", "container", "hook", "box", "can")
-
-
-@pytest.fixture(scope="module")
-def world() -> Iterator[World]:
-    with World(seed=0) as w:
-        yield w
 
 
 @pytest.fixture
