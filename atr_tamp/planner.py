@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from atr_tamp.grounding import Operator, StripsTask, ground
 from atr_tamp.heuristics import ADMISSIBLE, HEURISTICS, INFINITY
 from atr_tamp.pddl import Domain, Problem
+from atr_tamp.symmetry import Symmetries, find_symmetries
 
 #: Search algorithms of the built-in planner, and the heuristic each uses by default.
 SEARCHES: dict[str, str] = {"astar": "lmcut", "gbfs": "hff"}
@@ -72,22 +73,26 @@ def _deadline_check(time_limit: float | None) -> Callable[[], None]:
     return check
 
 
-def _extract(parents: dict[int, tuple[int, Operator] | None], state: int) -> list[Operator]:
-    """Follow parent pointers back from ``state`` to the initial state."""
-    ops = []
+def _extract(parents: dict[int, tuple | None], state: int) -> list:
+    """Follow parent pointers back from ``state`` to the initial state.
+
+    Return the operators, or (operator, renaming) pairs when the links carry renamings.
+    """
+    steps = []
     link = parents[state]
     while link is not None:
-        state, op = link
-        ops.append(op)
+        state, *step = link
+        steps.append(step[0] if len(step) == 1 else tuple(step))
         link = parents[state]
-    ops.reverse()
-    return ops
+    steps.reverse()
+    return steps
 
 
 def astar(
     task: StripsTask,
     heuristic: Callable[[int], float],
     time_limit: float | None = None,
+    symmetries: Symmetries | None = None,
 ) -> tuple[list[Operator] | None, dict[str, int]]:
     """Run A* from the initial state; return the plan (None if unsolvable) and counters.
 
@@ -97,16 +102,21 @@ def astar(
     generated states are never evaluated, and plans stay optimal. Ties on f are broken
     towards lower h, then towards the most recent state.
 
+    With ``symmetries`` the search keeps one representative per orbit of symmetric
+    states (see ``atr_tamp.symmetry``) and maps the plan back to real operators.
+
     Raises:
         SearchTimeout: if ``time_limit`` seconds pass first.
     """
     check = _deadline_check(time_limit)
     counters = {"expanded": 0, "evaluated": 0, "generated": 0}
-    best_g = {task.init: 0}
+    canonical = symmetries.canonical if symmetries else None
+    init, start_renaming = canonical(task.init) if canonical else (task.init, ())
+    best_g = {init: 0}
     h_cache: dict[int, float] = {}
-    parents: dict[int, tuple[int, Operator] | None] = {task.init: None}
+    parents: dict[int, tuple] = {init: None}
     tie = itertools.count(0, -1)
-    open_list = [(0, 0, next(tie), 0, task.init)]
+    open_list = [(0, 0, next(tie), 0, init)]
     pop, push = heapq.heappop, heapq.heappush
     goal, goal_neg = task.goal, task.goal_neg
     operators = task.operators
@@ -125,7 +135,9 @@ def astar(
                 push(open_list, (g + h, h, next(tie), g, state))
                 continue
         if state & goal == goal and not state & goal_neg:
-            return _extract(parents, state), counters
+            if canonical is None:
+                return _extract(parents, state), counters
+            return symmetries.real_plan(start_renaming, _extract(parents, state)), counters
         counters["expanded"] += 1
         if counters["expanded"] & 255 == 0:
             check()
@@ -133,6 +145,9 @@ def astar(
             if state & op.pre != op.pre or state & op.neg:
                 continue
             child = (state & ~op.delete) | op.add
+            renaming = ()
+            if canonical is not None:
+                child, renaming = canonical(child)
             counters["generated"] += 1
             child_g = g + op.cost
             if child_g >= best_g.get(child, INFINITY):
@@ -143,7 +158,7 @@ def astar(
             elif child_h == INFINITY:
                 continue
             best_g[child] = child_g
-            parents[child] = (state, op)
+            parents[child] = (state, op, renaming) if canonical else (state, op)
             push(open_list, (child_g + child_h, child_h, next(tie), child_g, child))
     return None, counters
 
@@ -194,8 +209,12 @@ def plan_task(
     search: str = "astar",
     heuristic: str | None = None,
     time_limit: float | None = None,
+    symmetry: bool = True,
 ) -> PlanResult:
     """Search a ground task and return the outcome.
+
+    With ``symmetry`` (A* only), interchangeable objects are detected and the search runs
+    over orbits of symmetric states; plans stay optimal.
 
     Raises:
         ValueError: for an unknown search or heuristic name.
@@ -208,7 +227,11 @@ def plan_task(
     start = time.perf_counter()
     h = HEURISTICS[heuristic](task)
     try:
-        ops, counters = _SEARCH_FUNCTIONS[search](task, h, time_limit)
+        if search == "astar":
+            symmetries = find_symmetries(task) if symmetry else None
+            ops, counters = astar(task, h, time_limit, symmetries or None)
+        else:
+            ops, counters = gbfs(task, h, time_limit)
     except SearchTimeout:
         return PlanResult(status="timeout", seconds=time.perf_counter() - start,
                           planner=f"{search}({heuristic})")
@@ -235,6 +258,7 @@ def plan(
     search: str = "astar",
     heuristic: str | None = None,
     time_limit: float | None = None,
+    symmetry: bool = True,
 ) -> PlanResult:
     """Ground ``problem`` and search it; ``seconds`` covers grounding and search.
 
@@ -243,7 +267,7 @@ def plan(
     start = time.perf_counter()
     task = ground(domain, problem)
     grounded = time.perf_counter()
-    result = plan_task(task, search, heuristic, time_limit)
+    result = plan_task(task, search, heuristic, time_limit, symmetry)
     result.timings = {"ground": grounded - start, "search": result.seconds}
     result.seconds = time.perf_counter() - start
     return result
