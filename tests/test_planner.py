@@ -16,8 +16,9 @@ DOMAIN = REPO / "domains" / "tabletop.pddl"
 SEQUENTIAL = sorted((REPO / "problems").glob("*.pddl"))
 SINGLE_STEP = sorted((REPO / "problems" / "single_step").glob("*/*.pddl"))
 OPTIMAL = json.loads((BENCHMARKS / "optimal_lengths.json").read_text()) if BENCHMARKS else {}
-# Instances whose optimal search takes more than a few seconds in pure Python.
-LONG_INSTANCES = {"gripper/prob04.pddl"}
+# Instances whose optimal search takes more than a few seconds in pure Python (none since
+# the search runs over orbits of symmetric states; keep the hook for new instances).
+LONG_INSTANCES: set[str] = set()
 
 
 # -- the search on toy state spaces, no PDDL involved -------------------------------------
