@@ -163,6 +163,8 @@ class _Grounder:
         changed = {leaf[3] for _, _, leaves in self.actions.values() for leaf in leaves}
         self.static = frozenset(domain.predicates) - changed
         self._objects_by_type: dict[str | None, list[str]] = {}
+        self._memo: dict[tuple, tuple] = {}
+        self._free: dict[int, tuple[str, ...]] = {}
         self._object_sets: dict[str | None, frozenset[str]] = {}
 
     def objects_of_type(self, type_name: str | None) -> list[str]:
@@ -196,21 +198,52 @@ class _Grounder:
             holds = binding.get(formula[1], formula[1]) == binding.get(formula[2], formula[2])
             return _TRUE if holds != negate else _FALSE
         if kind in ("exists", "forall"):
-            variables, body = formula[1], formula[2]
-            names = [v for v, _ in variables]
-            domains = [self.objects_of_type(t) for _, t in variables]
-            parts = []
-            for combo in itertools.product(*domains):
-                inner = dict(binding)
-                inner.update(zip(names, combo, strict=True))
-                parts.append(self.simplify(body, inner, negate))
-            conjunctive = (kind == "forall") != negate
-            return _junction("and" if conjunctive else "or", parts)
+            # A quantified subformula depends on few of the action's parameters (``nothing
+            # is on ?i`` only on ?i), so many bindings share its expansion: memoise it.
+            free = self._free_variables(formula)
+            key = (id(formula), negate, *(binding.get(v) for v in free))
+            cached = self._memo.get(key)
+            if cached is None:
+                cached = self._expand(formula, binding, negate)
+                self._memo[key] = cached
+            return cached
         if kind == "true":
             return _FALSE if negate else _TRUE
         if kind == "false":
             return _TRUE if negate else _FALSE
         raise AssertionError(f"unknown formula {formula!r}")
+
+    def _expand_effect(self, leaf: tuple, binding: Mapping[str, str]) -> tuple[Atom, ...]:
+        """Return the atoms of an unconditional universal effect leaf under ``binding``."""
+        variables, _, _, pred, args = leaf
+        names = [v for v, _ in variables]
+        domains = [self.objects_of_type(t) for _, t in variables]
+        slots = [names.index(a) if a in names else -1 for a in args]
+        fixed = [binding.get(a, a) for a in args]
+        return tuple(
+            (pred, *[combo[k] if k >= 0 else value for k, value in zip(slots, fixed, strict=True)])
+            for combo in itertools.product(*domains)
+        )
+
+    def _expand(self, formula: tuple, binding: Mapping[str, str], negate: bool) -> tuple:
+        """Expand a quantifier over the typed objects of its variables."""
+        kind, variables, body = formula
+        names = [v for v, _ in variables]
+        domains = [self.objects_of_type(t) for _, t in variables]
+        parts = []
+        for combo in itertools.product(*domains):
+            inner = dict(binding)
+            inner.update(zip(names, combo, strict=True))
+            parts.append(self.simplify(body, inner, negate))
+        conjunctive = (kind == "forall") != negate
+        return _junction("and" if conjunctive else "or", parts)
+
+    def _free_variables(self, formula: tuple) -> tuple[str, ...]:
+        """Return (cached) the variables a lifted formula uses without binding them."""
+        key = id(formula)
+        if key not in self._free:
+            self._free[key] = tuple(sorted(_free_variables(formula)))
+        return self._free[key]
 
     # -- binding enumeration -----------------------------------------------------------
     def bindings(self, action, precondition: tuple, reachable: Mapping[str, set[Atom]]):
@@ -256,13 +289,30 @@ class _Grounder:
         """Return the add and delete sets of an action instance."""
         adds: set[Atom] = set()
         deletes: set[Atom] = set()
-        for variables, condition, is_add, pred, args in leaves:
+        for leaf in leaves:
+            variables, condition, is_add, pred, args = leaf
+            target = adds if is_add else deletes
             names = [v for v, _ in variables]
+            if not names and condition is None:
+                target.add((pred, *[binding.get(a, a) for a in args]))
+                continue
+            if condition is None:
+                # A universal effect depends only on the parameters in its atom (``?i`` in
+                # "every (on ?i ?x) is deleted"): expand it once per value of those.
+                key = (id(leaf), *[binding.get(a) for a in args if a not in names])
+                atoms = self._memo.get(key)
+                if atoms is None:
+                    atoms = self._expand_effect(leaf, binding)
+                    self._memo[key] = atoms
+                target.update(atoms)
+                continue
             domains = [self.objects_of_type(t) for _, t in variables]
+            slots = [names.index(a) if a in names else -1 for a in args]
+            fixed = [binding.get(a, a) for a in args]
             for combo in itertools.product(*domains):
-                full = dict(binding)
-                full.update(zip(names, combo, strict=True))
                 if condition is not None:
+                    full = dict(binding)
+                    full.update(zip(names, combo, strict=True))
                     decided = self.simplify(condition, full)
                     if decided == _FALSE:
                         continue
@@ -270,9 +320,25 @@ class _Grounder:
                         raise PDDLError(self.domain.path, None, (
                             "conditional effects whose condition changes over time are not "
                             "supported by the built-in planner; try --planner fast-downward"))
-                atom = (pred, *(full.get(a, a) for a in args))
-                (adds if is_add else deletes).add(atom)
+                target.add((pred, *[combo[k] if k >= 0 else value
+                                    for k, value in zip(slots, fixed, strict=True)]))
         return adds, deletes
+
+
+def _free_variables(formula: tuple) -> set[str]:
+    """Return the variables that occur free in a lifted formula."""
+    kind = formula[0]
+    if kind == "atom":
+        return {a for a in formula[2] if a.startswith("?")}
+    if kind == "eq":
+        return {a for a in formula[1:] if a.startswith("?")}
+    if kind == "not":
+        return _free_variables(formula[1])
+    if kind in ("and", "or"):
+        return set().union(*(_free_variables(f) for f in formula[1]))
+    if kind in ("exists", "forall"):
+        return _free_variables(formula[2]) - {v for v, _ in formula[1]}
+    return set()
 
 
 def _unify(partial: dict[str, str], pattern: tuple[str, ...], values: tuple[str, ...]):
