@@ -141,6 +141,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         parser.error("--record writes a GIF: give a file name ending in .gif")
     # The simulator is imported here so that ``atr-plan`` does not pay for PyBullet.
     from atr_tamp.sim.env import SkillEnv
+    from atr_tamp.sim.recording import write_gif
     from atr_tamp.sim.scripted import SCRIPTED_POLICIES
     from atr_tamp.sim.tasks import task_from_problem
 
@@ -186,21 +187,13 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
           f"succeeded ({rate:.0%}) in {seconds:.1f} s "
           f"({args.episodes / seconds:.2f} episodes/s)")
     if recording:
-        _write_gif(args.record, frames)
+        write_gif(args.record, frames)
         print(f"wrote {len(frames)} frames to {args.record}")
     if args.json:
         print(json.dumps({"skill": args.skill, "policy": args.policy,
                           "episodes": args.episodes, "success_rate": rate,
                           "seconds": round(seconds, 3)}))
     return EXIT_OK
-
-
-def _write_gif(path: Path, frames: Sequence) -> None:
-    """Write RGB frames as an animated GIF, 12 frames per second."""
-    from PIL import Image
-
-    images = [Image.fromarray(frame) for frame in frames]
-    images[0].save(path, save_all=True, append_images=images[1:], duration=83, loop=0)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -19,12 +19,10 @@ slot 0):
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import gymnasium
 import numpy as np
-import pybullet
 from gymnasium import spaces
 
 from atr_tamp.scene_graph import TaskVectorLayout
@@ -32,9 +30,9 @@ from atr_tamp.sim.control import Panda
 from atr_tamp.sim.generate import InfeasibleScene, generate_scene
 from atr_tamp.sim.perception import Camera, perceive, segmented_point_clouds
 from atr_tamp.sim.primitives import ACTION_BOUNDS, PRIMITIVES
+from atr_tamp.sim.recording import Recorder, RecordingWorld
 from atr_tamp.sim.success import check
 from atr_tamp.sim.tasks import SkillTask, sample_task
-from atr_tamp.sim.world import World
 from atr_tamp.vocabulary import MAX_OBJECTS
 
 #: Bound on every coordinate of a point and every task-vector entry in the spaces.
@@ -42,23 +40,6 @@ _POINT_LIMIT = 5.0
 _SCENE_LIMIT = 100.0
 #: Sampled tasks whose scene cannot be built are drawn again, at most this often.
 _MAX_DRAWS = 20
-#: The viewer camera of ``render()``: a three-quarter view of the workspace.
-_VIEW = dict(position=(1.25, -0.9, 0.9), target=(0.45, 0.0, 0.05))
-
-
-class _RecordingWorld(World):
-    """A world that calls ``on_frame`` every ``every`` physics steps, when set."""
-
-    on_frame: Callable[[], None] | None = None
-    every: int = 20
-
-    def step(self, n: int = 1) -> None:
-        for _ in range(n):
-            super().step(1)
-            if self.on_frame is not None and self.steps % self.every == 0:
-                self.on_frame()
-
-
 class SkillEnv(gymnasium.Env):
     """One skill as a single-step environment; see the module docstring.
 
@@ -99,12 +80,12 @@ class SkillEnv(gymnasium.Env):
             "scene": spaces.Box(-_SCENE_LIMIT, _SCENE_LIMIT, (self.layout.length,),
                                 np.float32),
         })
-        self.world = _RecordingWorld(gui=gui)
+        self.world = RecordingWorld(gui=gui)
         self.arm = Panda(self.world)
         self.task: SkillTask | None = None
         self.frames: list[np.ndarray] = []
         self.record_every = record_every
-        self._viewer = Camera(**_VIEW, width=192, height=144)
+        self._recorder = Recorder(self.world, every=record_every or 20)
         self._rng = np.random.default_rng()
 
     # -- episodes ------------------------------------------------------------------------
@@ -140,16 +121,17 @@ class SkillEnv(gymnasium.Env):
         if self.task is None:
             raise RuntimeError("call reset() before step()")
         task = self.task
-        if self.record_every and self.render_mode == "rgb_array":
-            self.world.every = self.record_every
-            self.world.on_frame = lambda: self.frames.append(self.render())
-            self.frames.append(self.render())
+        recording = bool(self.record_every) and self.render_mode == "rgb_array"
+        self._recorder.frames = self.frames
+        if recording:
+            self._recorder.__enter__()
         try:
             outcome = PRIMITIVES[self.skill](self.world, self.arm, task.i, task.j,
                                              np.asarray(action, dtype=float))
             verdict = check(self.world, self.skill, task.i, task.j)
         finally:
-            self.world.on_frame = None
+            if recording:
+                self._recorder.__exit__(None, None, None)
         info = {"clipped": outcome.clipped, "message": outcome.message,
                 "steps": outcome.steps, "completed": outcome.completed,
                 "success": verdict.success, "reasons": verdict.reasons}
@@ -159,11 +141,7 @@ class SkillEnv(gymnasium.Env):
         """Return an RGB frame (height, width, 3) uint8 from the viewer camera."""
         if self.render_mode != "rgb_array":
             return None
-        camera = self._viewer
-        _, _, rgb, _, _ = pybullet.getCameraImage(
-            camera.width, camera.height, camera.view_matrix(), camera.projection_matrix(),
-            renderer=pybullet.ER_TINY_RENDERER, physicsClientId=self.world.client)
-        return np.asarray(rgb, dtype=np.uint8).reshape(camera.height, camera.width, 4)[..., :3]
+        return self._recorder.frame()
 
     def close(self) -> None:
         """Disconnect the simulator."""
