@@ -40,6 +40,14 @@ def _plan_parser() -> argparse.ArgumentParser:
                         help="give up after S seconds of search")
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object as the last line of stdout")
+    parser.add_argument("--seed", type=int, default=0, metavar="S",
+                        help="random seed of the simulated scene (default 0)")
+    parser.add_argument("--gui", action="store_true", help="show PyBullet's GUI")
+    parser.add_argument("--record", type=Path, default=None, metavar="RUN.gif",
+                        help="write the simulated rollout as an animated GIF")
+    parser.add_argument("--policy", choices=["scripted", "learned", "auto"], default="auto",
+                        help="skill policies: scripted heuristics, learned checkpoints, or "
+                             "auto (learned where a checkpoint exists; the default)")
     return parser
 
 
@@ -81,11 +89,11 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.timeout is not None and args.timeout <= 0:
         parser.error("--timeout must be positive")
+    if args.record is not None and args.record.suffix.lower() != ".gif":
+        parser.error("--record writes a GIF: give a file name ending in .gif")
     domain_path = args.domain or default_domain_path()
     if not args.symbolic:
-        print("atr-plan: simulated execution is not available in this version yet; "
-              "run with --symbolic to plan on the symbolic state", file=sys.stderr)
-        return EXIT_USAGE
+        return _plan_in_simulation(args, domain_path)
     try:
         started = time.perf_counter()
         domain, problem = load(domain_path, args.problem)
@@ -104,6 +112,49 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
     result.timings["load"] = load_seconds
     _report(result, problem.name, args.json)
     return EXIT_OK if result.solved else EXIT_FAILED
+
+
+def _plan_in_simulation(args: argparse.Namespace, domain_path: Path) -> int:
+    """Run the closed loop on the problem in simulation; return the exit code."""
+    # The simulator is imported here so that ``atr-plan --symbolic`` does not pay for it.
+    from atr_tamp.executor import PolicyUnavailable, execute_problem
+    from atr_tamp.scene_graph import SceneGraphError, from_pddl_problem
+    from atr_tamp.sim.generate import InfeasibleScene
+    from atr_tamp.sim.recording import write_gif
+
+    def show(step) -> None:
+        verdict = "success" if step.success else f"failure ({step.message or 'not reached'})"
+        plan_text = ", ".join(_format_step(s) for s in step.plan)
+        print(f"step {len(shown) + 1}: {_format_step(step.action)} -> {verdict}  "
+              f"[plan: {plan_text}]")
+        shown.append(step)
+
+    shown: list = []
+    try:
+        domain, problem = load(domain_path, args.problem)
+        sizes = from_pddl_problem(args.problem.read_text(), str(args.problem)).start.sizes()
+        execution, frames = execute_problem(domain, problem, sizes=sizes, seed=args.seed,
+                                            gui=args.gui, policy=args.policy,
+                                            record=args.record is not None, on_step=show)
+    except (PDDLError, SceneGraphError, InfeasibleScene, PolicyUnavailable, ValueError) as error:
+        print(f"atr-plan: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    if execution.success:
+        print(f"Goal of {problem.name} reached with {execution.skills_used} skills.")
+    else:
+        print(f"Goal of {problem.name} not reached: {execution.reason}.")
+    if args.record is not None:
+        write_gif(args.record, frames)
+        print(f"wrote {len(frames)} frames to {args.record}")
+    if args.json:
+        print(json.dumps({
+            "plan": [list(s) for s in execution.first_plan or []],
+            "steps": [{"action": list(s.action), "success": s.success} for s in execution.steps],
+            "success": execution.success,
+            "skills_used": execution.skills_used,
+            "reason": execution.reason,
+        }))
+    return EXIT_OK if execution.success else EXIT_FAILED
 
 
 def _eval_parser() -> argparse.ArgumentParser:

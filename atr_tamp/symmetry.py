@@ -175,6 +175,8 @@ def _mentions(task: StripsTask, index: dict[Atom, int], a: str, b: str) -> int:
 
 def find_symmetries(task: StripsTask) -> Symmetries:
     """Return the classes of interchangeable objects of ``task`` (possibly none)."""
+    if task.goal >> len(task.facts):
+        return Symmetries(task, [])  # grounding marked the goal unreachable: nothing to gain
     index = {fact: i for i, fact in enumerate(task.facts)}
     ops: dict[tuple[str, tuple[str, ...]], set] = defaultdict(set)
     for op in task.operators:

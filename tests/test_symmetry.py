@@ -55,3 +55,10 @@ def test_orbit_search_keeps_plans_optimal_and_valid(name):
     assert reduced.expanded <= full.expanded
     domain_path = BENCHMARKS / name.split("/")[0] / "domain.pddl"
     assert validate(domain_path, BENCHMARKS / name, reduced.plan)
+
+
+def test_a_goal_marked_unreachable_by_grounding_has_no_symmetries():
+    from atr_tamp.grounding import StripsTask
+
+    task = StripsTask(facts=(("a",),), init=1, goal=1 << 1, goal_neg=0, operators=())
+    assert not find_symmetries(task)

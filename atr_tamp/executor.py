@@ -1,0 +1,223 @@
+"""Closed-loop execution: perceive, plan, act, perceive again.
+
+Each step perceives the scene graph of the simulated world, plans from it to the goal,
+runs the first planned skill (its policy picks the action from the current state, its
+primitive moves the robot) and checks the skill's success predicate. A failed skill is
+recovered by replanning from whatever state it left. The loop stops when the perceived
+graph holds the goal, when no plan exists from the perceived state, or after
+``max_skills`` skills (10, the paper's limit). Every step is recorded.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from atr_tamp.pddl import Domain, make_problem
+from atr_tamp.planner import plan
+from atr_tamp.scene_graph import SceneGraph
+from atr_tamp.sim.control import Panda
+from atr_tamp.sim.perception import perceive
+from atr_tamp.sim.world import World
+from atr_tamp.skill import REGISTRY, Skill, SkillRegistry
+
+Atom = tuple[str, ...]
+#: The paper's budget of skills for one task.
+MAX_SKILLS = 10
+#: Policies a caller may ask for: the scripted heuristic, a learned checkpoint, or
+#: learned where a checkpoint exists and scripted elsewhere.
+POLICIES = ("scripted", "learned", "auto")
+
+#: A policy maps (skill, world, i, j) to a 6-D action.
+Policy = Callable[[Skill, World, str, str], np.ndarray]
+
+
+class PolicyUnavailable(LookupError):
+    """Raised when a learned policy is asked for but the skill has no checkpoint."""
+
+
+def scripted_policy(skill: Skill, world: World, i: str, j: str) -> np.ndarray:
+    """Return the skill's scripted action."""
+    return np.asarray(skill.scripted_policy(world, i, j), dtype=float)
+
+
+def choose_policy(name: str, skills: Iterable[Skill]) -> Policy:
+    """Return the policy function for ``name`` (one of ``POLICIES``).
+
+    Raises:
+        ValueError: for an unknown policy name.
+        PolicyUnavailable: for ``learned`` when a skill has no trained checkpoint.
+    """
+    if name not in POLICIES:
+        raise ValueError(f"unknown policy {name!r}; choose one of {', '.join(POLICIES)}")
+    missing = [skill.name for skill in skills if skill.checkpoint is None]
+    if name == "learned" and missing:
+        raise PolicyUnavailable(
+            f"no learned checkpoint for {', '.join(missing)}; train one with atr-train "
+            f"or use --policy scripted (or auto)")
+    # Learned policies arrive with the training loop; until a checkpoint exists, auto
+    # means the scripted heuristic for every skill.
+    return scripted_policy
+
+
+@dataclass
+class Step:
+    """One pass of the loop: what was perceived, planned and done."""
+
+    perceived: SceneGraph
+    plan: list[Atom]
+    action: Atom
+    parameters: list[float]
+    success: bool
+    message: str = ""
+    physics_steps: int = 0
+
+
+@dataclass
+class Execution:
+    """The record of one closed-loop run."""
+
+    goal: tuple[Atom, ...]
+    steps: list[Step] = field(default_factory=list)
+    success: bool = False
+    reason: str = ""
+    final: SceneGraph | None = None
+
+    @property
+    def skills_used(self) -> int:
+        """Return how many skills were executed."""
+        return len(self.steps)
+
+    @property
+    def first_plan(self) -> list[Atom] | None:
+        """Return the plan made from the initial state, if any."""
+        return self.steps[0].plan if self.steps else None
+
+
+def goal_holds(graph: SceneGraph, goal: Iterable[Atom]) -> bool:
+    """Return whether a scene graph satisfies goal atoms (``("not", atom)`` negates one)."""
+    facts = graph.to_propositions()
+    for atom in goal:
+        if atom[0] == "not":
+            if tuple(atom[1]) in facts:
+                return False
+        elif tuple(atom) not in facts:
+            return False
+    return True
+
+
+class Executor:
+    """Runs skills in closed loop in a simulated world."""
+
+    def __init__(self, world: World, domain: Domain, policy: str = "auto",
+                 registry: SkillRegistry = REGISTRY, arm: Panda | None = None,
+                 max_skills: int = MAX_SKILLS, planner: str = "astar") -> None:
+        self.world = world
+        self.arm = arm if arm is not None else Panda(world)
+        self.domain = domain
+        self.registry = registry
+        self.max_skills = max_skills
+        self.planner = planner
+        skills = [registry.get(action) for action in domain.actions if action in
+                  registry.names()]
+        self.policy = choose_policy(policy, skills)
+
+    def run(self, goal: Iterable[Atom],
+            on_step: Callable[[Step], None] | None = None) -> Execution:
+        """Drive the world to ``goal``; return the record of every step."""
+        execution = Execution(goal=tuple(tuple(atom) for atom in goal))
+        while True:
+            graph = perceive(self.world)
+            execution.final = graph
+            if goal_holds(graph, execution.goal):
+                execution.success, execution.reason = True, "the goal holds"
+                return execution
+            if execution.skills_used >= self.max_skills:
+                execution.reason = f"the budget of {self.max_skills} skills is spent"
+                return execution
+            result = plan(self.domain, self._problem(graph, execution.goal),
+                          search=self.planner)
+            if not result.solved:
+                execution.reason = ("no plan reaches the goal from the perceived state "
+                                    f"({result.status})")
+                return execution
+            name, i, j = result.plan[0]
+            skill = self.registry.get(name)
+            action = self.policy(skill, self.world, i, j)
+            outcome = skill.execute(self.world, self.arm, i, j, action)
+            done = bool(skill.succeeded(graph, self.world, i, j))
+            step = Step(perceived=graph, plan=[tuple(s) for s in result.plan],
+                        action=(name, i, j), parameters=[float(x) for x in action],
+                        success=done, message=getattr(outcome, "message", ""),
+                        physics_steps=getattr(outcome, "steps", 0))
+            execution.steps.append(step)
+            if on_step is not None:
+                on_step(step)
+
+    def _problem(self, graph: SceneGraph, goal: tuple[Atom, ...]):
+        """Build the planning problem from a perceived graph."""
+        return make_problem(self.domain, graph.objects(), graph.to_propositions(), goal,
+                            name="perceived")
+
+
+def goal_atoms(problem) -> tuple[Atom, ...]:
+    """Return a problem's goal as atoms (``("not", atom)`` for negated ones).
+
+    Raises:
+        ValueError: if the goal is not a conjunction of literals.
+    """
+    from pddlpy import pddl as pp
+
+    def literal(node) -> Atom:
+        if isinstance(node, pp.Lit):
+            return tuple(node.atom.predicate)
+        if isinstance(node, pp.Not) and isinstance(node.child, pp.Lit):
+            return ("not", tuple(node.child.atom.predicate))
+        raise ValueError(f"problem {problem.name!r}: closed-loop execution needs a goal that is "
+                         f"a conjunction of literals, not {node!r}")
+
+    node = problem.goal
+    children = node.children if isinstance(node, pp.And) else [node]
+    return tuple(literal(child) for child in children)
+
+
+def initial_scene(problem, sizes: dict[str, tuple[float, float, float]] | None = None,
+                  ) -> SceneGraph:
+    """Return the initial scene graph of a problem, with object sizes where given.
+
+    Objects without a size get their type's default (see ``atr_tamp.sim.objects``) when
+    the scene is generated.
+    """
+    return SceneGraph.from_propositions(dict(problem.objects), problem.init, sizes or {})
+
+
+def execute_problem(domain: Domain, problem, *, sizes=None, seed: int = 0, gui: bool = False,
+                    policy: str = "auto", record: bool = False,
+                    on_step: Callable[[Step], None] | None = None,
+                    ) -> tuple[Execution, list[np.ndarray]]:
+    """Build a problem's initial state in simulation and run the closed loop on it.
+
+    Returns:
+        The execution record and, with ``record``, the frames of the rollout.
+
+    Raises:
+        InfeasibleScene: if the initial state cannot be realised physically.
+        PolicyUnavailable: if a learned policy is asked for and missing.
+    """
+    from atr_tamp.sim.generate import generate_scene
+    from atr_tamp.sim.recording import Recorder, RecordingWorld
+
+    world = RecordingWorld(gui=gui, seed=seed)
+    try:
+        executor = Executor(world, domain, policy=policy)
+        generate_scene(world, initial_scene(problem, sizes), world.rng)
+        recorder = Recorder(world)
+        if not record:
+            return executor.run(goal_atoms(problem), on_step), []
+        with recorder:
+            execution = executor.run(goal_atoms(problem), on_step)
+        return execution, recorder.frames
+    finally:
+        world.close()
