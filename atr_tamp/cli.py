@@ -11,12 +11,22 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 from atr_tamp import fast_downward
-from atr_tamp.pddl import PDDLError, load
+from atr_tamp.pddl import (
+    Domain,
+    PDDLError,
+    Problem,
+    extend_domain,
+    extended_domain_text,
+    load,
+    load_domain,
+    load_problem,
+)
 from atr_tamp.planner import SEARCHES, PlanResult, plan
 from atr_tamp.vocabulary import default_domain_path
 
@@ -96,11 +106,10 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
         return _plan_in_simulation(args, domain_path)
     try:
         started = time.perf_counter()
-        domain, problem = load(domain_path, args.problem)
+        domain, problem = _load(args.domain, args.problem)
         load_seconds = time.perf_counter() - started
         if args.planner == "fast-downward":
-            result = fast_downward.solve_files(domain_path, args.problem,
-                                               time_limit=args.timeout)
+            result = _fast_downward(args, domain_path)
         else:
             result = plan(domain, problem, search=args.planner, time_limit=args.timeout)
     except PDDLError as error:
@@ -114,6 +123,35 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
     return EXIT_OK if result.solved else EXIT_FAILED
 
 
+def _fast_downward(args: argparse.Namespace, domain_path: Path) -> PlanResult:
+    """Run Fast Downward on the problem, with plugin actions added to the default domain."""
+    from atr_tamp.skill import domain_fragments
+
+    fragments = domain_fragments() if args.domain is None else []
+    if not fragments:
+        return fast_downward.solve_files(domain_path, args.problem, time_limit=args.timeout)
+    with tempfile.TemporaryDirectory(prefix="atr-domain-") as folder:
+        merged = Path(folder) / "domain.pddl"
+        merged.write_text(extended_domain_text(domain_path, fragments))
+        return fast_downward.solve_files(merged, args.problem, time_limit=args.timeout)
+
+
+def _load(domain_path: Path | None, problem_path: Path) -> tuple[Domain, Problem]:
+    """Load the problem with its domain.
+
+    The domain is ``--domain`` when given, else the tabletop domain extended by the
+    actions of installed skill plugins.
+    """
+    if domain_path is not None:
+        return load(domain_path, problem_path)
+    from atr_tamp.skill import domain_fragments
+
+    fragments = domain_fragments()
+    domain = (extend_domain(default_domain_path(), fragments) if fragments
+              else load_domain(default_domain_path()))
+    return domain, load_problem(problem_path, domain)
+
+
 def _plan_in_simulation(args: argparse.Namespace, domain_path: Path) -> int:
     """Run the closed loop on the problem in simulation; return the exit code."""
     # The simulator is imported here so that ``atr-plan --symbolic`` does not pay for it.
@@ -121,6 +159,7 @@ def _plan_in_simulation(args: argparse.Namespace, domain_path: Path) -> int:
     from atr_tamp.scene_graph import SceneGraphError, from_pddl_problem
     from atr_tamp.sim.generate import InfeasibleScene
     from atr_tamp.sim.recording import write_gif
+    from atr_tamp.skill import SkillError
 
     def show(step) -> None:
         verdict = "success" if step.success else f"failure ({step.message or 'not reached'})"
@@ -131,12 +170,13 @@ def _plan_in_simulation(args: argparse.Namespace, domain_path: Path) -> int:
 
     shown: list = []
     try:
-        domain, problem = load(domain_path, args.problem)
+        domain, problem = _load(args.domain, args.problem)
         sizes = from_pddl_problem(args.problem.read_text(), str(args.problem)).start.sizes()
         execution, frames = execute_problem(domain, problem, sizes=sizes, seed=args.seed,
                                             gui=args.gui, policy=args.policy,
                                             record=args.record is not None, on_step=show)
-    except (PDDLError, SceneGraphError, InfeasibleScene, PolicyUnavailable, ValueError) as error:
+    except (PDDLError, SceneGraphError, InfeasibleScene, PolicyUnavailable, SkillError,
+            ValueError) as error:
         print(f"atr-plan: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     if execution.success:

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import difflib
 import os
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
@@ -59,6 +59,8 @@ __all__ = [
     "Domain",
     "PDDLError",
     "Problem",
+    "extend_domain",
+    "extended_domain_text",
     "load",
     "load_domain",
     "load_problem",
@@ -277,6 +279,53 @@ def load_domain(path: _StrPath) -> Domain:
     """
     shown = os.fspath(path)
     return _build_domain(shown, _parse(shown, _read(shown), "domain"))
+
+
+def extend_domain(base: _StrPath, fragments: Sequence[_StrPath]) -> Domain:
+    """Load a domain with the actions of plugin fragments added to it.
+
+    A fragment is a file of ``(:action ...)`` definitions (and comments) over the base
+    domain's types and predicates; this is how a skill plugin's action extends the
+    tabletop domain. Each fragment is checked on its own first, so an error names the
+    fragment file and its own line.
+
+    Raises:
+        PDDLError: if the base or a fragment cannot be read or is invalid.
+    """
+    base_path = os.fspath(base)
+    text = _read(base_path)
+    closing = text.rstrip().rfind(")")
+    if closing < 0:
+        raise PDDLError(base_path, None, "the domain has no closing parenthesis")
+    head = text[:closing]
+    offset = head.count("\n") + 1
+    pieces = []
+    for fragment in fragments:
+        shown = os.fspath(fragment)
+        body = _read(shown)
+        try:
+            _build_domain(base_path, _parse(base_path, _splice(head, [body]), "domain"))
+        except PDDLError as error:
+            line = error.line - offset if error.line is not None and error.line > offset else None
+            raise PDDLError(shown, line, error.message) from error
+        pieces.append(body)
+    names = " + ".join([base_path, *map(os.fspath, fragments)])
+    return _build_domain(names, _parse(names, _splice(head, pieces), "domain"))
+
+
+def extended_domain_text(base: _StrPath, fragments: Sequence[_StrPath]) -> str:
+    """Return the text of ``base`` with the fragments' actions added (see ``extend_domain``).
+
+    Use it to hand an extended domain to an external planner; it does not validate.
+    """
+    text = _read(os.fspath(base))
+    head = text[:text.rstrip().rfind(")")]
+    return _splice(head, [_read(os.fspath(fragment)) for fragment in fragments])
+
+
+def _splice(head: str, bodies: Sequence[str]) -> str:
+    """Close a domain's text (``head`` lacks its final parenthesis) after adding bodies."""
+    return head + "".join(f"\n{body}" for body in bodies) + "\n)"
 
 
 def load_problem(path: _StrPath, domain: Domain) -> Problem:

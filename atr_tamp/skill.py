@@ -233,6 +233,13 @@ class SkillRegistry:
 REGISTRY = SkillRegistry()
 
 
+def domain_fragments(registry: SkillRegistry | None = None) -> list[Path]:
+    """Return the PDDL fragments of registered skills that bring their own action."""
+    registry = registry or REGISTRY
+    return [registry.get(name).domain for name in registry.names()
+            if registry.get(name).domain is not None]
+
+
 def register_skill(skill: Skill) -> Skill:
     """Register a skill from a script; see ``SkillRegistry.register``."""
     REGISTRY._ensure_loaded()

@@ -1,0 +1,74 @@
+"""The worked third-party plugin in examples/plugin_skill, loaded as atr-tamp loads plugins."""
+
+from importlib import metadata
+
+import pytest
+from conftest import REPO
+
+from atr_tamp.executor import Executor, goal_atoms, initial_scene
+from atr_tamp.pddl import PDDLError, extend_domain, load_problem
+from atr_tamp.planner import plan
+from atr_tamp.sim.generate import generate_scene
+from atr_tamp.skill import ENTRY_POINT_GROUP, SkillRegistry
+
+PLUGIN = REPO / "examples" / "plugin_skill"
+PROBLEM = PLUGIN / "problems" / "container_beside_rack.pddl"
+TABLETOP = REPO / "domains" / "tabletop.pddl"
+
+
+def _declared_entry_points() -> list[metadata.EntryPoint]:
+    """Read the plugin's own pyproject.toml, as pip would when installing it."""
+    tomllib = pytest.importorskip("tomllib")
+    project = tomllib.loads((PLUGIN / "pyproject.toml").read_text())["project"]
+    declared = project["entry-points"][ENTRY_POINT_GROUP]
+    return [metadata.EntryPoint(name, value, ENTRY_POINT_GROUP)
+            for name, value in declared.items()]
+
+
+@pytest.fixture
+def registry(monkeypatch) -> SkillRegistry:
+    monkeypatch.syspath_prepend(str(PLUGIN / "src"))
+    installed = list(metadata.entry_points(group=ENTRY_POINT_GROUP))
+    registry = SkillRegistry()
+    registry.load_entry_points([*installed, *_declared_entry_points()])
+    return registry
+
+
+def test_the_plugin_registers_a_fifth_skill_with_its_action(registry):
+    assert "push-nextto" in registry.names()
+    skill = registry.get("push-nextto")
+    domain = extend_domain(TABLETOP, [skill.domain])
+    assert "push-nextto" in domain.actions and "place-onto" in domain.actions
+    registry.check_domain(domain)
+
+
+def test_the_planner_needs_the_plugin_action(registry):
+    domain = extend_domain(TABLETOP, [registry.get("push-nextto").domain])
+    problem = load_problem(PROBLEM, domain)
+    assert plan(domain, problem).plan == [("push-nextto", "container", "rack")]
+    # Without the plugin the container must be unloaded first: a longer plan.
+    from atr_tamp.pddl import load
+
+    base_plan = plan(*load(TABLETOP, PROBLEM)).plan
+    assert len(base_plan) > 1 and all(step[0] != "push-nextto" for step in base_plan)
+
+
+def test_the_plugin_skill_executes_in_closed_loop(registry, world):
+    domain = extend_domain(TABLETOP, [registry.get("push-nextto").domain])
+    problem = load_problem(PROBLEM, domain)
+    world.reset(seed=3)
+    generate_scene(world, initial_scene(problem), world.rng)
+    execution = Executor(world, domain, policy="scripted", registry=registry).run(
+        goal_atoms(problem))
+    assert execution.success, execution.reason
+    assert [step.action for step in execution.steps] == [("push-nextto", "container", "rack")]
+
+
+def test_a_broken_fragment_is_reported_with_its_own_file_and_line(tmp_path):
+    fragment = tmp_path / "broken.pddl"
+    fragment.write_text("(:action wipe\n  :parameters (?i - movable)\n"
+                        "  :precondition (shiny ?i)\n  :effect (clean ?i))\n")
+    with pytest.raises(PDDLError) as error:
+        extend_domain(TABLETOP, [fragment])
+    assert error.value.path == str(fragment) and error.value.line == 3
+    assert "shiny" in str(error.value)
