@@ -203,12 +203,16 @@ def _eval_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="atr-eval",
         description="Run a skill's policy on feasible single-step tasks and print its "
-                    "success rate.",
+                    "success rate (--skill), or run the closed loop on sequential PDDL "
+                    "problems and print each one's success rate and mean number of skills.",
     )
-    parser.add_argument("--skill", required=True, choices=list(PRIMITIVES),
-                        help="the skill to evaluate")
-    parser.add_argument("--policy", choices=["scripted"], default="scripted",
-                        help="scripted: the heuristic oracle (default)")
+    parser.add_argument("problems", type=Path, nargs="*", metavar="PROBLEM",
+                        help="sequential PDDL problems to evaluate in closed loop")
+    parser.add_argument("--skill", choices=list(PRIMITIVES),
+                        help="the skill to evaluate on single-step tasks")
+    parser.add_argument("--policy", choices=["scripted", "learned", "auto"],
+                        default="scripted", help="scripted: the heuristic oracle (default); "
+                        "learned: trained checkpoints; auto: learned where one exists")
     parser.add_argument("--episodes", type=int, default=10, metavar="N",
                         help="number of episodes (default 10)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed")
@@ -222,6 +226,56 @@ def _eval_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _evaluate_sequential(args: argparse.Namespace) -> int:
+    """Run the closed loop on each problem for ``args.episodes`` seeds; print the rates."""
+    from atr_tamp.executor import Executor, PolicyUnavailable, execute_problem
+    from atr_tamp.scene_graph import SceneGraphError, from_pddl_problem
+    from atr_tamp.sim.generate import InfeasibleScene
+    from atr_tamp.sim.recording import RecordingWorld, write_gif
+    from atr_tamp.skill import SkillError
+
+    started = time.perf_counter()
+    rows, frames = [], []
+    world = RecordingWorld(seed=args.seed)
+    try:
+        for path in args.problems:
+            domain, problem = _load(None, path)
+            sizes = from_pddl_problem(path.read_text(), str(path)).start.sizes()
+            executor = Executor(world, domain, policy=args.policy)
+            successes, skills = 0, []
+            for episode in range(args.episodes):
+                record = args.record is not None and episode == 0
+                execution, shot = execute_problem(domain, problem, sizes=sizes,
+                                                  seed=args.seed + episode, record=record,
+                                                  executor=executor)
+                frames.extend(shot)
+                successes += execution.success
+                skills.append(execution.skills_used)
+                print(f"{problem.name} episode {episode + 1}/{args.episodes}: "
+                      f"{'success' if execution.success else 'failure: ' + execution.reason}"
+                      f" ({execution.skills_used} skills)")
+            rows.append({"problem": problem.name, "file": str(path),
+                         "episodes": args.episodes,
+                         "success_rate": successes / args.episodes,
+                         "mean_skills": sum(skills) / len(skills)})
+    except (PDDLError, SceneGraphError, InfeasibleScene, PolicyUnavailable, SkillError,
+            ValueError, OSError) as error:
+        print(f"atr-eval: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    finally:
+        world.close()
+    seconds = time.perf_counter() - started
+    for row in rows:
+        print(f"{row['problem']}: {row['success_rate']:.0%} of {row['episodes']} episodes "
+              f"reached the goal; {row['mean_skills']:.2f} skills on average")
+    if args.record is not None and frames:
+        write_gif(args.record, frames)
+        print(f"wrote {len(frames)} frames to {args.record}")
+    if args.json:
+        print(json.dumps({"policy": args.policy, "tasks": rows, "seconds": round(seconds, 3)}))
+    return EXIT_OK
+
+
 def eval_main(argv: Sequence[str] | None = None) -> int:
     """Run ``atr-eval`` and return its exit code."""
     parser = _eval_parser()
@@ -230,6 +284,13 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         parser.error("--episodes must be at least 1")
     if args.record is not None and args.record.suffix.lower() != ".gif":
         parser.error("--record writes a GIF: give a file name ending in .gif")
+    if bool(args.problems) == (args.skill is not None):
+        parser.error("give either --skill SKILL or sequential PROBLEM files, not both")
+    if args.problems:
+        return _evaluate_sequential(args)
+    if args.policy != "scripted":
+        parser.error("single-step evaluation runs --policy scripted until learned skills "
+                     "are trained (atr-train)")
     # The simulator is imported here so that ``atr-plan`` does not pay for PyBullet.
     from atr_tamp.sim.env import SkillEnv
     from atr_tamp.sim.recording import write_gif

@@ -196,8 +196,21 @@ def initial_scene(problem, sizes: dict[str, tuple[float, float, float]] | None =
 def execute_problem(domain: Domain, problem, *, sizes=None, seed: int = 0, gui: bool = False,
                     policy: str = "auto", record: bool = False,
                     on_step: Callable[[Step], None] | None = None,
+                    executor: Executor | None = None,
                     ) -> tuple[Execution, list[np.ndarray]]:
     """Build a problem's initial state in simulation and run the closed loop on it.
+
+    Args:
+        domain: the domain to plan in.
+        problem: the problem whose initial state is built and whose goal is pursued.
+        sizes: object sizes by name; the rest get their type's default.
+        seed: seed of the scene's random placement.
+        gui: open PyBullet's GUI (only when a new world is opened).
+        policy: ``scripted``, ``learned`` or ``auto``.
+        record: collect frames of the rollout.
+        on_step: called after each executed skill.
+        executor: reuse this executor and its world (reset first) instead of opening a
+            new world; with ``record`` its world must be a ``RecordingWorld``.
 
     Returns:
         The execution record and, with ``record``, the frames of the rollout.
@@ -209,15 +222,18 @@ def execute_problem(domain: Domain, problem, *, sizes=None, seed: int = 0, gui: 
     from atr_tamp.sim.generate import generate_scene
     from atr_tamp.sim.recording import Recorder, RecordingWorld
 
-    world = RecordingWorld(gui=gui, seed=seed)
+    owned = executor is None
+    if executor is None:
+        executor = Executor(RecordingWorld(gui=gui, seed=seed), domain, policy=policy)
+    world = executor.world
     try:
-        executor = Executor(world, domain, policy=policy)
+        world.reset(seed=seed)
         generate_scene(world, initial_scene(problem, sizes), world.rng)
-        recorder = Recorder(world)
         if not record:
             return executor.run(goal_atoms(problem), on_step), []
-        with recorder:
+        with Recorder(world) as recorder:
             execution = executor.run(goal_atoms(problem), on_step)
         return execution, recorder.frames
     finally:
-        world.close()
+        if owned:
+            world.close()

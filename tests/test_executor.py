@@ -133,3 +133,25 @@ def test_atr_plan_rejects_an_unrealisable_scene(tmp_path, capsys):
       (:goal (on sugar table)))""")
     assert plan_main([str(problem)]) == 2
     assert "salt" in capsys.readouterr().err
+
+
+def test_atr_eval_reports_sequential_tasks(tmp_path, capsys):
+    from atr_tamp.cli import eval_main
+    from atr_tamp.scene_graph import to_pddl_problem
+
+    problem = tmp_path / "tidy.pddl"
+    problem.write_text(to_pddl_problem(initial_scene(_problem()), GOAL[:1], name="tidy"))
+    assert eval_main([str(problem), "--episodes", "2", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    (row,) = report["tasks"]
+    assert row["problem"] == "tidy" and row["episodes"] == 2
+    assert row["success_rate"] == 1.0 and row["mean_skills"] == 1.0
+
+
+def test_atr_eval_needs_either_a_skill_or_problems(capsys):
+    from atr_tamp.cli import eval_main
+
+    for argv in ([], ["--skill", "place-onto", str(REPO / "problems" / "salt_in_container.pddl")]):
+        with pytest.raises(SystemExit) as exit_info:
+            eval_main(argv)
+        assert exit_info.value.code == 2
