@@ -246,7 +246,7 @@ class _Grounder:
         return self._free[key]
 
     # -- binding enumeration -----------------------------------------------------------
-    def bindings(self, action, precondition: tuple, reachable: Mapping[str, set[Atom]]):
+    def bindings(self, action, precondition: tuple, reachable: _Reachable):
         """Yield parameter bindings whose top-level positive atoms are reachable."""
         params = [(v.lower(), t.lower() if t else None) for v, t in action.parameters]
         literals = [
@@ -260,9 +260,8 @@ class _Grounder:
         partials: list[dict[str, str]] = [{}]
         for _, pred, args in literals:
             extended = []
-            candidates = reachable.get(pred, ())
             for partial in partials:
-                for atom in candidates:
+                for atom in reachable.matching(pred, args, partial):
                     binding = _unify(partial, args, atom[1:])
                     if binding is not None:
                         extended.append(binding)
@@ -338,6 +337,56 @@ def _free_variables(formula: tuple) -> set[str]:
         return set().union(*(_free_variables(f) for f in formula[1]))
     if kind in ("exists", "forall"):
         return _free_variables(formula[2]) - {v for v, _ in formula[1]}
+    return set()
+
+
+class _Reachable:
+    """Relaxed-reachable atoms, indexed by predicate and by (predicate, position, object)."""
+
+    def __init__(self) -> None:
+        self.by_predicate: dict[str, list[Atom]] = defaultdict(list)
+        self.by_argument: dict[tuple[str, int, str], list[Atom]] = defaultdict(list)
+        self.atoms: set[Atom] = set()
+
+    def add(self, atom: Atom) -> bool:
+        """Add an atom; return whether it was new."""
+        if atom in self.atoms:
+            return False
+        self.atoms.add(atom)
+        self.by_predicate[atom[0]].append(atom)
+        for position, value in enumerate(atom[1:]):
+            self.by_argument[(atom[0], position, value)].append(atom)
+        return True
+
+    def get(self, predicate: str, default=()):
+        """Return the reachable atoms of a predicate."""
+        return self.by_predicate.get(predicate, default)
+
+    def count(self, predicate: str) -> int:
+        """Return how many atoms of a predicate are reachable."""
+        return len(self.by_predicate.get(predicate, ()))
+
+    def matching(self, predicate: str, args: tuple[str, ...],
+                 binding: Mapping[str, str]) -> list[Atom]:
+        """Return candidate atoms for ``(predicate *args)``, narrowed by a bound argument."""
+        for position, term in enumerate(args):
+            value = binding.get(term) if term.startswith("?") else term
+            if value is not None:
+                return self.by_argument.get((predicate, position, value), [])
+        return self.by_predicate.get(predicate, [])
+
+
+def _predicates(formula: tuple) -> set[str]:
+    """Return the predicates a lifted formula mentions."""
+    kind = formula[0]
+    if kind == "atom":
+        return {formula[1]}
+    if kind == "not":
+        return _predicates(formula[1])
+    if kind in ("and", "or"):
+        return set().union(*(_predicates(f) for f in formula[1]))
+    if kind in ("exists", "forall"):
+        return _predicates(formula[2])
     return set()
 
 
@@ -427,18 +476,25 @@ def ground(domain: Domain, problem: Problem) -> StripsTask:
     """
     grounder = _Grounder(domain, problem)
     fluent_init = {a for a in problem.init if a[0] not in grounder.static}
-    reachable: dict[str, set[Atom]] = defaultdict(set)
+    reachable = _Reachable()
     for atom in problem.init:
-        reachable[atom[0]].add(atom)
-    known = set(problem.init)
+        reachable.add(atom)
+    known = reachable.atoms
 
     instances: dict[tuple[str, tuple[str, ...]], list] = {}
     pending = list(grounder.actions.items())
-    # Relaxed fixpoint: new reachable atoms may enable further bindings.
+    uses = {name: sorted(_predicates(pre)) for name, (_, pre, _) in pending}
+    seen: dict[str, tuple[int, ...]] = {}
+    # Relaxed fixpoint: new reachable atoms may enable further bindings. An action is
+    # enumerated again only when a predicate of its precondition gained atoms.
     changed = True
     while changed:
         changed = False
         for name, (action, precondition, leaves) in pending:
+            counts = tuple(reachable.count(pred) for pred in uses[name])
+            if seen.get(name) == counts:
+                continue
+            seen[name] = counts
             for binding in grounder.bindings(action, precondition, reachable):
                 args = tuple(binding[v.lower()] for v, _ in action.parameters)
                 if (name, args) in instances:
@@ -449,10 +505,9 @@ def ground(domain: Domain, problem: Problem) -> StripsTask:
                     continue
                 adds, deletes = grounder.ground_effects(leaves, binding)
                 instances[(name, args)] = [disjuncts, adds, deletes]
-                for atom in adds - known:
-                    known.add(atom)
-                    reachable[atom[0]].add(atom)
-                    changed = True
+                for atom in adds:
+                    if reachable.add(atom):
+                        changed = True
     goal_disjuncts = [
         d for d in _dnf(grounder.simplify(_formula(problem.goal), {})) if d[0] <= known
     ]

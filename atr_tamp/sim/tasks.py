@@ -7,6 +7,14 @@ applicable symbolically (checked on the grounded domain) and which
 :func:`~atr_tamp.sim.generate.check_realisable` accepts. Building it in PyBullet may
 still fail (rejection sampling can run out of attempts); callers draw again then.
 
+Symbolic applicability ignores sizes, so the sampler adds the geometric rules a skill
+needs to be physically possible at all:
+
+* ``push-under(i, j)``: i, with everything it carries, must pass below rack j's plate
+  with ``UNDER_HEADROOM`` to spare, and its narrower side must pass between two of the
+  rack's legs (as :func:`~atr_tamp.sim.generate.check_realisable` demands of an object
+  requested under a rack).
+
 :func:`task_from_problem` reads a single-step problem file instead.
 """
 
@@ -21,8 +29,15 @@ import numpy as np
 from atr_tamp.grounding import ground
 from atr_tamp.pddl import Domain, load_domain, make_problem
 from atr_tamp.scene_graph import EnvironmentContext, SceneGraph, from_pddl_problem
-from atr_tamp.sim.generate import InfeasibleScene, check_realisable
-from atr_tamp.sim.objects import TABLE_SIZE, default_size
+from atr_tamp.sim.generate import UNDER_HEADROOM, InfeasibleScene, check_realisable
+from atr_tamp.sim.objects import (
+    CONTAINER_FLOOR,
+    CONTAINER_WALL,
+    RACK_LEG_WIDTH,
+    RACK_PLATE_THICKNESS,
+    TABLE_SIZE,
+    default_size,
+)
 from atr_tamp.sim.success import goal_atom
 from atr_tamp.vocabulary import BUILTIN_SKILLS, default_domain_path
 
@@ -140,6 +155,39 @@ def _random_scene(rng: np.random.Generator, skill: str) -> SceneGraph:
     return graph
 
 
+def _size(graph: SceneGraph, name: str) -> tuple[float, float, float]:
+    size = graph.size(name)
+    return size if size is not None else default_size(graph.objects()[name], name)
+
+
+def _stack_height(graph: SceneGraph, name: str) -> float:
+    """Return how high ``name`` and what rests on it reach above its bottom."""
+    size = _size(graph, name)
+    top = size[2]
+    for other in graph.objects():
+        if graph.targets("on", other) != (name,):
+            continue
+        base = size[2]
+        if graph.objects()[name] == "container":
+            # Inside when its footprint fits the interior, else across the walls.
+            wall = min(CONTAINER_WALL, size[0] / 6.0, size[1] / 6.0)
+            inner = sorted((size[0] - 2 * wall, size[1] - 2 * wall))
+            if all(a <= b for a, b in zip(sorted(_size(graph, other)[:2]), inner, strict=True)):
+                base = min(CONTAINER_FLOOR, size[2] / 3.0)
+        top = max(top, base + _stack_height(graph, other))
+    return top
+
+
+def fits_under(graph: SceneGraph, i: str, rack: str) -> bool:
+    """Return whether ``i``, with what it carries, can pass below ``rack``'s plate and legs."""
+    x, y, z = _size(graph, rack)
+    underside = z - min(RACK_PLATE_THICKNESS, z / 3.0)
+    leg = min(RACK_LEG_WIDTH, x / 4.0, y / 4.0)
+    gap = max(x, y) - 2 * leg
+    return (_stack_height(graph, i) <= underside - UNDER_HEADROOM
+            and min(_size(graph, i)[:2]) <= gap - 2 * UNDER_HEADROOM)
+
+
 def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200) -> SkillTask:
     """Return a random feasible single-step task for ``skill``.
 
@@ -158,6 +206,8 @@ def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200) -> S
         pairs = applicable_actions(graph, skill)
         if skill == "pull-with":
             pairs = [(i, j) for i, j in pairs if graph.workspace(i) == "beyondworkspace"]
+        elif skill == "push-under":
+            pairs = [(i, j) for i, j in pairs if fits_under(graph, i, j)]
         if not pairs:
             continue
         i, j = pairs[int(rng.integers(len(pairs)))]
