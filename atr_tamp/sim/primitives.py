@@ -39,6 +39,8 @@ APPROACH_HEIGHT = 0.10
 PULL_DISTANCE = 0.35
 #: Lowest the grasp point goes while pushing: the closed fingertips just clear the table, m.
 MIN_PUSH_HEIGHT = 0.03
+#: Height of the held hook's grasp point above the tallest other object while carried, m.
+HOOK_CLEARANCE = 0.06
 #: Speed of pushes and pulls, m/s.
 CONTACT_SPEED = 0.25
 
@@ -112,6 +114,12 @@ def grasp_yaw(world: World, name: str) -> float:
     if obj.type == "hook" or obj.size[1] <= obj.size[0]:
         return yaw
     return yaw + math.pi / 2
+
+
+def _tallest(world: World, exclude: set[str]) -> float:
+    """Return the highest point of the objects on the table, apart from ``exclude``."""
+    tops = [world.aabb(name)[1][2] for name in world.objects if name not in exclude]
+    return max(tops, default=0.0)
 
 
 def hook_inner_face(world: World, name: str) -> np.ndarray:
@@ -235,22 +243,32 @@ def pull_with(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> O
     target = reference_point(world, i)
     bearing = math.atan2(target[1], target[0])
     turn = math.remainder(bearing - object_yaw(world, j), 2 * math.pi)
-    lift = grasp_point[2] + APPROACH_HEIGHT
+    # Carry the hook above everything else on the table: it sweeps a wide area.
+    lift = max(grasp_point[2] + APPROACH_HEIGHT, _tallest(world, exclude={j}) + HOOK_CLEARANCE)
+    start_yaw = arm.grasp_yaw()
+
+    def give_up(message: str) -> Outcome:
+        # Put the hook back where it was picked: dropped beyond the workspace it could
+        # never be used again, and the task would be lost for good.
+        arm.move_to(np.array([*grasp_point[:2], lift]), start_yaw, symmetric=False)
+        arm.move_linear(grasp_point + np.array([0.0, 0.0, 0.01]), symmetric=False)
+        return run.outcome(False, message)
+
     # From here on every motion turns exactly: the hook's heading matters, a box's doesn't.
     if not arm.move_linear(np.array([*grasp_point[:2], lift]), symmetric=False):
-        return run.outcome(False, f"could not lift {j}")
+        return give_up(f"could not lift {j}")
     if not arm.move_to(np.array([*arm.grasp_pose()[0][:2], lift]), arm.grasp_yaw() + turn,
                        symmetric=False):
-        return run.outcome(False, f"could not turn {j} toward {i}")
+        return give_up(f"could not turn {j} toward {i}")
     # Where the gripper must be for the head's inner face to be at ref_i + p_i.
     inner_face = hook_inner_face(world, j)
     head_offset = inner_face - arm.grasp_pose()[0]
     head_target = target + action[:3]
     grasp_target = head_target - head_offset
     if not arm.move_to(np.array([*grasp_target[:2], lift]), arm.grasp_yaw(), symmetric=False):
-        return run.outcome(False, f"could not bring {j} beyond {i}")
+        return give_up(f"could not bring {j} beyond {i}")
     if not arm.move_linear(grasp_target, symmetric=False):
-        return run.outcome(False, f"could not lower {j} behind {i}")
+        return give_up(f"could not lower {j} behind {i}")
     toward_robot = -np.array([math.cos(bearing), math.sin(bearing), 0.0])
     if not arm.move_linear(grasp_target + PULL_DISTANCE * toward_robot, speed=CONTACT_SPEED,
                            symmetric=False):

@@ -1,0 +1,243 @@
+"""Active Task Randomization: propose tasks that are feasible for the policy and diverse.
+
+For each task it proposes, :class:`ATRSampler` draws ``batch_size`` candidates ``w``
+from the prior ``p(w)``, embeds them with the task encoder ``phi`` and scores them as
+
+    f(w) = value_weight * V(phi(w)) + beta * d(phi(w), phi(w_K)),
+
+where ``d`` is the Euclidean distance to the ``k_nearest``-th nearest neighbour among
+the embeddings of a random subset (``neighbour_subset`` tasks) of the tasks already
+trained on. With fewer stored tasks than ``k_nearest`` the farthest stored task stands
+in for ``w_K``, and with none ``d`` is 0. It then draws one candidate from
+``softmax(f / temperature)``; with probability ``epsilon`` it takes a task straight from
+the prior instead. :meth:`ATRSampler.update` stores the tasks just run with their
+rewards and trains ``phi`` and ``V`` jointly for a few gradient steps on minibatches
+drawn from all stored pairs (MSE on the binary reward). Embeddings of stored tasks
+are recomputed with the current ``phi`` at every proposal, since ``phi`` keeps
+learning.
+
+``value_weight = 0`` gives the paper's diversity-only ablation and ``beta = 0`` its
+feasibility-only one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+
+from atr_tamp.samplers.base import Experience, TaskSampler
+from atr_tamp.scene_graph import TaskVectorLayout
+from atr_tamp.task import PriorConfig, TaskParams, TaskPrior, to_vectors
+from atr_tamp.task_encoder import EncoderConfig, TaskEncoder
+
+
+@dataclass
+class ATRConfig:
+    """Hyperparameters of :class:`ATRSampler` (the paper's values are the defaults)."""
+
+    batch_size: int = 64
+    """Candidate tasks drawn from the prior and scored for each proposed task."""
+    beta: float = 0.1
+    """Weight of the diversity term d(phi(w), phi(w_K)) in the score."""
+    value_weight: float = 1.0
+    """Weight of the feasibility term V(phi(w)) in the score."""
+    k_nearest: int = 5
+    """K: diversity is the distance to the K-th nearest stored task."""
+    neighbour_subset: int = 256
+    """Stored tasks drawn at random per proposal to search the neighbours among."""
+    temperature: float = 1.0
+    """Temperature of the softmax over the scores."""
+    epsilon: float = 0.1
+    """Chance of taking a task straight from the prior instead of the scored batch."""
+    gradient_steps: int = 5
+    """Gradient steps on phi and V per call of update()."""
+    learning_rate: float = 3e-4
+    """Adam learning rate of phi and V."""
+    train_batch_size: int = 128
+    """Minibatch size, drawn with replacement from all stored (task, reward) pairs."""
+    prior: PriorConfig = field(default_factory=PriorConfig)
+    """The prior p(w) the candidates are drawn from."""
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    """Layer widths of the task encoder phi and value head V."""
+
+
+class Scores(NamedTuple):
+    """The score of each candidate task and its two terms, as numpy arrays."""
+
+    score: np.ndarray
+    """f(w) = value_weight * value + beta * diversity."""
+    value: np.ndarray
+    """V(phi(w)), the estimated success probability."""
+    diversity: np.ndarray
+    """d(phi(w), phi(w_K)), the distance to the K-th nearest stored task."""
+
+
+class ATRSampler(TaskSampler):
+    """The ATR task sampler for one skill.
+
+    All randomness (candidates, the epsilon coin, the softmax draw, neighbour subsets,
+    minibatches and the encoder's initial weights) comes from ``rng``, so a seeded
+    generator makes the sampler reproducible without touching torch's global seed.
+    """
+
+    Config = ATRConfig
+
+    def __init__(
+        self,
+        skill: str,
+        rng: np.random.Generator,
+        config: ATRConfig | None = None,
+        layout: TaskVectorLayout | None = None,
+        encoder: TaskEncoder | None = None,
+    ) -> None:
+        self.skill = skill
+        self.rng = rng
+        self.config = ATRConfig() if config is None else config
+        self.prior = TaskPrior(rng, self.config.prior, layout)
+        self.layout = self.prior.layout
+        if skill not in self.layout.skills:
+            raise KeyError(
+                f"unknown skill {skill!r}; known skills: {', '.join(self.layout.skills)}"
+            )
+        if encoder is None:
+            with torch.random.fork_rng(devices=[]):
+                torch.manual_seed(int(rng.integers(2**63 - 1)))
+                encoder = TaskEncoder(self.layout, self.config.encoder)
+        if encoder.layout != self.layout:
+            raise ValueError("the encoder was built for another task-vector layout")
+        self.encoder = encoder
+        self.optimizer = torch.optim.Adam(encoder.parameters(), lr=self.config.learning_rate)
+        self._vectors = np.zeros((0, self.layout.length), dtype=np.float64)
+        self._rewards = np.zeros(0, dtype=np.float64)
+        self._count = 0
+        #: For each task of the last :meth:`propose`: whether it came straight from the prior.
+        self.last_from_prior: tuple[bool, ...] = ()
+        #: The loss of the last gradient step of :meth:`update` (``None`` before any).
+        self.last_loss: float | None = None
+
+    # -- the replay of trained tasks ---------------------------------------------------
+
+    @property
+    def num_stored(self) -> int:
+        """Return the number of stored (task, reward) pairs."""
+        return self._count
+
+    def stored(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the stored task vectors ``(M, length)`` and rewards ``(M,)`` (views)."""
+        return self._vectors[: self._count], self._rewards[: self._count]
+
+    def _store(self, vectors: np.ndarray, rewards: np.ndarray) -> None:
+        needed = self._count + len(vectors)
+        if needed > len(self._vectors):
+            # Grow geometrically so that storing one task per iteration stays cheap.
+            capacity = max(needed, 2 * len(self._vectors), 64)
+            grown = np.zeros((capacity, self.layout.length), dtype=np.float64)
+            grown[: self._count] = self._vectors[: self._count]
+            self._vectors = grown
+            grown_rewards = np.zeros(capacity, dtype=np.float64)
+            grown_rewards[: self._count] = self._rewards[: self._count]
+            self._rewards = grown_rewards
+        self._vectors[self._count : needed] = vectors
+        self._rewards[self._count : needed] = rewards
+        self._count = needed
+
+    # -- scoring -----------------------------------------------------------------------
+
+    @torch.no_grad()
+    def diversity_of(self, embeddings: torch.Tensor) -> torch.Tensor:
+        """Return ``d(phi(w), phi(w_K))`` for embeddings ``(B, D)``; see the module docstring."""
+        if self._count == 0:
+            return torch.zeros(embeddings.shape[0], device=embeddings.device)
+        size = min(self._count, self.config.neighbour_subset)
+        subset = self.rng.choice(self._count, size=size, replace=False)
+        reference = self.encoder.embed(self._vectors[subset])
+        distances = torch.cdist(embeddings, reference)  # (B, size)
+        if size < self.config.k_nearest:
+            return distances.max(dim=1).values
+        return distances.kthvalue(self.config.k_nearest, dim=1).values
+
+    @torch.no_grad()
+    def scores(self, vectors: np.ndarray | torch.Tensor) -> Scores:
+        """Return the scores ``f(w)`` of a batch of task vectors and their two terms."""
+        self.encoder.eval()
+        embeddings, values = self.encoder(vectors)
+        diversity = self.diversity_of(embeddings)
+        score = self.config.value_weight * values + self.config.beta * diversity
+        return Scores(score.cpu().numpy(), values.cpu().numpy(), diversity.cpu().numpy())
+
+    # -- the sampler interface ---------------------------------------------------------
+
+    def propose(self, n: int) -> list[TaskParams]:
+        """Return ``n`` tasks, each picked from its own scored batch of candidates.
+
+        With probability ``epsilon`` a task comes straight from the prior instead
+        (:attr:`last_from_prior` records which did). All scored batches of one call
+        share one forward pass and one neighbour subset.
+        """
+        cfg = self.config
+        from_prior = self.rng.random(n) < cfg.epsilon
+        scored = int(np.count_nonzero(~from_prior))
+        picks: list[TaskParams] = []
+        if scored:
+            candidates = self.prior.sample_batch(self.skill, scored * cfg.batch_size)
+            score = self.scores(to_vectors(candidates, self.layout)).score
+            logits = score.reshape(scored, cfg.batch_size) / cfg.temperature
+            logits -= logits.max(axis=1, keepdims=True)
+            probabilities = np.exp(logits)
+            probabilities /= probabilities.sum(axis=1, keepdims=True)
+            for row, p in enumerate(probabilities):
+                picks.append(candidates[row * cfg.batch_size + int(self.rng.choice(len(p), p=p))])
+        tasks: list[TaskParams] = []
+        scored_picks = iter(picks)
+        for prior_draw in from_prior:
+            tasks.append(self.prior.sample(self.skill) if prior_draw else next(scored_picks))
+        self.last_from_prior = tuple(bool(flag) for flag in from_prior)
+        return tasks
+
+    def update(self, experience: Experience) -> None:
+        """Store the tasks just run with their rewards, then train ``phi`` and ``V``."""
+        experience = list(experience)
+        if not experience:
+            return
+        tasks = [task for task, _ in experience]
+        rewards = np.asarray([float(reward) for _, reward in experience], dtype=np.float64)
+        self._store(to_vectors(tasks, self.layout), rewards)
+        vectors, stored_rewards = self.stored()
+        for _ in range(self.config.gradient_steps):
+            batch = self.rng.integers(self._count, size=self.config.train_batch_size)
+            self.last_loss = self.encoder.fit_step(
+                vectors[batch], stored_rewards[batch], self.optimizer
+            )
+
+    # -- checkpoints -------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        """Return everything needed to resume: encoder, optimizer and the stored pairs."""
+        vectors, rewards = self.stored()
+        return {
+            "skill": self.skill,
+            "layout": self.layout,
+            "encoder": self.encoder.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "vectors": vectors.copy(),
+            "rewards": rewards.copy(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore a state written by :meth:`state_dict`.
+
+        Raises:
+            ValueError: If the state belongs to another skill or task-vector layout.
+        """
+        if state["skill"] != self.skill or state["layout"] != self.layout:
+            raise ValueError(
+                f"the sampler state is for skill {state['skill']!r} with layout "
+                f"{state['layout']!r}; this sampler is for {self.skill!r} with {self.layout!r}"
+            )
+        self.encoder.load_state_dict(state["encoder"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self._count = 0
+        self._store(np.asarray(state["vectors"]), np.asarray(state["rewards"]))

@@ -1,0 +1,302 @@
+"""Task parameters ``w = (O, E, C, u)`` and the prior ``p(w)`` the task samplers draw from.
+
+A :class:`TaskParams` is one training task as the paper parameterises it: the initial
+:class:`~atr_tamp.scene_graph.SceneGraph` holds the objects ``O`` (types and sizes)
+and the initial relations ``E`` (``on``, ``under``, ``nextto`` and the workspace
+facts), ``skill_contexts`` is ``C`` (triples ``(skill, i, j)``) and ``env_context`` is
+``u`` (camera pose and point-cloud noise). It converts to and from the fixed-length
+task vector of :class:`~atr_tamp.scene_graph.TaskVectorLayout`.
+
+:class:`TaskPrior` is ``p(w)``: it draws every part of ``w`` independently of whether
+the task can be built or solved, so that it proposes infeasible tasks as well as
+feasible ones; telling them apart is the task sampler's job. (For evaluation,
+:func:`atr_tamp.sim.tasks.sample_task` draws feasible tasks instead.)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from atr_tamp.scene_graph import (
+    EnvironmentContext,
+    Proposition,
+    SceneGraph,
+    SceneGraphError,
+    SkillContext,
+    TaskVectorLayout,
+)
+from atr_tamp.sim.objects import TABLE_SIZE, sample_size
+from atr_tamp.vocabulary import FIXED_TYPES, OBJECT_TYPES
+
+#: Types the prior draws objects from (every type but the table, uniformly).
+PRIOR_TYPES: tuple[str, ...] = tuple(type_ for type_ in OBJECT_TYPES if type_ != "table")
+_DEFAULT_LAYOUT = TaskVectorLayout()
+
+
+@dataclass(frozen=True)
+class TaskParams:
+    """One task ``w = (O, E, C, u)``.
+
+    The scene is copied on construction, so changing the graph passed in does not
+    change the task. Tasks compare by value; they are not hashable (scene graphs are
+    mutable).
+    """
+
+    scene: SceneGraph
+    """The initial scene graph: objects ``O`` with types and sizes, relations ``E``."""
+    skill_contexts: tuple[SkillContext, ...] = ()
+    """The skill contexts ``C``, triples ``(skill, i, j)`` naming objects of the scene."""
+    env_context: EnvironmentContext = field(default_factory=EnvironmentContext)
+    """The environment context ``u``: camera pose and point-cloud noise."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.scene, SceneGraph):
+            raise TypeError(f"scene must be a SceneGraph, got {type(self.scene).__name__}")
+        contexts = tuple(tuple(context) for context in self.skill_contexts)
+        for context in contexts:
+            if len(context) != 3:
+                raise SceneGraphError(f"skill context {context!r} must be a triple (skill, i, j)")
+            for obj in context[1:]:
+                if obj not in self.scene:
+                    raise SceneGraphError(
+                        f"skill context {context!r} names {obj!r}, which is not in the scene"
+                    )
+        object.__setattr__(self, "scene", self.scene.copy())
+        object.__setattr__(self, "skill_contexts", contexts)
+
+    # -- the paper's names -------------------------------------------------------------
+
+    @property
+    def objects(self) -> dict[str, str]:
+        """Return ``O``: object name to type (sizes: ``scene.sizes()``)."""
+        return self.scene.objects()
+
+    @property
+    def relations(self) -> frozenset[Proposition]:
+        """Return ``E``: the initial atoms, relations and workspace facts."""
+        return self.scene.to_propositions()
+
+    @property
+    def skill(self) -> str:
+        """Return the skill of the first skill context.
+
+        Raises:
+            ValueError: If the task has no skill context.
+        """
+        return self._first()[0]
+
+    @property
+    def i(self) -> str:
+        """Return the first target object of the first skill context."""
+        return self._first()[1]
+
+    @property
+    def j(self) -> str:
+        """Return the second target object of the first skill context."""
+        return self._first()[2]
+
+    def _first(self) -> SkillContext:
+        if not self.skill_contexts:
+            raise ValueError("the task has no skill context")
+        return self.skill_contexts[0]
+
+    # -- conversions -------------------------------------------------------------------
+
+    def to_vector(self, layout: TaskVectorLayout | None = None) -> np.ndarray:
+        """Return the task vector of ``w`` in ``layout`` (default ``TaskVectorLayout()``).
+
+        Raises:
+            SceneGraphError: If the task does not fit the layout.
+        """
+        layout = _DEFAULT_LAYOUT if layout is None else layout
+        return layout.encode(self.scene, self.skill_contexts, self.env_context)
+
+    @classmethod
+    def from_vector(
+        cls,
+        vector: Sequence[float] | np.ndarray,
+        layout: TaskVectorLayout | None = None,
+        names: Sequence[str] | None = None,
+    ) -> TaskParams:
+        """Rebuild a task from its vector; see :meth:`TaskVectorLayout.decode` for ``names``.
+
+        Raises:
+            SceneGraphError: If the vector is not one the layout could write.
+        """
+        layout = _DEFAULT_LAYOUT if layout is None else layout
+        scene, contexts, env_context = layout.decode(vector, names)
+        return cls(scene, contexts, env_context)
+
+    def to_skill_task(self):  # -> atr_tamp.sim.tasks.SkillTask
+        """Return the single-step :class:`~atr_tamp.sim.tasks.SkillTask` of this task.
+
+        Raises:
+            ValueError: If the task does not have exactly one skill context.
+        """
+        from atr_tamp.sim.tasks import SkillTask
+
+        if len(self.skill_contexts) != 1:
+            raise ValueError(
+                f"a single-step task has one skill context, this one has "
+                f"{len(self.skill_contexts)}"
+            )
+        skill, i, j = self.skill_contexts[0]
+        return SkillTask(skill, self.scene, i, j, self.env_context, name="prior")
+
+
+def to_vectors(tasks: Sequence[TaskParams], layout: TaskVectorLayout | None = None) -> np.ndarray:
+    """Return the task vectors of ``tasks`` stacked into a ``(len(tasks), length)`` array."""
+    layout = _DEFAULT_LAYOUT if layout is None else layout
+    if not tasks:
+        return np.zeros((0, layout.length), dtype=np.float64)
+    return np.stack([task.to_vector(layout) for task in tasks])
+
+
+# ----------------------------------------------------------------------------- prior
+
+
+@dataclass
+class PriorConfig:
+    """Hyperparameters of :class:`TaskPrior`."""
+
+    min_objects: int = 2
+    """Fewest objects in a scene, the table included."""
+    max_objects: int | None = None
+    """Most objects in a scene, the table included; ``None`` means the layout's limit."""
+    p_on_table: float = 0.7
+    """Chance that a movable object rests on the table rather than on another object."""
+    p_under: float = 0.15
+    """Chance that a movable object is also under a rack (when the scene has one)."""
+    p_nextto: float = 0.15
+    """Chance that a movable object is also next to another object."""
+    p_beyond_workspace: float = 0.25
+    """Chance that a movable object is beyond the workspace rather than in it."""
+    camera_jitter: float = 0.1
+    """Largest displacement of the camera along each axis from its default position, m."""
+    target_jitter: float = 0.05
+    """Largest displacement of the camera's look-at point along each axis, m."""
+    max_point_noise: float = 0.005
+    """Largest standard deviation of the point-cloud noise, m."""
+
+
+class TaskPrior:
+    """The prior ``p(w)`` over single-step tasks of one skill.
+
+    Every draw is independent of feasibility:
+
+    * the number of objects, the table included, is uniform in
+      ``min_objects..max_objects`` (default 2..6);
+    * every object but the table has a type drawn uniformly from
+      :data:`PRIOR_TYPES` (``rack``, ``container``, ``hook``, ``box``, ``can``) and a
+      size drawn uniformly from :data:`~atr_tamp.sim.objects.SIZE_RANGES`
+      (:func:`~atr_tamp.sim.objects.sample_size`); the table has its fixed size;
+    * a rack stands on the table and has no workspace fact; every movable object is
+      ``on`` the table with probability ``p_on_table``, otherwise on another non-table
+      object drawn uniformly (a rack, a hook, itself carried by it: stacks and cycles
+      are allowed); it is also ``under`` a rack drawn uniformly with probability
+      ``p_under`` (if the scene has a rack) and ``nextto`` an object drawn uniformly
+      among the others but the table with probability ``p_nextto``; it is
+      ``beyondworkspace`` with probability ``p_beyond_workspace``, else
+      ``inworkspace``;
+    * the skill context is ``(skill, i, j)`` with ``i`` and ``j`` two distinct objects
+      drawn uniformly from all of them, the table included;
+    * the camera position and look-at point are the defaults of
+      :class:`~atr_tamp.scene_graph.EnvironmentContext` plus independent uniform
+      offsets of at most ``camera_jitter`` and ``target_jitter`` per axis, and the
+      point noise is uniform in ``[0, max_point_noise]``.
+
+    Every sample is a well-formed scene that the layout encodes (one ``on`` and at
+    most one ``under`` per object); many cannot be built (see
+    :func:`~atr_tamp.sim.generate.check_realisable`) or do not let the skill apply.
+    Objects get the layout's canonical names (``table``, ``box_3``, ...), so that
+    ``TaskParams.from_vector(task.to_vector())`` gives ``task`` back.
+    """
+
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        config: PriorConfig | None = None,
+        layout: TaskVectorLayout | None = None,
+    ) -> None:
+        self.rng = rng
+        self.config = PriorConfig() if config is None else config
+        self.layout = _DEFAULT_LAYOUT if layout is None else layout
+        if self.layout.max_skill_contexts < 1:
+            raise ValueError("the prior draws one skill context; the layout holds none")
+        high = self.layout.max_objects if self.config.max_objects is None else (
+            self.config.max_objects)
+        if not 2 <= self.config.min_objects <= high <= self.layout.max_objects:
+            raise ValueError(
+                f"need 2 <= min_objects <= max_objects <= {self.layout.max_objects} (the "
+                f"layout's limit), got {self.config.min_objects} and {high}"
+            )
+        self._max_objects = high
+
+    def sample(self, skill: str) -> TaskParams:
+        """Return one task for ``skill`` drawn from the prior.
+
+        Raises:
+            KeyError: If the layout does not know the skill.
+        """
+        if skill not in self.layout.skills:
+            raise KeyError(
+                f"unknown skill {skill!r}; known skills: {', '.join(self.layout.skills)}"
+            )
+        rng, cfg = self.rng, self.config
+        count = int(rng.integers(cfg.min_objects, self._max_objects + 1))
+        drawn = [PRIOR_TYPES[k] for k in rng.integers(len(PRIOR_TYPES), size=count - 1)]
+        # Slot order is type code order; canonical names then sort in slot order too.
+        types = ["table", *sorted(drawn, key=OBJECT_TYPES.index)]
+        names = self.layout.canonical_names(types)
+
+        scene = SceneGraph()
+        for name, type_ in zip(names, types, strict=True):
+            if type_ == "table":
+                scene.add_object(name, type_, TABLE_SIZE)
+                continue
+            workspace = None
+            if type_ not in FIXED_TYPES:
+                beyond = rng.random() < cfg.p_beyond_workspace
+                workspace = "beyondworkspace" if beyond else "inworkspace"
+            scene.add_object(name, type_, sample_size(type_, rng), workspace)
+
+        racks = [name for name, type_ in zip(names, types, strict=True) if type_ == "rack"]
+        for index, (name, type_) in enumerate(zip(names, types, strict=True)):
+            if type_ == "table":
+                continue
+            if type_ in FIXED_TYPES:
+                scene.add_relation("on", name, "table")
+                continue
+            others = [other for k, other in enumerate(names) if k not in (0, index)]
+            if others and rng.random() >= cfg.p_on_table:
+                scene.add_relation("on", name, others[int(rng.integers(len(others)))])
+            else:
+                scene.add_relation("on", name, "table")
+            if racks and rng.random() < cfg.p_under:
+                scene.add_relation("under", name, racks[int(rng.integers(len(racks)))])
+            if others and rng.random() < cfg.p_nextto:
+                scene.add_relation("nextto", name, others[int(rng.integers(len(others)))])
+
+        i, j = rng.choice(count, size=2, replace=False)
+        return TaskParams(scene, ((skill, names[int(i)], names[int(j)]),), self._env_context())
+
+    def sample_batch(self, skill: str, n: int) -> list[TaskParams]:
+        """Return ``n`` independent tasks for ``skill`` drawn from the prior."""
+        return [self.sample(skill) for _ in range(n)]
+
+    def _env_context(self) -> EnvironmentContext:
+        rng, cfg = self.rng, self.config
+        base = EnvironmentContext()
+        position = np.asarray(base.camera_position) + rng.uniform(
+            -cfg.camera_jitter, cfg.camera_jitter, 3)
+        target = np.asarray(base.camera_target) + rng.uniform(
+            -cfg.target_jitter, cfg.target_jitter, 3)
+        noise = float(rng.uniform(0.0, cfg.max_point_noise))
+        return EnvironmentContext(
+            (float(position[0]), float(position[1]), float(position[2])),
+            (float(target[0]), float(target[1]), float(target[2])),
+            noise,
+        )

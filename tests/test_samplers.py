@@ -1,0 +1,152 @@
+"""Task samplers: the interface, ATR's feasibility and diversity terms, epsilon-greedy."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from atr_tamp.samplers import (
+    SAMPLERS,
+    ATRConfig,
+    ATRSampler,
+    TaskSampler,
+    UniformConfig,
+    UniformSampler,
+    make_sampler,
+)
+from atr_tamp.scene_graph import SceneGraph
+from atr_tamp.task import TaskParams, TaskPrior, to_vectors
+
+SKILL = "place-onto"
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    # Tiny networks: extra threads only contend (badly so on a loaded machine).
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def _box_rule(task: TaskParams) -> float:
+    return float(task.objects[task.i] == "box")
+
+
+def _task(count: int) -> TaskParams:
+    scene = SceneGraph()
+    scene.add_object("table", "table", (0.9, 1.2, 0.05))
+    for k in range(count):
+        scene.add_object(f"can_{k + 1}", "can", (0.05, 0.05, 0.1), "inworkspace")
+        scene.add_relation("on", f"can_{k + 1}", "table")
+    return TaskParams(scene, ((SKILL, "can_1", "table"),))
+
+
+def test_factory_and_interface():
+    assert set(SAMPLERS) == {"uniform", "atr"}
+    for name in SAMPLERS:
+        sampler = make_sampler(name, SKILL, np.random.default_rng(0))
+        assert isinstance(sampler, TaskSampler)
+        tasks = sampler.propose(3)
+        assert len(tasks) == 3 and all(isinstance(t, TaskParams) for t in tasks)
+        assert all(task.skill == SKILL for task in tasks)
+        sampler.update([(task, 1.0) for task in tasks])
+        assert sampler.propose(0) == []
+    assert isinstance(make_sampler("uniform", SKILL, np.random.default_rng(0),
+                                   UniformConfig()), UniformSampler)
+    with pytest.raises(KeyError, match="known samplers: uniform, atr"):
+        make_sampler("vds", SKILL, np.random.default_rng(0))
+    with pytest.raises(TypeError, match="ATRConfig"):
+        make_sampler("atr", SKILL, np.random.default_rng(0), UniformConfig())
+    with pytest.raises(KeyError, match="known skills"):
+        ATRSampler("juggle", np.random.default_rng(0))
+
+
+def test_atr_is_reproducible():
+    def run() -> np.ndarray:
+        sampler = ATRSampler(SKILL, np.random.default_rng(5), ATRConfig(batch_size=8))
+        sampler.update([(task, _box_rule(task)) for task in sampler.propose(6)])
+        return to_vectors(sampler.propose(6))
+
+    assert np.array_equal(run(), run())
+
+
+def test_atr_prefers_tasks_that_value_rates_feasible():
+    config = ATRConfig(batch_size=32, learning_rate=3e-3, gradient_steps=20)
+    sampler = ATRSampler(SKILL, np.random.default_rng(0), config)
+    prior = TaskPrior(np.random.default_rng(1))
+    for _ in range(10):  # 640 labelled tasks, 200 gradient steps
+        sampler.update([(task, _box_rule(task)) for task in prior.sample_batch(SKILL, 64)])
+    assert sampler.last_loss is not None and sampler.last_loss < 0.01
+    prior_rate = np.mean([_box_rule(task) for task in prior.sample_batch(SKILL, 1000)])
+    tasks = sampler.propose(150)
+    scored = [t for t, flag in zip(tasks, sampler.last_from_prior, strict=True) if not flag]
+    atr_rate = np.mean([_box_rule(task) for task in scored])
+    print(f"share of tasks with a box as i: prior {prior_rate:.3f}, ATR {atr_rate:.3f} "
+          f"({len(scored)} scored picks from batches of {config.batch_size})")
+    assert atr_rate > prior_rate + 0.08
+    # The value term itself separates the two kinds of task.
+    candidates = prior.sample_batch(SKILL, 200)
+    values = sampler.scores(to_vectors(candidates)).value
+    boxes = np.array([_box_rule(task) for task in candidates], dtype=bool)
+    assert values[boxes].mean() > 0.9 > 0.1 > values[~boxes].mean()
+
+
+def test_diversity_is_larger_far_from_the_stored_tasks():
+    config = ATRConfig(gradient_steps=0)  # keep phi fixed
+    sampler = ATRSampler(SKILL, np.random.default_rng(0), config)
+    near, far = _task(1), _task(5)
+    vectors = to_vectors([near, far])
+    assert np.array_equal(sampler.scores(vectors).diversity, [0.0, 0.0])  # nothing stored
+    sampler.update([(_task(1), 1.0)] * 2)  # fewer than K: the farthest stored task
+    few = sampler.scores(vectors).diversity
+    assert few[0] == pytest.approx(0.0, abs=1e-4) and few[1] > 1e-3
+    sampler.update([(_task(1), 1.0)] * 20 + [(_task(2), 1.0)] * 3)
+    scores = sampler.scores(vectors)
+    assert scores.diversity[0] == pytest.approx(0.0, abs=1e-4)
+    assert scores.diversity[1] > scores.diversity[0] + 1e-3
+    assert np.allclose(scores.score, scores.value + 0.1 * scores.diversity, atol=1e-6)
+
+
+def test_epsilon_greedy_share():
+    draws = 3000
+    sampler = ATRSampler(SKILL, np.random.default_rng(0), ATRConfig(batch_size=2))
+    sampler.propose(draws)
+    share = np.mean(sampler.last_from_prior)
+    sigma = np.sqrt(0.1 * 0.9 / draws)
+    print(f"share straight from the prior: {share:.4f} (expected 0.1 +- {sigma:.4f})")
+    assert abs(share - 0.1) < 4 * sigma
+    for epsilon, expected in ((0.0, 0.0), (1.0, 1.0)):
+        sampler = ATRSampler(SKILL, np.random.default_rng(0),
+                             ATRConfig(batch_size=2, epsilon=epsilon))
+        sampler.propose(50)
+        assert np.mean(sampler.last_from_prior) == expected
+
+
+def test_scoring_a_batch_is_fast_and_state_round_trips():
+    sampler = ATRSampler(SKILL, np.random.default_rng(0))
+    prior = TaskPrior(np.random.default_rng(1))
+    sampler.update([(task, _box_rule(task)) for task in prior.sample_batch(SKILL, 300)])
+    vectors = to_vectors(prior.sample_batch(SKILL, 64))
+    sampler.scores(vectors)
+    times = []
+    for _ in range(20):
+        start = time.perf_counter()
+        sampler.scores(vectors)
+        times.append(time.perf_counter() - start)
+    start = time.perf_counter()
+    sampler.propose(1)
+    propose = time.perf_counter() - start
+    print(f"scoring 64 candidates against 256 stored tasks: median "
+          f"{1e3 * np.median(times):.2f} ms; propose(1) with prior sampling "
+          f"{1e3 * propose:.1f} ms")
+
+    restored = ATRSampler(SKILL, np.random.default_rng(9))
+    restored.load_state_dict(sampler.state_dict())
+    assert restored.num_stored == 300
+    assert np.allclose(restored.scores(vectors).value, sampler.scores(vectors).value)
+    with pytest.raises(ValueError, match="push-under"):
+        ATRSampler("push-under", np.random.default_rng(0)).load_state_dict(sampler.state_dict())

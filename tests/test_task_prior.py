@@ -1,0 +1,99 @@
+"""The prior p(w): well-formed, seeded, and proposing feasible and infeasible tasks alike."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from atr_tamp.scene_graph import SceneGraph, SceneGraphError, TaskVectorLayout
+from atr_tamp.sim.generate import InfeasibleScene, check_realisable
+from atr_tamp.sim.objects import SIZE_RANGES
+from atr_tamp.sim.tasks import SkillTask, applicable
+from atr_tamp.task import PRIOR_TYPES, PriorConfig, TaskParams, TaskPrior, to_vectors
+from atr_tamp.vocabulary import BUILTIN_SKILLS, MOVABLE_TYPES
+
+
+def _feasible(task: TaskParams) -> bool:
+    try:
+        check_realisable(task.scene)
+    except InfeasibleScene:
+        return False
+    return applicable(task.scene, task.skill, task.i, task.j)
+
+
+def test_prior_proposes_feasible_and_infeasible_tasks():
+    prior = TaskPrior(np.random.default_rng(0))
+    tasks = [prior.sample(BUILTIN_SKILLS[k % len(BUILTIN_SKILLS)]) for k in range(200)]
+    feasible = sum(_feasible(task) for task in tasks)
+    print(f"feasible {feasible} / infeasible {len(tasks) - feasible} of {len(tasks)}")
+    assert feasible > 0
+    assert len(tasks) - feasible > 0
+
+
+def test_samples_are_well_formed_and_round_trip():
+    layout = TaskVectorLayout()
+    prior = TaskPrior(np.random.default_rng(1), layout=layout)
+    for k in range(200):
+        skill = BUILTIN_SKILLS[k % len(BUILTIN_SKILLS)]
+        task = prior.sample(skill)
+        objects = task.objects
+        assert 2 <= len(objects) <= 6
+        assert objects["table"] == "table"
+        assert task.skill_contexts == ((skill, task.i, task.j),)
+        assert task.i != task.j and task.i in objects and task.j in objects
+        for name, type_ in objects.items():
+            low, high = SIZE_RANGES[type_]
+            size = task.scene.size(name)
+            bounds = zip(size, low, high, strict=True)
+            assert all(lo - 1e-9 <= v <= hi + 1e-9 for v, lo, hi in bounds)
+            if type_ == "table":
+                assert all(not task.scene.targets(r, name) for r in ("on", "under", "nextto"))
+                continue
+            assert len(task.scene.targets("on", name)) == 1
+            assert len(task.scene.targets("under", name)) <= 1
+            assert (task.scene.workspace(name) is None) == (type_ not in MOVABLE_TYPES)
+        vector = task.to_vector(layout)
+        assert vector.shape == (layout.length,)
+        assert TaskParams.from_vector(vector, layout) == task
+    assert to_vectors([], layout).shape == (0, layout.length)
+
+
+def test_prior_is_seeded_and_covers_its_space():
+    first = TaskPrior(np.random.default_rng(7)).sample_batch("place-onto", 300)
+    second = TaskPrior(np.random.default_rng(7)).sample_batch("place-onto", 300)
+    assert first == second
+    types = {type_ for task in first for type_ in task.objects.values()}
+    assert types == {"table", *PRIOR_TYPES}
+    assert any(task.i == "table" for task in first)  # nonsense contexts too
+    assert {len(task.objects) for task in first} == {2, 3, 4, 5, 6}
+    relations = {atom[0] for task in first for atom in task.relations}
+    assert {"on", "under", "nextto", "inworkspace", "beyondworkspace"} <= relations
+    cameras = {task.env_context.camera_position for task in first}
+    assert len(cameras) == len(first)
+
+
+def test_prior_checks_its_arguments():
+    prior = TaskPrior(np.random.default_rng(0))
+    with pytest.raises(KeyError, match="known skills"):
+        prior.sample("juggle")
+    with pytest.raises(ValueError, match="max_objects"):
+        TaskPrior(np.random.default_rng(0), PriorConfig(max_objects=9))
+    small = TaskPrior(np.random.default_rng(0), PriorConfig(min_objects=3, max_objects=3))
+    assert {len(task.objects) for task in small.sample_batch("push-under", 20)} == {3}
+
+
+def test_task_params_copies_its_scene_and_checks_contexts():
+    scene = SceneGraph()
+    scene.add_object("table", "table")
+    scene.add_object("salt", "can", (0.05, 0.05, 0.1), "inworkspace")
+    scene.add_relation("on", "salt", "table")
+    task = TaskParams(scene, [("place-onto", "salt", "table")])
+    scene.remove_object("salt")
+    assert "salt" in task.objects
+    assert (task.skill, task.i, task.j) == ("place-onto", "salt", "table")
+    skill_task = task.to_skill_task()
+    assert isinstance(skill_task, SkillTask) and skill_task.goal == ("on", "salt", "table")
+    with pytest.raises(SceneGraphError, match="not in the scene"):
+        TaskParams(task.scene, (("place-onto", "salt", "milk"),))
+    with pytest.raises(ValueError, match="no skill context"):
+        _ = TaskParams(task.scene).skill
