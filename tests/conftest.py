@@ -43,6 +43,17 @@ def world():
         yield shared
 
 
+@pytest.fixture(scope="module")
+def torch_single_thread():
+    """Run a module's torch code on one thread: tiny networks only contend on two cores."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO

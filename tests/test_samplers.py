@@ -6,7 +6,6 @@ import time
 
 import numpy as np
 import pytest
-import torch
 
 from atr_tamp.samplers import (
     SAMPLERS,
@@ -23,13 +22,7 @@ from atr_tamp.task import TaskParams, TaskPrior, to_vectors
 SKILL = "place-onto"
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    # Tiny networks: extra threads only contend (badly so on a loaded machine).
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("torch_single_thread")
 
 
 def _box_rule(task: TaskParams) -> float:

@@ -11,14 +11,7 @@ from atr_tamp.task import TaskParams, TaskPrior, to_vectors
 from atr_tamp.task_encoder import EncoderConfig, TaskEncoder
 from atr_tamp.vocabulary import BUILTIN_SKILLS
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    # Tiny networks: extra threads only contend (badly so on a loaded machine).
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("torch_single_thread")
 
 
 def _data(seed: int, n: int) -> tuple[list[TaskParams], np.ndarray]:
