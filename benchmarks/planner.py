@@ -61,6 +61,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
+from _markdown import write_section
+
 from atr_tamp import fast_downward, pddl, planner
 from atr_tamp.grounding import ground
 from atr_tamp.scene_graph import SceneGraph, to_pddl_problem
@@ -972,37 +974,6 @@ def _scaling_section(scaling: Sequence[ScalingRow]) -> list[str]:
     return lines
 
 
-def write_section(path: Path, section: str) -> None:
-    """Write or replace the benchmark section of ``path``, keeping the rest intact.
-
-    The file is created with a ``# Benchmarks`` header when missing, and replaced
-    atomically (temporary file, then ``os.replace``).
-
-    Raises:
-        ValueError: if the file has one marker without the other.
-    """
-    text = path.read_text() if path.is_file() else "# Benchmarks\n"
-    start, end = text.find(START_MARKER), text.find(END_MARKER)
-    if (start < 0) != (end < 0) or end < start:
-        raise ValueError(f"{path}: the markers {START_MARKER} and {END_MARKER} must both be "
-                         "present, in that order, or both absent; fix the file and rerun")
-    if start >= 0:
-        text = text[:start] + section.rstrip("\n") + text[end + len(END_MARKER):]
-    else:
-        text = text.rstrip("\n") + "\n\n" + section
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = path.stat().st_mode & 0o777 if path.is_file() else 0o644
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write(text)
-        os.chmod(temporary, mode)  # mkstemp makes the file private (0600)
-        os.replace(temporary, path)
-    except BaseException:
-        os.unlink(temporary)
-        raise
-
-
 # -- command line -------------------------------------------------------------------------------
 
 
@@ -1081,7 +1052,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     section = format_report(command, args, tabletop_rows, ipc_rows, scaling, ipc_dir,
                             load_average)
     print(section)
-    write_section(args.out, section)
+    write_section(args.out, section, START_MARKER, END_MARKER)
     _progress(f"wrote the planner benchmark section of {args.out}")
     bad = [row.instance.name for row in rows if row.mismatches()]
     bad += [row.problem.name for row in scaling if row.mismatches()]

@@ -52,7 +52,6 @@ import resource
 import shlex
 import statistics
 import sys
-import tempfile
 import time
 import tracemalloc
 from collections import defaultdict
@@ -67,6 +66,7 @@ from typing import Any
 
 import numpy as np
 import pybullet
+from _markdown import write_section
 
 from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim import env as env_module
@@ -618,37 +618,6 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
     return "\n".join(lines) + "\n"
 
 
-def write_section(path: Path, section: str) -> None:
-    """Write or replace the simulation section of ``path``, keeping the rest intact.
-
-    The file is created with a ``# Benchmarks`` header when missing, and replaced
-    atomically (temporary file, then ``os.replace``).
-
-    Raises:
-        ValueError: if the file has one marker without the other.
-    """
-    text = path.read_text() if path.is_file() else "# Benchmarks\n"
-    start, end = text.find(START_MARKER), text.find(END_MARKER)
-    if (start < 0) != (end < 0) or end < start:
-        raise ValueError(f"{path}: the markers {START_MARKER} and {END_MARKER} must both be "
-                         "present, in that order, or both absent; fix the file and rerun")
-    if start >= 0:
-        text = text[:start] + section.rstrip("\n") + text[end + len(END_MARKER):]
-    else:
-        text = text.rstrip("\n") + "\n\n" + section
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = path.stat().st_mode & 0o777 if path.is_file() else 0o644
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write(text)
-        os.chmod(temporary, mode)  # mkstemp makes the file private (0600)
-        os.replace(temporary, path)
-    except BaseException:
-        os.unlink(temporary)
-        raise
-
-
 # -- command line -------------------------------------------------------------------------------
 
 
@@ -711,7 +680,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     section = format_report(command, rows, trips, load_average, time.perf_counter() - began)
     print(section)
-    write_section(args.out, section)
+    write_section(args.out, section, START_MARKER, END_MARKER)
     _progress(f"wrote the simulation benchmark section of {args.out}")
     if args.profile:
         print(profile_episodes(args.seed + 99, args.profile))

@@ -1,0 +1,38 @@
+"""Writing a benchmark's section into docs/benchmarks.md, shared by the benchmark scripts."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+
+def write_section(path: Path, section: str, start_marker: str, end_marker: str) -> None:
+    """Write or replace the section between the markers in ``path``, keeping the rest intact.
+
+    The file is created with a ``# Benchmarks`` header when missing, and replaced
+    atomically (temporary file, then ``os.replace``).
+
+    Raises:
+        ValueError: if the file has one marker without the other.
+    """
+    text = path.read_text() if path.is_file() else "# Benchmarks\n"
+    start, end = text.find(start_marker), text.find(end_marker)
+    if (start < 0) != (end < 0) or end < start:
+        raise ValueError(f"{path}: the markers {start_marker} and {end_marker} must both be "
+                         "present, in that order, or both absent; fix the file and rerun")
+    if start >= 0:
+        text = text[:start] + section.rstrip("\n") + text[end + len(end_marker):]
+    else:
+        text = text.rstrip("\n") + "\n\n" + section
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mode = path.stat().st_mode & 0o777 if path.is_file() else 0o644
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(handle, "w") as stream:
+            stream.write(text)
+        os.chmod(temporary, mode)  # mkstemp makes the file private (0600)
+        os.replace(temporary, path)
+    except BaseException:
+        os.unlink(temporary)
+        raise
