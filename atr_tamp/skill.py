@@ -233,9 +233,22 @@ class SkillRegistry:
 REGISTRY = SkillRegistry()
 
 
+#: The package of the built-in skills, whose actions are in the tabletop domain already.
+BUILTIN_PACKAGE = "atr_tamp_skills"
+
+
 def domain_fragments(registry: SkillRegistry | None = None) -> list[Path]:
-    """Return the PDDL fragments of registered skills that bring their own action."""
+    """Return the PDDL fragments of registered skills that bring their own action.
+
+    Without third-party plugins installed this imports nothing (the built-in skills'
+    actions are in the tabletop domain), so symbolic planning does not pay for loading
+    the simulator.
+    """
     registry = registry or REGISTRY
+    if registry is REGISTRY and not registry._loaded:
+        installed = metadata.entry_points(group=ENTRY_POINT_GROUP)
+        if all(entry.value.startswith(BUILTIN_PACKAGE + ".") for entry in installed):
+            return []
     return [registry.get(name).domain for name in registry.names()
             if registry.get(name).domain is not None]
 
