@@ -1,6 +1,9 @@
 """atr-tamp: symbolic task planning with learned manipulation skills (Active Task Randomization).
 
-The public surface of the package; everything else is an implementation detail.
+The public surface of the package; everything else is an implementation detail. The
+simulator (``atr_tamp.sim``), the closed-loop executor (``atr_tamp.executor``) and the
+learning parts (``atr_tamp.task``, ``atr_tamp.samplers``) are imported on their own, so
+that ``import atr_tamp`` stays light for symbolic planning.
 """
 
 from atr_tamp.grounding import StripsTask, ground
@@ -14,11 +17,21 @@ from atr_tamp.scene_graph import (
     from_pddl_problem,
     to_pddl_problem,
 )
+from atr_tamp.skill import (
+    ActionBounds,
+    Skill,
+    SkillError,
+    SkillRegistry,
+    get_skill,
+    register_skill,
+    skill_names,
+)
 from atr_tamp.vocabulary import default_domain_path
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "ActionBounds",
     "Domain",
     "EnvironmentContext",
     "PDDLError",
@@ -26,11 +39,15 @@ __all__ = [
     "Problem",
     "SceneGraph",
     "SceneGraphError",
+    "Skill",
+    "SkillError",
+    "SkillRegistry",
     "StripsTask",
     "TaskVectorLayout",
     "__version__",
     "default_domain_path",
     "from_pddl_problem",
+    "get_skill",
     "ground",
     "load",
     "load_domain",
@@ -38,5 +55,7 @@ __all__ = [
     "make_problem",
     "plan",
     "plan_task",
+    "register_skill",
+    "skill_names",
     "to_pddl_problem",
 ]

@@ -30,12 +30,31 @@ from typing import Any
 import numpy as np
 
 from atr_tamp.pddl import Domain
-from atr_tamp.sim.primitives import ActionBounds
 
 #: The entry-point group that plugins register skills under.
 ENTRY_POINT_GROUP = "atr_tamp.skills"
 #: Length of a skill's action: two 3-D end-effector positions.
 ACTION_SIZE = 6
+
+
+@dataclass(frozen=True)
+class ActionBounds:
+    """Box bounds on a skill's 6-D action ``(p_i, p_j)``."""
+
+    low: tuple[float, ...]
+    high: tuple[float, ...]
+
+    def clip(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Return the action clipped into the bounds and whether clipping changed it."""
+        action = np.asarray(action, dtype=float).reshape(6)
+        clipped = np.clip(action, self.low, self.high)
+        return clipped, bool(np.any(clipped != action))
+
+    def contains(self, action: np.ndarray) -> bool:
+        """Return whether ``action`` lies inside the bounds."""
+        action = np.asarray(action, dtype=float).reshape(6)
+        return bool(np.all(action >= self.low) and np.all(action <= self.high))
+
 
 
 class SkillError(ValueError):

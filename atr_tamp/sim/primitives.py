@@ -30,6 +30,7 @@ import pybullet
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.objects import bbox_pose
 from atr_tamp.sim.world import World
+from atr_tamp.skill import ActionBounds
 
 #: Reference point of the table: the middle of the workspace on the table top.
 TABLE_REFERENCE = np.array([0.45, 0.0, 0.0])
@@ -43,25 +44,6 @@ MIN_PUSH_HEIGHT = 0.03
 HOOK_CLEARANCE = 0.06
 #: Speed of pushes and pulls, m/s.
 CONTACT_SPEED = 0.25
-
-
-@dataclass(frozen=True)
-class ActionBounds:
-    """Box bounds on a 6-D action ``(p_i, p_j)``."""
-
-    low: tuple[float, ...]
-    high: tuple[float, ...]
-
-    def clip(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
-        """Return the action clipped into the bounds and whether clipping changed it."""
-        action = np.asarray(action, dtype=float).reshape(6)
-        clipped = np.clip(action, self.low, self.high)
-        return clipped, bool(np.any(clipped != action))
-
-    def contains(self, action: np.ndarray) -> bool:
-        """Return whether ``action`` lies inside the bounds."""
-        action = np.asarray(action, dtype=float).reshape(6)
-        return bool(np.all(action >= self.low) and np.all(action <= self.high))
 
 
 #: Action bounds per skill: (p_i xyz, p_j xyz), metres.
