@@ -10,7 +10,10 @@ Cartesian product of parameter bindings is never built. Along the way:
 * a precondition with disjunctions is split into one operator per disjunct (its
   disjunctive normal form); a disjunctive goal becomes zero-cost goal operators;
 * universal effects expand; conditional effects whose condition is static are decided,
-  those with a changing condition are rejected with a clear error.
+  those with a changing condition are rejected with a clear error;
+* quantified subformulas and universal effects are expanded once per value of the
+  parameters they depend on, and the reachability fixpoint joins on atoms indexed by
+  argument, revisiting an action only when a predicate it mentions gains atoms.
 
 The result (``StripsTask``) holds facts as bit positions, so a state is one Python int.
 """

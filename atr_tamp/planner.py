@@ -10,6 +10,9 @@ the tabletop domain; grounding lives in ``atr_tamp.grounding`` and heuristics in
   closed state reopens it.
 * ``gbfs`` with h_FF (default) or h_add finds plans fast on larger problems, without
   a guarantee of optimality.
+* With ``symmetry`` (the default for A*), interchangeable objects are detected and the
+  search keeps one representative per orbit of symmetric states (``atr_tamp.symmetry``);
+  plans are mapped back to real operators and stay optimal.
 * When the open list runs dry the reachable space (minus proven relaxed dead ends) is
   exhausted: the task is unsolvable, and the result says so.
 """
