@@ -1,0 +1,351 @@
+"""The point-cloud policy ``pi_k(a | s, c)`` of one skill: a PointNet-style network.
+
+It reads the observation of :class:`~atr_tamp.sim.env.SkillEnv` (``points``,
+``mask``, ``targets``, ``scene``) and returns a Gaussian over the skill's 6-D action
+``(p_i, p_j)``:
+
+* **per-object encoding**: a shared per-point MLP on every point of an object's cloud
+  (its offset from the object's centroid, and the centroid itself, so that the network
+  sees shape and position), max-pooled over the object's points;
+* each object's feature is concatenated with a 2-bit marker (is target ``i`` / is
+  target ``j``) and its presence bit and passed through an object MLP;
+* **set pooling**: a max over the present objects gives the scene feature;
+* the head MLP reads the scene feature, the two targets' features and (optionally) the
+  task vector ``scene`` of the perceived scene, and outputs a mean and a log standard
+  deviation per action dimension.
+
+The Gaussian lives in normalised action units ``u in [-1, 1]`` (``a = mid + half * u``
+with the skill's :data:`~atr_tamp.sim.primitives.ACTION_BOUNDS`): the mean is squashed
+into the bounds with ``tanh`` and the log standard deviation is clamped to
+``[min_log_std, max_log_std]``. Sampled actions are clipped into the bounds. Following
+the paper, the policy is trained by maximising the log-likelihood of successful
+``(s, a)`` pairs (:meth:`PointCloudPolicy.log_prob`).
+
+Checkpoints (:meth:`PointCloudPolicy.save`, :func:`load_policy`) record the skill, the
+observation layout (points per object, maximum number of objects), the task-vector
+length and the package version; loading a mismatched one raises
+:class:`CheckpointMismatch` naming what differs.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from atr_tamp.scene_graph import TaskVectorLayout
+from atr_tamp.vocabulary import MAX_OBJECTS
+
+#: Length of a skill's action: two 3-D end-effector positions.
+ACTION_DIM = 6
+#: Task-vector entries are divided by this before they enter the network.
+SCENE_SCALE = 10.0
+#: Format of the checkpoint dictionary; bump when its keys change.
+CHECKPOINT_FORMAT = 1
+
+
+class CheckpointMismatch(ValueError):
+    """A policy checkpoint that does not fit the skill or observation it is loaded for."""
+
+
+@dataclass
+class PolicyConfig:
+    """Layer widths and output limits of :class:`PointCloudPolicy`."""
+
+    point_widths: tuple[int, ...] = (64, 128)
+    """Widths of the shared per-point MLP; the last is the per-object feature size."""
+    object_width: int = 128
+    """Width of the object MLP on [object feature, is-i, is-j, present]."""
+    scene_width: int = 64
+    """Width of the layer on the task vector; 0 leaves the task vector out."""
+    head_widths: tuple[int, ...] = (256, 128)
+    """Widths of the head MLP before the mean and log-std outputs."""
+    min_log_std: float = -4.0
+    """Lower clamp of the log standard deviation, in normalised action units."""
+    max_log_std: float = 0.0
+    """Upper clamp of the log standard deviation, in normalised action units."""
+    initial_log_std: float = -0.7
+    """Log standard deviation of the untrained policy (bias of the log-std output)."""
+
+
+def _mlp(widths: Sequence[int]) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for a, b in zip(widths[:-1], widths[1:], strict=True):
+        layers += [nn.Linear(a, b), nn.ReLU()]
+    return nn.Sequential(*layers)
+
+
+def _package_version() -> str:
+    from atr_tamp import __version__
+
+    return __version__
+
+
+ObservationBatch = Mapping[str, torch.Tensor]
+"""A batch of observations as tensors: ``points (B, N, P, 3)``, ``mask (B, N)``,
+``targets (B, 2)``, ``scene (B, L)``."""
+
+
+def batch_observations(observations: Sequence[Mapping[str, np.ndarray]]) -> dict[str, torch.Tensor]:
+    """Return a list of single observations stacked into a tensor batch."""
+    return {
+        "points": torch.as_tensor(np.stack([o["points"] for o in observations]),
+                                  dtype=torch.float32),
+        "mask": torch.as_tensor(np.stack([o["mask"] for o in observations]),
+                                dtype=torch.float32),
+        "targets": torch.as_tensor(np.stack([o["targets"] for o in observations]),
+                                   dtype=torch.long),
+        "scene": torch.as_tensor(np.stack([o["scene"] for o in observations]),
+                                 dtype=torch.float32),
+    }
+
+
+class PointCloudPolicy(nn.Module):
+    """The Gaussian point-cloud policy of one skill; see the module docstring.
+
+    Args:
+        skill: The skill's name, a key of ``ACTION_BOUNDS``.
+        points_per_object: Points in each object's cloud (recorded in checkpoints).
+        config: Layer widths; ``None`` means the defaults.
+        max_objects: Object slots of the observation.
+        scene_length: Length of the task vector ``scene``; ``None`` means the
+            single-context ``TaskVectorLayout``'s.
+
+    Raises:
+        KeyError: If the skill has no action bounds.
+    """
+
+    def __init__(self, skill: str, points_per_object: int, config: PolicyConfig | None = None,
+                 max_objects: int = MAX_OBJECTS, scene_length: int | None = None) -> None:
+        super().__init__()
+        from atr_tamp.sim.primitives import ACTION_BOUNDS
+
+        if skill not in ACTION_BOUNDS:
+            raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(ACTION_BOUNDS)}")
+        self.skill = skill
+        self.points_per_object = int(points_per_object)
+        self.max_objects = int(max_objects)
+        self.scene_length = (TaskVectorLayout(max_skill_contexts=1).length
+                             if scene_length is None else int(scene_length))
+        self.config = PolicyConfig() if config is None else config
+        cfg = self.config
+        bounds = ACTION_BOUNDS[skill]
+        self._low = np.asarray(bounds.low, dtype=np.float64)
+        self._high = np.asarray(bounds.high, dtype=np.float64)
+        low = torch.tensor(bounds.low, dtype=torch.float32)
+        high = torch.tensor(bounds.high, dtype=torch.float32)
+        self.register_buffer("action_mid", (low + high) / 2)
+        self.register_buffer("action_half", (high - low) / 2)
+
+        self.point_mlp = _mlp((6, *cfg.point_widths))
+        feature = cfg.point_widths[-1]
+        self.object_mlp = _mlp((feature + 3, cfg.object_width))
+        self.scene_mlp = _mlp((self.scene_length, cfg.scene_width)) if cfg.scene_width else None
+        head_in = 3 * cfg.object_width + cfg.scene_width
+        self.head = _mlp((head_in, *cfg.head_widths))
+        self.mean_out = nn.Linear(cfg.head_widths[-1], ACTION_DIM)
+        self.log_std_out = nn.Linear(cfg.head_widths[-1], ACTION_DIM)
+        with torch.no_grad():
+            self.mean_out.weight.mul_(0.1)
+            self.mean_out.bias.zero_()
+            self.log_std_out.weight.mul_(0.1)
+            self.log_std_out.bias.fill_(cfg.initial_log_std)
+
+    # -- the network -------------------------------------------------------------------
+
+    def forward(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """Return the mean and log-std ``(B, 6)`` of the Gaussian in normalised units."""
+        points = obs["points"]  # (B, N, P, 3)
+        mask = obs["mask"].to(points.dtype)  # (B, N)
+        batch, slots = mask.shape
+        centroid = points.mean(dim=2, keepdim=True)  # (B, N, 1, 3)
+        local = points - centroid
+        inputs = torch.cat([local, centroid.expand_as(points)], dim=-1)  # (B, N, P, 6)
+        per_object = self.point_mlp(inputs).max(dim=2).values  # (B, N, F)
+
+        targets = obs["targets"].long()
+        slot = torch.arange(slots, device=points.device)
+        is_i = (slot[None, :] == targets[:, :1]).to(points.dtype)
+        is_j = (slot[None, :] == targets[:, 1:2]).to(points.dtype)
+        objects = self.object_mlp(
+            torch.cat([per_object, is_i[..., None], is_j[..., None], mask[..., None]], dim=-1))
+        objects = objects * mask[..., None]  # empty slots carry nothing
+        # Features are ReLU outputs (>= 0), so zeroed empty slots never win the max.
+        pooled = objects.max(dim=1).values  # (B, W)
+        rows = torch.arange(batch, device=points.device)
+        parts = [pooled, objects[rows, targets[:, 0]], objects[rows, targets[:, 1]]]
+        if self.scene_mlp is not None:
+            parts.append(self.scene_mlp(obs["scene"] / SCENE_SCALE))
+        hidden = self.head(torch.cat(parts, dim=-1))
+        mean = torch.tanh(self.mean_out(hidden))
+        log_std = self.log_std_out(hidden).clamp(self.config.min_log_std,
+                                                 self.config.max_log_std)
+        return mean, log_std
+
+    def _normalise(self, actions: torch.Tensor) -> torch.Tensor:
+        return (actions - self.action_mid) / self.action_half
+
+    def _denormalise(self, units: torch.Tensor) -> torch.Tensor:
+        return self.action_mid + self.action_half * units
+
+    def log_prob(self, obs: ObservationBatch, actions: torch.Tensor) -> torch.Tensor:
+        """Return ``log pi(a | s)`` ``(B,)`` of actions ``(B, 6)`` in the skill's units."""
+        mean, log_std = self(obs)
+        units = self._normalise(actions.to(mean.dtype))
+        z = (units - mean) / log_std.exp()
+        per_dim = -0.5 * z.pow(2) - log_std - 0.5 * math.log(2 * math.pi)
+        # The Jacobian of a = mid + half * u turns the density into action units.
+        return per_dim.sum(dim=-1) - self.action_half.log().sum()
+
+    @torch.no_grad()
+    def act_batch(self, obs: ObservationBatch, deterministic: bool = False,
+                  generator: torch.Generator | None = None) -> torch.Tensor:
+        """Return actions ``(B, 6)`` inside the bounds: the mean, or a clipped sample."""
+        mean, log_std = self(obs)
+        units = mean
+        if not deterministic:
+            noise = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
+            units = (mean + log_std.exp() * noise).clamp(-1.0, 1.0)
+        return self._denormalise(units)
+
+    def act(self, obs: Mapping[str, np.ndarray], deterministic: bool = False,
+            generator: torch.Generator | None = None) -> np.ndarray:
+        """Return the action (6,) float64 for one observation of ``SkillEnv``."""
+        was_training = self.training
+        self.eval()
+        try:
+            action = self.act_batch(batch_observations([obs]), deterministic, generator)[0]
+        finally:
+            self.train(was_training)
+        # Clip again in float64: float32 rounding can overshoot a bound by an ulp.
+        return np.clip(action.double().numpy(), self._low, self._high)
+
+    # -- checkpoints -------------------------------------------------------------------
+
+    def metadata(self) -> dict[str, Any]:
+        """Return what a checkpoint records about the policy's inputs."""
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "skill": self.skill,
+            "points_per_object": self.points_per_object,
+            "max_objects": self.max_objects,
+            "task_vector_length": self.scene_length,
+            "package_version": _package_version(),
+        }
+
+    def checkpoint(self) -> dict[str, Any]:
+        """Return the checkpoint dictionary: metadata, config and weights."""
+        config = asdict(self.config)
+        return {"metadata": self.metadata(),
+                "config": {k: list(v) if isinstance(v, tuple) else v for k, v in config.items()},
+                "state_dict": {k: v.detach().clone() for k, v in self.state_dict().items()}}
+
+    def save(self, path: str | Path) -> Path:
+        """Write the checkpoint to ``path`` atomically (a temporary file, then rename)."""
+        return atomic_torch_save(self.checkpoint(), path)
+
+    @staticmethod
+    def load(path: str | Path, skill: str, *, points_per_object: int | None = None,
+             check_version: bool = True) -> PointCloudPolicy:
+        """Load a checkpoint for ``skill``; see :func:`load_policy`."""
+        return load_policy(path, skill, points_per_object=points_per_object,
+                           check_version=check_version)
+
+
+def atomic_torch_save(obj: Any, path: str | Path) -> Path:
+    """Write ``obj`` with ``torch.save`` to a temporary file beside ``path``, then rename it.
+
+    A reader never sees a half-written file, even if the writer is killed midway.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            torch.save(obj, stream)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _mismatches(meta: Mapping[str, Any], skill: str, points_per_object: int | None,
+                check_version: bool) -> list[str]:
+    expected: dict[str, Any] = {
+        "format": CHECKPOINT_FORMAT,
+        "skill": skill,
+        "max_objects": MAX_OBJECTS,
+        "task_vector_length": TaskVectorLayout(max_skill_contexts=1).length,
+    }
+    if points_per_object is not None:
+        expected["points_per_object"] = points_per_object
+    if check_version:
+        expected["package_version"] = _package_version()
+    return [f"{key} is {meta.get(key)!r}, expected {value!r}"
+            for key, value in expected.items() if meta.get(key) != value]
+
+
+def policy_from_checkpoint(data: Mapping[str, Any], skill: str, *,
+                           points_per_object: int | None = None, check_version: bool = True,
+                           origin: str = "the checkpoint") -> PointCloudPolicy:
+    """Return the policy of a checkpoint dictionary after checking its metadata.
+
+    Raises:
+        CheckpointMismatch: Naming every field that differs from what is expected.
+    """
+    meta = data.get("metadata") if isinstance(data, Mapping) else None
+    if not isinstance(meta, Mapping):
+        raise CheckpointMismatch(f"{origin} is not an atr-tamp policy checkpoint (no metadata)")
+    problems = _mismatches(meta, skill, points_per_object, check_version)
+    if problems:
+        raise CheckpointMismatch(
+            f"{origin} does not fit skill {skill!r}: " + "; ".join(problems)
+            + ". Retrain it with atr-train for this skill and package version"
+            + (", or load it with check_version=False" if any(
+                p.startswith("package_version") for p in problems) else ""))
+    config = {k: tuple(v) if isinstance(v, list) else v for k, v in data["config"].items()}
+    policy = PointCloudPolicy(skill, int(meta["points_per_object"]), PolicyConfig(**config),
+                              int(meta["max_objects"]), int(meta["task_vector_length"]))
+    policy.load_state_dict(data["state_dict"])
+    return policy
+
+
+def load_policy(path: str | Path, skill: str, *, points_per_object: int | None = None,
+                check_version: bool = True) -> PointCloudPolicy:
+    """Load a policy checkpoint written by :meth:`PointCloudPolicy.save` for ``skill``.
+
+    Args:
+        path: The checkpoint file.
+        skill: The skill the policy must be for.
+        points_per_object: When given, the cloud size the observations will have.
+        check_version: Also require the package version it was saved with.
+
+    Raises:
+        FileNotFoundError: If ``path`` does not exist.
+        CheckpointMismatch: If the checkpoint was written for another skill, observation
+            layout, task-vector layout or package version; the message names each.
+    """
+    path = Path(path)
+    data = torch.load(path, map_location="cpu", weights_only=True)
+    return policy_from_checkpoint(data, skill, points_per_object=points_per_object,
+                                  check_version=check_version, origin=str(path))
+
+__all__ = [
+    "ACTION_DIM",
+    "CheckpointMismatch",
+    "PointCloudPolicy",
+    "PolicyConfig",
+    "atomic_torch_save",
+    "batch_observations",
+    "load_policy",
+    "policy_from_checkpoint",
+]

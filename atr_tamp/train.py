@@ -1,0 +1,651 @@
+"""The training loop of one skill: collect with the policy, learn from successes.
+
+Every iteration (the paper collects one environment step per iteration):
+
+1. the task sampler proposes one task ``w`` (``sampler.propose(1)``);
+2. ``w.to_skill_task()`` is built in PyBullet (``SkillEnv.reset``); a task whose scene
+   cannot be built gets reward 0 without an environment step and goes back to the
+   sampler as infeasible (it is not stored in the replay buffer: it has no observation);
+3. the policy samples an action (or, during the optional scripted warm-up, the scripted
+   heuristic picks it) and the primitive runs once: reward 1 on success, else 0;
+4. ``(observation, action, reward, task vector)`` goes into the replay buffer;
+5. one gradient step (``gradient_steps``) maximises the mean log-likelihood of a
+   minibatch of *successful* pairs, once there is any;
+6. ``sampler.update([(w, reward)])`` (ATR trains its task encoder and value head).
+
+Every ``eval_every`` iterations (and after the last) the policy is evaluated with
+deterministic actions on the skill's single-step problems (``problems/single_step/
+<skill>/``) and on feasible tasks from :func:`~atr_tamp.sim.tasks.sample_task`; the
+success rates go to ``learning_curve.csv`` and ``learning_curve.png``, and a
+checkpoint (policy, optimiser, sampler state, replay buffer, every RNG state) goes to
+``checkpoint.pt`` together with the policy alone in ``policy.pt``. ``train(...,
+resume=True)`` continues from ``checkpoint.pt`` and gives the same result as a run that
+was never interrupted.
+
+All randomness flows from ``TrainConfig.seed`` through :func:`seed_everything` and a
+few named generators whose states are checkpointed; evaluation draws from generators
+seeded afresh each time, so that evaluating does not change what training does.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import os
+import random
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+
+from atr_tamp.policy import (
+    PointCloudPolicy,
+    PolicyConfig,
+    atomic_torch_save,
+)
+from atr_tamp.vocabulary import MAX_OBJECTS
+
+#: Files a run writes into its output folder.
+CONFIG_FILE = "config.yaml"
+CURVE_CSV = "learning_curve.csv"
+CURVE_PNG = "learning_curve.png"
+CHECKPOINT_FILE = "checkpoint.pt"
+POLICY_FILE = "policy.pt"
+SUMMARY_FILE = "summary.json"
+#: Columns of the learning-curve CSV.
+CURVE_COLUMNS = ("iteration", "problem_success", "sampled_success", "train_success",
+                 "successes_stored", "seconds")
+#: Config fields that may differ between a run and its resumption.
+RESUMABLE_FIELDS = frozenset({"iterations", "eval_every", "eval_episodes",
+                              "eval_sampled_episodes", "checkpoint_every", "log_every"})
+_REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass
+class TrainConfig:
+    """Hyperparameters of one training run (the paper's values are the defaults)."""
+
+    skill: str = "place-onto"
+    """The skill to train."""
+    sampler: str = "atr"
+    """The task sampler, a key of ``atr_tamp.samplers.SAMPLERS``."""
+    iterations: int = 10000
+    """Training iterations; each collects one environment step."""
+    learning_rate: float = 3e-4
+    """Adam learning rate of the policy."""
+    batch_size: int = 128
+    """Successful (s, a) pairs per gradient step, drawn with replacement."""
+    gradient_steps: int = 1
+    """Policy gradient steps per iteration (once the buffer holds a success)."""
+    eval_every: int = 1000
+    """Evaluate (and checkpoint) every this many iterations, and after the last."""
+    eval_episodes: int = 50
+    """Deterministic episodes on the skill's single-step problems, cycled, per evaluation."""
+    eval_sampled_episodes: int = 50
+    """Deterministic episodes on feasible tasks from sample_task per evaluation."""
+    checkpoint_every: int | None = None
+    """Write the resumable checkpoint every this many iterations; None means eval_every."""
+    sampler_batch: int = 64
+    """Candidate tasks the ATR sampler scores per proposal (ignored by uniform)."""
+    seed: int = 0
+    """Seed of random, numpy, torch and every generator the run uses."""
+    points_per_object: int = 128
+    """Points in each object's segmented cloud."""
+    scripted_warmup_iterations: int = 0
+    """Data bootstrap: during the first this many iterations, some episodes act with the
+    scripted heuristic instead of the policy (0, the default, follows the paper)."""
+    scripted_fraction: float = 0.5
+    """Chance that a warm-up iteration acts with the scripted heuristic."""
+    replay_capacity: int | None = None
+    """Most transitions kept in the replay buffer (oldest dropped); None keeps all."""
+    problems_dir: str | None = None
+    """Folder of single-step problems to evaluate on; None means problems/single_step/<skill>."""
+    log_every: int = 10
+    """Print a progress line every this many iterations (0 prints none)."""
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    """Layer widths of the point-cloud policy."""
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first field that is out of range."""
+        from atr_tamp.samplers import SAMPLERS
+        from atr_tamp.sim.primitives import PRIMITIVES
+
+        if self.skill not in PRIMITIVES:
+            raise ValueError(f"unknown skill {self.skill!r}; known skills: "
+                             f"{', '.join(PRIMITIVES)}")
+        if self.sampler not in SAMPLERS:
+            raise ValueError(f"unknown sampler {self.sampler!r}; known samplers: "
+                             f"{', '.join(SAMPLERS)}")
+        for name in ("iterations", "eval_every", "batch_size", "points_per_object",
+                     "sampler_batch", "gradient_steps"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("eval_episodes", "eval_sampled_episodes", "scripted_warmup_iterations",
+                     "log_every"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must not be negative, got {getattr(self, name)}")
+        if not 0.0 <= self.scripted_fraction <= 1.0:
+            raise ValueError(f"scripted_fraction must be in [0, 1], got {self.scripted_fraction}")
+        if self.learning_rate <= 0:
+            raise ValueError(f"learning_rate must be positive, got {self.learning_rate}")
+        for name in ("checkpoint_every", "replay_capacity"):
+            value = getattr(self, name)
+            if value is not None and value < 1:
+                raise ValueError(f"{name} must be at least 1 or null, got {value}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the config as plain data (tuples as lists), for YAML and checkpoints."""
+        return _plain(dataclasses.asdict(self))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], origin: str = "the config") -> TrainConfig:
+        """Return a config from plain data; unknown keys raise ValueError naming them."""
+        return _from_dict(cls, data, origin)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> TrainConfig:
+        """Read a config from a YAML file (a mapping of field names; missing ones default).
+
+        Raises:
+            OSError: If the file cannot be read.
+            ValueError: If it is not a mapping or names an unknown field.
+        """
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as error:
+            raise ValueError(f"{path}: not valid YAML: {error}") from error
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: a training config is a mapping of field names")
+        return cls.from_dict(data, str(path))
+
+    def write_yaml(self, path: str | Path) -> Path:
+        """Write the config as YAML, atomically."""
+        return _atomic_write_text(path, yaml.safe_dump(self.to_dict(), sort_keys=False))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _from_dict(cls: type, data: dict[str, Any], origin: str) -> Any:
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ValueError(f"{origin}: unknown {cls.__name__} field(s) {', '.join(unknown)}; "
+                         f"known: {', '.join(fields)}")
+    values: dict[str, Any] = {}
+    for name, value in data.items():
+        default = getattr(cls(), name)
+        if dataclasses.is_dataclass(default):
+            if not isinstance(value, dict):
+                raise ValueError(f"{origin}: {name} must be a mapping")
+            value = _from_dict(type(default), value, f"{origin}: {name}")
+        elif isinstance(default, tuple):
+            value = tuple(value)
+        values[name] = value
+    return cls(**values)
+
+
+def seed_everything(seed: int) -> None:
+    """Seed ``random``, ``numpy`` and ``torch``, and run torch on one thread.
+
+    This is the run's single seeding spot. PyBullet has no global seed: every
+    ``SkillEnv.reset`` gets an explicit seed drawn from the run's generators. One torch
+    thread, because the networks are tiny and more threads only contend (on a two-core
+    machine they make a step ~100x slower) and because it keeps results reproducible.
+    """
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+    torch.set_num_threads(1)
+
+
+# ----------------------------------------------------------------------------- files
+
+
+def _atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _atomic_write_text(path: str | Path, text: str) -> Path:
+    return _atomic_write_bytes(path, text.encode())
+
+
+def write_curve_csv(path: str | Path, rows: list[dict[str, Any]]) -> Path:
+    """Write the learning-curve rows as CSV, atomically."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=CURVE_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({key: row.get(key, "") for key in CURVE_COLUMNS})
+    return _atomic_write_text(path, buffer.getvalue())
+
+
+def write_curve_png(path: str | Path, rows: list[dict[str, Any]], title: str) -> Path:
+    """Plot the evaluation success rates against iterations as a PNG, atomically.
+
+    Drawn with Pillow (already a dependency for GIFs) rather than matplotlib, to keep
+    the install small: axes, a 0..1 grid and one polyline per evaluation set.
+    """
+    from PIL import Image, ImageDraw
+
+    width, height, margin = 640, 400, 50
+    image = Image.new("RGB", (width, height), "white")
+    draw = ImageDraw.Draw(image)
+    left, top, right, bottom = margin + 10, 30, width - 20, height - margin
+    last = max([int(row["iteration"]) for row in rows] + [1])
+
+    def xy(iteration: float, rate: float) -> tuple[float, float]:
+        return (left + (right - left) * iteration / last, bottom - (bottom - top) * rate)
+
+    for tick in range(6):
+        rate = tick / 5
+        _, y = xy(0, rate)
+        draw.line([(left, y), (right, y)], fill=(225, 225, 225))
+        draw.text((8, y - 6), f"{rate:.1f}", fill="black")
+    draw.rectangle([left, top, right, bottom], outline="black")
+    draw.text((left, bottom + 8), "0", fill="black")
+    draw.text((right - 40, bottom + 8), str(last), fill="black")
+    draw.text(((left + right) / 2 - 30, bottom + 24), "iteration", fill="black")
+    draw.text((left, 8), title, fill="black")
+    series = (("problem_success", (31, 119, 180), "single-step problems"),
+              ("sampled_success", (255, 127, 14), "sampled tasks"),
+              ("train_success", (44, 160, 44), "training (recent)"))
+    for index, (key, colour, label) in enumerate(series):
+        points = [xy(int(row["iteration"]), float(row[key])) for row in rows
+                  if row.get(key) not in (None, "")]
+        if len(points) > 1:
+            draw.line(points, fill=colour, width=2)
+        for x, y in points:
+            draw.ellipse([x - 3, y - 3, x + 3, y + 3], fill=colour)
+        draw.text((right - 170, top + 8 + 14 * index), label, fill=colour)
+    buffer = io.BytesIO()
+    image.save(buffer, format="PNG")
+    return _atomic_write_bytes(path, buffer.getvalue())
+
+
+# ----------------------------------------------------------------------------- replay
+
+
+class ReplayBuffer:
+    """Every collected transition: observation, action, reward and task vector.
+
+    Arrays grow geometrically; with ``capacity`` set, the oldest transitions are dropped.
+    """
+
+    def __init__(self, points_per_object: int, task_length: int,
+                 capacity: int | None = None) -> None:
+        self.points_per_object = points_per_object
+        self.task_length = task_length
+        self.capacity = capacity
+        self.size = 0
+        self._arrays = self._empty(0)
+
+    def _empty(self, n: int) -> dict[str, np.ndarray]:
+        from atr_tamp.scene_graph import TaskVectorLayout
+
+        scene_length = TaskVectorLayout(max_skill_contexts=1).length
+        return {
+            "points": np.zeros((n, MAX_OBJECTS, self.points_per_object, 3), np.float32),
+            "mask": np.zeros((n, MAX_OBJECTS), np.int8),
+            "targets": np.zeros((n, 2), np.int64),
+            "scene": np.zeros((n, scene_length), np.float32),
+            "action": np.zeros((n, 6), np.float32),
+            "reward": np.zeros(n, np.float32),
+            "task": np.zeros((n, self.task_length), np.float32),
+        }
+
+    def add(self, obs: dict[str, np.ndarray], action: np.ndarray, reward: float,
+            task_vector: np.ndarray) -> None:
+        """Append one transition."""
+        if self.capacity is not None and self.size >= self.capacity:
+            for array in self._arrays.values():
+                array[:-1] = array[1:].copy()
+            self.size -= 1
+        if self.size == len(self._arrays["reward"]):
+            grown = self._empty(max(64, 2 * self.size))
+            for key, array in self._arrays.items():
+                grown[key][: self.size] = array[: self.size]
+            self._arrays = grown
+        row = self.size
+        for key in ("points", "mask", "targets", "scene"):
+            self._arrays[key][row] = obs[key]
+        self._arrays["action"][row] = action
+        self._arrays["reward"][row] = reward
+        self._arrays["task"][row] = task_vector
+        self.size += 1
+
+    def successes(self) -> np.ndarray:
+        """Return the indices of the successful transitions."""
+        return np.flatnonzero(self._arrays["reward"][: self.size] > 0.5)
+
+    def batch(self, indices: np.ndarray) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
+        """Return the observations and actions at ``indices`` as tensors."""
+        a = self._arrays
+        obs = {"points": torch.from_numpy(a["points"][indices]),
+               "mask": torch.from_numpy(a["mask"][indices].astype(np.float32)),
+               "targets": torch.from_numpy(a["targets"][indices]),
+               "scene": torch.from_numpy(a["scene"][indices])}
+        return obs, torch.from_numpy(a["action"][indices])
+
+    def state_dict(self) -> dict[str, Any]:
+        """Return the stored transitions (copies trimmed to ``size``)."""
+        return {key: array[: self.size].copy() for key, array in self._arrays.items()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore transitions written by :meth:`state_dict`."""
+        self.size = len(state["reward"])
+        self._arrays = {key: np.array(state[key]) for key in self._empty(0)}
+
+
+# ----------------------------------------------------------------------------- run
+
+
+@dataclass
+class TrainResult:
+    """What a finished run reports."""
+
+    iterations: int
+    """Iterations done (over all resumptions)."""
+    curve: list[dict[str, Any]]
+    """The learning-curve rows."""
+    train_successes: int
+    """Successful training episodes."""
+    infeasible: int
+    """Proposed tasks whose scene could not be built."""
+    timings: dict[str, float]
+    """Seconds spent this session in env (reset+step), policy acting, learning, sampler."""
+    out_dir: Path
+    """Where the files are."""
+
+    def to_json(self) -> dict[str, Any]:
+        """Return the summary as plain data."""
+        final = self.curve[-1] if self.curve else {}
+        return {"iterations": self.iterations,
+                "problem_success": final.get("problem_success"),
+                "sampled_success": final.get("sampled_success"),
+                "train_successes": self.train_successes,
+                "infeasible": self.infeasible,
+                "timings": {k: round(v, 3) for k, v in self.timings.items()},
+                "out_dir": str(self.out_dir)}
+
+
+def _problem_tasks(config: TrainConfig) -> list[Any]:
+    from atr_tamp.sim.tasks import task_from_problem
+
+    folder = (Path(config.problems_dir) if config.problems_dir is not None
+              else _REPO_ROOT / "problems" / "single_step" / config.skill)
+    if not folder.is_dir():
+        return []
+    return [task_from_problem(path, config.skill) for path in sorted(folder.glob("*.pddl"))]
+
+
+def _evaluate(env: Any, policy: PointCloudPolicy, config: TrainConfig, problems: list[Any],
+              iteration: int) -> tuple[float | None, float | None]:
+    """Return the deterministic success rates on the problems and on sampled tasks."""
+    from atr_tamp.sim.generate import InfeasibleScene
+
+    # Fresh seeds per evaluation, independent of the training generators.
+    seeds = np.random.default_rng([config.seed, 1, iteration])
+
+    def run(task: Any | None) -> float:
+        seed = int(seeds.integers(2**31))
+        try:
+            obs, _ = env.reset(seed=seed, options={"task": task} if task is not None else None)
+        except (InfeasibleScene, RuntimeError):
+            return 0.0
+        _, reward, *_ = env.step(policy.act(obs, deterministic=True))
+        return float(reward)
+
+    problem_rate = sampled_rate = None
+    if problems and config.eval_episodes:
+        rewards = [run(problems[k % len(problems)]) for k in range(config.eval_episodes)]
+        problem_rate = float(np.mean(rewards))
+    if config.eval_sampled_episodes:
+        rewards = [run(None) for _ in range(config.eval_sampled_episodes)]
+        sampled_rate = float(np.mean(rewards))
+    return problem_rate, sampled_rate
+
+
+def _rng_state(rng: np.random.Generator) -> dict[str, Any]:
+    return rng.bit_generator.state
+
+
+def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
+          progress: Callable[[str], None] | None = None) -> TrainResult:
+    """Train ``config.skill``'s policy, writing curve, config and checkpoints to ``out_dir``.
+
+    Args:
+        config: The run's hyperparameters.
+        out_dir: The output folder (created if missing).
+        resume: Continue from ``out_dir/checkpoint.pt`` up to ``config.iterations``.
+        progress: Where progress lines go; ``None`` prints them to stderr.
+
+    Raises:
+        ValueError: If the config is invalid or does not match the run being resumed.
+        FileNotFoundError: If ``resume`` is set and there is no checkpoint.
+    """
+    from atr_tamp.samplers import make_sampler
+    from atr_tamp.scene_graph import TaskVectorLayout
+    from atr_tamp.sim.env import SkillEnv
+    from atr_tamp.sim.generate import InfeasibleScene
+    from atr_tamp.sim.primitives import ACTION_BOUNDS
+    from atr_tamp.sim.scripted import SCRIPTED_POLICIES
+
+    config.validate()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda line: print(line, file=sys.stderr, flush=True))
+    seed_everything(config.seed)
+
+    # Named generators, each checkpointed: the sampler's, the collection loop's (env
+    # seeds, warm-up coins, minibatches) and torch's for action noise.
+    sampler_rng = np.random.default_rng([config.seed, 0])
+    loop_rng = np.random.default_rng([config.seed, 2])
+    action_gen = torch.Generator().manual_seed(config.seed)
+    layout = TaskVectorLayout()
+    sampler_config = None
+    if config.sampler == "atr":
+        from atr_tamp.samplers import ATRConfig
+
+        sampler_config = ATRConfig(batch_size=config.sampler_batch)
+    sampler = make_sampler(config.sampler, config.skill, sampler_rng, sampler_config, layout)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(config.seed)
+        policy = PointCloudPolicy(config.skill, config.points_per_object, config.policy)
+    optimizer = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
+    replay = ReplayBuffer(config.points_per_object, layout.length, config.replay_capacity)
+    bounds = ACTION_BOUNDS[config.skill]
+    scripted = SCRIPTED_POLICIES[config.skill]
+
+    start, curve = 0, []
+    train_successes = infeasible = step_errors = 0
+    recent: list[float] = []
+    checkpoint_path = out / CHECKPOINT_FILE
+    if resume:
+        if not checkpoint_path.is_file():
+            raise FileNotFoundError(f"{checkpoint_path}: no checkpoint to resume from; "
+                                    f"start the run without --resume")
+        state = torch.load(checkpoint_path, map_location="cpu", weights_only=False)
+        saved = TrainConfig.from_dict(state["config"], str(checkpoint_path))
+        changed = [name for name in saved.to_dict() if name not in RESUMABLE_FIELDS
+                   and saved.to_dict()[name] != config.to_dict()[name]]
+        if changed:
+            raise ValueError(f"{checkpoint_path}: the run was started with other "
+                             f"{', '.join(changed)}; resume with the same config "
+                             f"(only {', '.join(sorted(RESUMABLE_FIELDS))} may change)")
+        policy.load_state_dict(state["policy"])
+        optimizer.load_state_dict(state["optimizer"])
+        replay.load_state_dict(state["replay"])
+        sampler_rng.bit_generator.state = state["rng"]["sampler"]
+        loop_rng.bit_generator.state = state["rng"]["loop"]
+        action_gen.set_state(state["rng"]["action"])
+        if state["sampler"] is not None:
+            sampler.load_state_dict(state["sampler"])  # type: ignore[attr-defined]
+        random.setstate(state["rng"]["python"])
+        np.random.set_state(state["rng"]["numpy"])
+        torch.set_rng_state(state["rng"]["torch"])
+        start, curve = int(state["iteration"]), list(state["curve"])
+        train_successes, infeasible = int(state["train_successes"]), int(state["infeasible"])
+        recent = list(state["recent"])
+    config.write_yaml(out / CONFIG_FILE)
+
+    def save_checkpoint(iteration: int) -> None:
+        atomic_torch_save({
+            "config": config.to_dict(),
+            "iteration": iteration,
+            "policy": policy.state_dict(),
+            "optimizer": optimizer.state_dict(),
+            "replay": replay.state_dict(),
+            "sampler": (sampler.state_dict()  # type: ignore[attr-defined]
+                        if hasattr(sampler, "state_dict") else None),
+            "rng": {"sampler": _rng_state(sampler_rng), "loop": _rng_state(loop_rng),
+                    "action": action_gen.get_state(), "python": random.getstate(),
+                    "numpy": np.random.get_state(), "torch": torch.get_rng_state()},
+            "curve": curve, "train_successes": train_successes, "infeasible": infeasible,
+            "recent": recent,
+        }, checkpoint_path)
+        policy.save(out / POLICY_FILE)
+
+    env = SkillEnv(config.skill, points_per_object=config.points_per_object)
+    problems = _problem_tasks(config)
+    timings = {"env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0, "eval": 0.0}
+    checkpoint_every = config.checkpoint_every or config.eval_every
+    began = time.perf_counter()
+    loss = float("nan")
+    try:
+        for iteration in range(start + 1, config.iterations + 1):
+            clock = time.perf_counter()
+            task = sampler.propose(1)[0]
+            timings["sampler"] += time.perf_counter() - clock
+
+            clock = time.perf_counter()
+            env_seed = int(loop_rng.integers(2**31))
+            warm = (iteration <= config.scripted_warmup_iterations
+                    and loop_rng.random() < config.scripted_fraction)
+            try:
+                obs, _ = env.reset(seed=env_seed, options={"task": task.to_skill_task()})
+            except InfeasibleScene:
+                obs = None
+            timings["env"] += time.perf_counter() - clock
+            reward = 0.0
+            if obs is None:
+                infeasible += 1
+            else:
+                clock = time.perf_counter()
+                action = None
+                if warm:
+                    try:
+                        action = bounds.clip(scripted(env.world, env.task.i, env.task.j))[0]
+                    except (KeyError, ValueError):
+                        pass  # the heuristic has no answer (i is the table): the policy acts
+                if action is None:
+                    action = policy.act(obs, generator=action_gen)
+                timings["act"] += time.perf_counter() - clock
+                clock = time.perf_counter()
+                try:
+                    _, reward, *_ = env.step(action)
+                except (KeyError, ValueError) as error:
+                    # A primitive that cannot act on the targets at all (a prior task
+                    # asking to pick up the table) is a failed episode, not a crash.
+                    step_errors += 1
+                    reward = 0.0
+                    if step_errors <= 3:
+                        say(f"[{config.skill}] iteration {iteration}: the primitive failed "
+                            f"on ({env.task.i}, {env.task.j}): {type(error).__name__}: {error}")
+                timings["env"] += time.perf_counter() - clock
+                replay.add(obs, action, reward, task.to_vector(layout))
+                train_successes += int(reward > 0.5)
+
+            clock = time.perf_counter()
+            wins = replay.successes()
+            if len(wins):
+                for _ in range(config.gradient_steps):
+                    picks = wins[loop_rng.integers(len(wins), size=config.batch_size)]
+                    batch_obs, actions = replay.batch(picks)
+                    objective = -policy.log_prob(batch_obs, actions).mean()
+                    optimizer.zero_grad()
+                    objective.backward()
+                    optimizer.step()
+                    loss = float(objective.detach())
+            timings["learn"] += time.perf_counter() - clock
+
+            clock = time.perf_counter()
+            sampler.update([(task, reward)])
+            timings["sampler"] += time.perf_counter() - clock
+            recent = (recent + [reward])[-100:]
+
+            if config.log_every and iteration % config.log_every == 0:
+                rate = (iteration - start) / max(time.perf_counter() - began, 1e-9)
+                say(f"[{config.skill}/{config.sampler}] {iteration}/{config.iterations} "
+                    f"success(last {len(recent)}) {np.mean(recent):.2f} | "
+                    f"{train_successes} successes, {infeasible} infeasible | "
+                    f"nll {loss:.2f} | {rate:.2f} it/s")
+
+            last = iteration == config.iterations
+            if iteration % config.eval_every == 0 or last:
+                clock = time.perf_counter()
+                problem_rate, sampled_rate = _evaluate(env, policy, config, problems, iteration)
+                timings["eval"] += time.perf_counter() - clock
+                curve.append({"iteration": iteration, "problem_success": problem_rate,
+                              "sampled_success": sampled_rate,
+                              "train_success": float(np.mean(recent)) if recent else None,
+                              "successes_stored": len(replay.successes()),
+                              "seconds": round(time.perf_counter() - began, 2)})
+                write_curve_csv(out / CURVE_CSV, curve)
+                write_curve_png(out / CURVE_PNG, curve, f"{config.skill}, {config.sampler}")
+                say(f"[{config.skill}/{config.sampler}] eval at {iteration}: problems "
+                    f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}")
+            if iteration % checkpoint_every == 0 or last:
+                save_checkpoint(iteration)
+                # A SkillEnv's outcomes depend on its history, not only on the reset seed
+                # (the same task, seed and action can succeed in a fresh env and fail in a
+                # used one). A fresh env after every checkpoint gives a resumed run the
+                # very episodes an uninterrupted one has.
+                env.close()
+                env = SkillEnv(config.skill, points_per_object=config.points_per_object)
+    finally:
+        env.close()
+    result = TrainResult(max(config.iterations, start), curve, train_successes, infeasible,
+                         timings, out)
+    _atomic_write_text(out / SUMMARY_FILE, json.dumps(result.to_json(), indent=2) + "\n")
+    return result
+
+
+def _rate(rate: float | None) -> str:
+    return "n/a" if rate is None else f"{rate:.2f}"
+
+
+__all__ = [
+    "ReplayBuffer",
+    "TrainConfig",
+    "TrainResult",
+    "seed_everything",
+    "train",
+    "write_curve_csv",
+    "write_curve_png",
+]

@@ -1,0 +1,106 @@
+"""``atr-train``: train one skill's policy with a task sampler.
+
+Exit codes: 0 the run completed; 2 bad input (unknown skill or sampler, bad flag,
+unreadable or invalid config file, nothing to resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+EXIT_OK, EXIT_USAGE = 0, 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="atr-train",
+        description="Train a skill's point-cloud policy on tasks proposed by a task sampler "
+                    "and write the learning curve, the config and checkpoints to --out.",
+    )
+    # Defaults are None so that a flag given overrides the config file, and an absent
+    # flag leaves the file's value (or the TrainConfig default) in place.
+    parser.add_argument("--skill", default=None, help="the skill to train (e.g. place-onto)")
+    parser.add_argument("--sampler", default=None,
+                        help="task sampler: atr (default) or uniform")
+    parser.add_argument("--iterations", type=int, default=None, metavar="N",
+                        help="training iterations, one environment step each (default 10000)")
+    parser.add_argument("--seed", type=int, default=None, metavar="S", help="random seed")
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR",
+                        help="output folder for config.yaml, the curve and checkpoints")
+    parser.add_argument("--config", type=Path, default=None, metavar="FILE",
+                        help="YAML file of TrainConfig fields; flags override it")
+    parser.add_argument("--eval-every", type=int, default=None, metavar="N",
+                        help="evaluate and checkpoint every N iterations (default 1000)")
+    parser.add_argument("--eval-episodes", type=int, default=None, metavar="N",
+                        help="evaluation episodes on the single-step problems (default 50)")
+    parser.add_argument("--eval-sampled-episodes", type=int, default=None, metavar="N",
+                        help="evaluation episodes on sampled feasible tasks (default 50)")
+    parser.add_argument("--points-per-object", type=int, default=None, metavar="P",
+                        help="points in each object's cloud (default 128)")
+    parser.add_argument("--scripted-warmup", type=int, default=None, metavar="N",
+                        help="let the scripted heuristic act in a fraction of the first N "
+                             "iterations (data bootstrap; default 0, as in the paper)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the run in --out from its checkpoint")
+    parser.add_argument("--quiet", action="store_true", help="print no progress lines")
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object as the last line of stdout")
+    return parser
+
+
+_FLAGS = {"skill": "skill", "sampler": "sampler", "iterations": "iterations", "seed": "seed",
+          "eval_every": "eval_every", "eval_episodes": "eval_episodes",
+          "eval_sampled_episodes": "eval_sampled_episodes",
+          "points_per_object": "points_per_object", "scripted_warmup":
+          "scripted_warmup_iterations"}
+
+
+def train_main(argv: Sequence[str] | None = None) -> int:
+    """Run ``atr-train`` and return its exit code."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    # Torch and PyBullet are imported after parsing, so that --help is instant.
+    from atr_tamp.train import CONFIG_FILE, TrainConfig, train
+
+    try:
+        if args.config is not None:
+            config = TrainConfig.from_yaml(args.config)
+        elif args.resume and (args.out / CONFIG_FILE).is_file():
+            config = TrainConfig.from_yaml(args.out / CONFIG_FILE)
+        else:
+            config = TrainConfig()
+        for flag, name in _FLAGS.items():
+            value = getattr(args, flag)
+            if value is not None:
+                setattr(config, name, value)
+        if args.quiet:
+            config.log_every = 0
+        config.validate()
+    except (OSError, ValueError, TypeError) as error:
+        print(f"atr-train: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        result = train(config, args.out, resume=args.resume)
+    except (FileNotFoundError, ValueError) as error:
+        print(f"atr-train: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    summary = result.to_json()
+    timings = result.timings
+    collected = sum(timings[k] for k in ("env", "act", "learn", "sampler"))
+    print(f"trained {config.skill} with {config.sampler} for {result.iterations} iterations "
+          f"({result.train_successes} successes, {result.infeasible} infeasible tasks)")
+    if collected > 0:
+        print("time: " + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()))
+    print(f"final evaluation: problems {summary['problem_success']}, "
+          f"sampled {summary['sampled_success']}; files in {args.out}")
+    if args.json:
+        print(json.dumps(summary))
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    raise SystemExit(train_main())

@@ -1,0 +1,79 @@
+import json
+
+import pytest
+import torch
+
+from atr_tamp.train import TrainConfig, train
+from atr_tamp.train_cli import train_main
+
+pytestmark = pytest.mark.usefixtures("torch_single_thread")
+TINY = ["--points-per-object", "16", "--eval-episodes", "1", "--eval-sampled-episodes", "1"]
+
+
+def _tiny(**changes):
+    config = TrainConfig(iterations=6, eval_every=3, eval_episodes=1, eval_sampled_episodes=1,
+                         points_per_object=16, sampler_batch=8, log_every=0, seed=3)
+    for key, value in changes.items():
+        setattr(config, key, value)
+    return config
+
+
+def test_cli_smoke_writes_curve_config_and_checkpoint(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = train_main(["--skill", "place-onto", "--sampler", "atr", "--iterations", "4",
+                       "--seed", "0", "--out", str(out), "--eval-every", "2", "--json",
+                       "--quiet", *TINY])
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["iterations"] == 4
+    for name in ("learning_curve.csv", "learning_curve.png", "config.yaml", "checkpoint.pt",
+                 "policy.pt", "summary.json"):
+        assert (out / name).is_file(), name
+    rows = (out / "learning_curve.csv").read_text().splitlines()
+    assert rows[0].startswith("iteration,problem_success") and len(rows) == 3
+    assert TrainConfig.from_yaml(out / "config.yaml").iterations == 4
+    from atr_tamp.policy import load_policy
+
+    assert load_policy(out / "policy.pt", "place-onto").points_per_object == 16
+
+
+def test_cli_bad_input_exits_2(tmp_path, capsys):
+    assert train_main(["--skill", "fly", "--out", str(tmp_path)]) == 2
+    assert "unknown skill 'fly'" in capsys.readouterr().err
+    assert train_main(["--skill", "place-onto", "--sampler", "nope", "--out",
+                       str(tmp_path)]) == 2
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("learning_rat: 1\n")
+    assert train_main(["--config", str(bad), "--out", str(tmp_path)]) == 2
+    assert "learning_rat" in capsys.readouterr().err
+    assert train_main(["--resume", "--out", str(tmp_path / "empty")]) == 2
+    with pytest.raises(SystemExit) as error:
+        train_main(["--iterations", "x", "--out", str(tmp_path)])
+    assert error.value.code == 2
+
+
+def test_config_yaml_round_trip(tmp_path):
+    config = _tiny(sampler="uniform")
+    config.policy.head_widths = (32, 16)
+    path = config.write_yaml(tmp_path / "c.yaml")
+    assert TrainConfig.from_yaml(path) == config
+
+
+@pytest.mark.parametrize("sampler", ["atr", "uniform"])
+def test_resume_gives_the_same_policy(tmp_path, sampler):
+    straight = train(_tiny(sampler=sampler), tmp_path / "straight")
+    train(_tiny(sampler=sampler, iterations=3), tmp_path / "split")
+    resumed = train(_tiny(sampler=sampler), tmp_path / "split", resume=True)
+    a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)
+    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)
+    for key, value in a["policy"].items():
+        torch.testing.assert_close(value, b["policy"][key], rtol=0, atol=0)
+    assert (a["replay"]["reward"] == b["replay"]["reward"]).all()
+    assert straight.curve == [
+        {**row, "seconds": straight.curve[k]["seconds"]} for k, row in enumerate(resumed.curve)]
+
+
+def test_resume_refuses_another_config(tmp_path):
+    train(_tiny(iterations=1, eval_every=1), tmp_path)
+    with pytest.raises(ValueError, match="learning_rate"):
+        train(_tiny(learning_rate=1e-3), tmp_path, resume=True)
