@@ -140,3 +140,24 @@ def test_a_toppled_object_is_not_placed_onto(envs) -> None:
                                              physicsClientId=env.world.client)
     verdict = check(env.world, "place-onto", i, env.task.j, settle=False)
     assert f"{i} is not upright" in verdict.reasons
+
+
+@pytest.mark.parametrize("skill, i, j", [
+    ("place-onto", "table", "box"),       # the table is never picked
+    ("push-under", "box", "table"),       # only a rack has room under it
+    ("pull-with", "box", "table"),        # only a hook pulls
+])
+def test_impossible_targets_fail_at_once_without_moving(world, skill, i, j):
+    from atr_tamp.sim.objects import create_object
+    from atr_tamp.sim.primitives import PRIMITIVES
+    from atr_tamp.sim.scripted import SCRIPTED_POLICIES
+
+    world.reset(seed=0)
+    create_object(world, "box", "box", (0.05, 0.05, 0.08), (0.45, 0.0, 0.04))
+    world.settle()
+    before = world.steps
+    action = SCRIPTED_POLICIES[skill](world, i, j)
+    assert np.all(action == 0)
+    outcome = PRIMITIVES[skill](world, None, i, j, action)
+    assert not outcome.completed and outcome.steps == 0 and world.steps == before
+    assert "cannot use" in outcome.message or "twice" in outcome.message

@@ -31,6 +31,7 @@ from atr_tamp.sim.control import Panda
 from atr_tamp.sim.objects import bbox_pose
 from atr_tamp.sim.world import World
 from atr_tamp.skill import ActionBounds
+from atr_tamp.vocabulary import MOVABLE_TYPES
 
 #: Reference point of the table: the middle of the workspace on the table top.
 TABLE_REFERENCE = np.array([0.45, 0.0, 0.0])
@@ -262,10 +263,54 @@ def pull_with(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> O
 
 Primitive = Callable[[World, Panda, str, str, np.ndarray], Outcome]
 
+#: What each skill's targets must be for its motion to make sense: (types of i, types of j),
+#: None for any object (the table included).
+TARGET_TYPES: dict[str, tuple[frozenset[str], frozenset[str] | None]] = {
+    "place-onto": (MOVABLE_TYPES, None),
+    "place-nextto": (MOVABLE_TYPES, None),
+    "push-under": (MOVABLE_TYPES, frozenset({"rack"})),
+    "pull-with": (MOVABLE_TYPES, frozenset({"hook"})),
+}
+
+
+def target_problem(world: World, skill: str, i: str, j: str) -> str:
+    """Return why skill ``(i, j)`` cannot act on these targets at all, or ''.
+
+    Task priors propose such contexts on purpose (the table as the object to pick); the
+    primitive then fails at once, without moving, instead of raising.
+    """
+    if i == j:
+        return f"{skill} needs two different targets, got {i!r} twice"
+    types_i, types_j = TARGET_TYPES[skill]
+    for role, name, allowed in (("i", i, types_i), ("j", j, types_j)):
+        kind = "table" if name == "table" else getattr(world.objects.get(name), "type", None)
+        if kind is None:
+            return f"{skill}: target {role}={name!r} is not in the world"
+        if allowed is not None and kind not in allowed:
+            return f"{skill} cannot use the {kind} {name!r} as target {role}"
+    return ""
+
+
+def _guarded(skill: str, primitive: Primitive) -> Primitive:
+    """Wrap a primitive so that impossible targets give a failed outcome, not an error."""
+
+    def run(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> Outcome:
+        problem = target_problem(world, skill, i, j)
+        if problem:
+            return Outcome(False, False, np.asarray(action, dtype=float), 0, problem)
+        return primitive(world, arm, i, j, action)
+
+    run.__name__ = primitive.__name__
+    run.__doc__ = primitive.__doc__
+    return run
+
+
 #: The primitive of each skill.
 PRIMITIVES: dict[str, Primitive] = {
-    "place-onto": place_onto,
-    "place-nextto": place_nextto,
-    "push-under": push_under,
-    "pull-with": pull_with,
+    name: _guarded(name, primitive) for name, primitive in (
+        ("place-onto", place_onto),
+        ("place-nextto", place_nextto),
+        ("push-under", push_under),
+        ("pull-with", pull_with),
+    )
 }

@@ -14,7 +14,7 @@ import pybullet
 
 from atr_tamp.sim import layout
 from atr_tamp.sim.objects import bbox_pose
-from atr_tamp.sim.primitives import TABLE_REFERENCE, reference_point
+from atr_tamp.sim.primitives import TABLE_REFERENCE, reference_point, target_problem
 from atr_tamp.sim.world import World
 
 #: How far below an object's top the fingertips grip it, m.
@@ -172,10 +172,25 @@ def _free_table_spot(world: World, held: str) -> np.ndarray:
     return best
 
 
+def _guarded(skill: str, policy):
+    """Wrap a policy so that impossible targets get the neutral (zero) action."""
+
+    def act(world: World, i: str, j: str) -> np.ndarray:
+        if target_problem(world, skill, i, j):
+            return np.zeros(6)
+        return policy(world, i, j)
+
+    act.__name__ = policy.__name__
+    act.__doc__ = policy.__doc__
+    return act
+
+
 #: The scripted policy of each skill: (world, i, j) -> 6-D action.
 SCRIPTED_POLICIES = {
-    "place-onto": place_onto,
-    "place-nextto": place_nextto,
-    "push-under": push_under,
-    "pull-with": pull_with,
+    name: _guarded(name, policy) for name, policy in (
+        ("place-onto", place_onto),
+        ("place-nextto", place_nextto),
+        ("push-under", push_under),
+        ("pull-with", pull_with),
+    )
 }
