@@ -161,3 +161,21 @@ def test_impossible_targets_fail_at_once_without_moving(world, skill, i, j):
     outcome = PRIMITIVES[skill](world, None, i, j, action)
     assert not outcome.completed and outcome.steps == 0 and world.steps == before
     assert "cannot use" in outcome.message or "twice" in outcome.message
+
+
+def test_a_goal_that_held_before_the_skill_is_no_success(world):
+    from atr_tamp.scene_graph import SceneGraph
+    from atr_tamp.sim.generate import generate_scene
+    from atr_tamp.sim.perception import perceive
+
+    graph = SceneGraph()
+    graph.add_object("table", "table")
+    graph.add_object("salt", "can", workspace="inworkspace")
+    graph.add_relation("on", "salt", "table")
+    world.reset(seed=0)
+    generate_scene(world, graph, world.rng)
+    before = perceive(world)
+    # (on salt table) holds already: doing nothing must not count as place-onto's success.
+    verdict = check(world, "place-onto", "salt", "table", before=before)
+    assert not verdict.success and any("held before" in r for r in verdict.reasons)
+    assert check(world, "place-onto", "salt", "table").success

@@ -18,7 +18,7 @@ def builtin_skill(name: str, description: str, checkpoint: Path | None = None) -
     """Return the built-in skill ``name`` (one of ``vocabulary.BUILTIN_SKILLS``)."""
 
     def succeeded(before: SceneGraph | None, world: World, i: str, j: str) -> bool:
-        return success.check(world, name, i, j).success
+        return success.check(world, name, i, j, before=before).success
 
     return Skill(
         name=name,

@@ -25,7 +25,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from atr_tamp.scene_graph import TaskVectorLayout
+from atr_tamp.scene_graph import SceneGraph, TaskVectorLayout
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.generate import InfeasibleScene, generate_scene
 from atr_tamp.sim.perception import Camera, perceive, segmented_point_clouds
@@ -83,6 +83,7 @@ class SkillEnv(gymnasium.Env):
         self.world = RecordingWorld(gui=gui)
         self.arm = Panda(self.world)
         self.task: SkillTask | None = None
+        self._before: SceneGraph | None = None
         self.frames: list[np.ndarray] = []
         self.record_every = record_every
         self._recorder = Recorder(self.world, every=record_every or 20)
@@ -110,6 +111,7 @@ class SkillEnv(gymnasium.Env):
                     raise
         self.task = current
         self.frames = []
+        self._before = perceive(self.world)
         return self._observation(), {"task": current, "draws": draws}
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict]:
@@ -128,7 +130,7 @@ class SkillEnv(gymnasium.Env):
         try:
             outcome = PRIMITIVES[self.skill](self.world, self.arm, task.i, task.j,
                                              np.asarray(action, dtype=float))
-            verdict = check(self.world, self.skill, task.i, task.j)
+            verdict = check(self.world, self.skill, task.i, task.j, before=self._before)
         finally:
             if recording:
                 self._recorder.__exit__(None, None, None)

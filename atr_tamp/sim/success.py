@@ -77,7 +77,8 @@ def fallen(world: World) -> list[str]:
     return out
 
 
-def check(world: World, skill: str, i: str, j: str, settle: bool = True) -> Verdict:
+def check(world: World, skill: str, i: str, j: str, settle: bool = True,
+          before: SceneGraph | None = None) -> Verdict:
     """Return whether skill ``(skill, i, j)`` succeeded in the world's current state.
 
     Args:
@@ -86,6 +87,9 @@ def check(world: World, skill: str, i: str, j: str, settle: bool = True) -> Verd
         i: The first target object.
         j: The second target object.
         settle: Step the physics until the objects are at rest first.
+        before: The scene perceived before the skill ran. When its goal atom held there
+            already, nothing was achieved and the check fails: otherwise any action
+            would count as a success on such a task and be imitated.
 
     Raises:
         KeyError: If the skill is unknown.
@@ -94,6 +98,8 @@ def check(world: World, skill: str, i: str, j: str, settle: bool = True) -> Verd
     if settle:
         world.settle(max_steps=240, tolerance=REST_SPEED / 2)
     reasons = []
+    if before is not None and before.has(*atom):
+        reasons.append(f"({' '.join(atom)}) held before the skill ran")
     scene = perceive(world)
     if not scene.has(*atom):
         reasons.append(f"({' '.join(atom)}) is not perceived")
