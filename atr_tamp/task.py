@@ -180,6 +180,10 @@ class PriorConfig:
     """Largest displacement of the camera's look-at point along each axis, m."""
     max_point_noise: float = 0.005
     """Largest standard deviation of the point-cloud noise, m."""
+    typed_targets: bool = False
+    """Draw i and j among the objects whose types fit the skill's targets (a movable i, a
+    rack for push-under's j, a hook for pull-with's j) instead of among all objects: a
+    deviation from the paper's uniform draw that makes feasible tasks less rare."""
 
 
 class TaskPrior:
@@ -202,7 +206,8 @@ class TaskPrior:
       ``beyondworkspace`` with probability ``p_beyond_workspace``, else
       ``inworkspace``;
     * the skill context is ``(skill, i, j)`` with ``i`` and ``j`` two distinct objects
-      drawn uniformly from all of them, the table included;
+      drawn uniformly from all of them, the table included (or, with
+      ``typed_targets``, among the objects whose types fit the skill's targets);
     * the camera position and look-at point are the defaults of
       :class:`~atr_tamp.scene_graph.EnvironmentContext` plus independent uniform
       offsets of at most ``camera_jitter`` and ``target_jitter`` per axis, and the
@@ -280,8 +285,29 @@ class TaskPrior:
             if others and rng.random() < cfg.p_nextto:
                 scene.add_relation("nextto", name, others[int(rng.integers(len(others)))])
 
-        i, j = rng.choice(count, size=2, replace=False)
-        return TaskParams(scene, ((skill, names[int(i)], names[int(j)]),), self._env_context())
+        i, j = self._targets(skill, names, types)
+        return TaskParams(scene, ((skill, i, j),), self._env_context())
+
+    def _targets(self, skill: str, names: list[str], types: list[str]) -> tuple[str, str]:
+        """Draw the skill's two targets (see ``PriorConfig.typed_targets``)."""
+        rng = self.rng
+        if not self.config.typed_targets:
+            first, second = rng.choice(len(names), size=2, replace=False)
+            return names[int(first)], names[int(second)]
+        from atr_tamp.sim.primitives import TARGET_TYPES
+
+        allowed_i, allowed_j = TARGET_TYPES.get(skill, (None, None))
+
+        def pick(allowed, exclude: str | None) -> str:
+            # Among the fitting objects when there are any, else among all the others.
+            candidates = [n for n in names if n != exclude]
+            fitting = [n for n, t in zip(names, types, strict=True)
+                       if n != exclude and (allowed is None or t in allowed)]
+            pool = fitting or candidates
+            return pool[int(rng.integers(len(pool)))]
+
+        i = pick(allowed_i, None)
+        return i, pick(allowed_j, i)
 
     def sample_batch(self, skill: str, n: int) -> list[TaskParams]:
         """Return ``n`` independent tasks for ``skill`` drawn from the prior."""

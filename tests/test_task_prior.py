@@ -97,3 +97,19 @@ def test_task_params_copies_its_scene_and_checks_contexts():
         TaskParams(task.scene, (("place-onto", "salt", "milk"),))
     with pytest.raises(ValueError, match="no skill context"):
         _ = TaskParams(task.scene).skill
+
+
+def test_typed_targets_draw_objects_that_fit_the_skill():
+    import numpy as np
+
+    from atr_tamp.task import PriorConfig, TaskPrior
+
+    prior = TaskPrior(np.random.default_rng(0), PriorConfig(typed_targets=True))
+    kinds = []
+    for _ in range(200):
+        task = prior.sample("pull-with")
+        objects = task.scene.objects()
+        kinds.append((objects[task.i], objects[task.j]))
+    with_hook = [pair for pair in kinds if pair[1] == "hook"]
+    assert len(with_hook) > 50  # every scene that has a hook gets it as j
+    assert all(kind_i not in ("table", "rack") for kind_i, kind_j in with_hook)
