@@ -96,6 +96,8 @@ class TrainConfig:
     """Write the resumable checkpoint every this many iterations; None means eval_every."""
     sampler_batch: int = 64
     """Candidate tasks the ATR sampler scores per proposal (ignored by uniform)."""
+    typed_targets: bool = False
+    """Let the prior draw i and j among objects that fit the skill (see PriorConfig)."""
     seed: int = 0
     """Seed of random, numpy, torch and every generator the run uses."""
     points_per_object: int = 128
@@ -468,11 +470,12 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     loop_rng = np.random.default_rng([config.seed, 2])
     action_gen = torch.Generator().manual_seed(config.seed)
     layout = TaskVectorLayout()
-    sampler_config = None
-    if config.sampler == "atr":
-        from atr_tamp.samplers import ATRConfig
+    from atr_tamp.samplers import ATRConfig, UniformConfig
+    from atr_tamp.task import PriorConfig
 
-        sampler_config = ATRConfig(batch_size=config.sampler_batch)
+    prior = PriorConfig(typed_targets=config.typed_targets)
+    sampler_config = (ATRConfig(batch_size=config.sampler_batch, prior=prior)
+                      if config.sampler == "atr" else UniformConfig(prior=prior))
     sampler = make_sampler(config.sampler, config.skill, sampler_rng, sampler_config, layout)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
