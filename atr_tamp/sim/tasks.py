@@ -208,6 +208,10 @@ def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200) -> S
             pairs = [(i, j) for i, j in pairs if graph.workspace(i) == "beyondworkspace"]
         elif skill == "push-under":
             pairs = [(i, j) for i, j in pairs if fits_under(graph, i, j)]
+        elif skill == "place-nextto":
+            # Perception reads nextto both ways: with (nextto j i) the goal would hold
+            # before the skill runs, which is no task at all.
+            pairs = [(i, j) for i, j in pairs if not graph.has("nextto", j, i)]
         if not pairs:
             continue
         i, j = pairs[int(rng.integers(len(pairs)))]
