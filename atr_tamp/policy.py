@@ -30,8 +30,6 @@ length and the package version; loading a mismatched one raises
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -41,6 +39,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from atr_tamp.files import atomic_write
 from atr_tamp.scene_graph import TaskVectorLayout
 from atr_tamp.vocabulary import MAX_OBJECTS
 
@@ -261,21 +260,8 @@ class PointCloudPolicy(nn.Module):
 
 
 def atomic_torch_save(obj: Any, path: str | Path) -> Path:
-    """Write ``obj`` with ``torch.save`` to a temporary file beside ``path``, then rename it.
-
-    A reader never sees a half-written file, even if the writer is killed midway.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            torch.save(obj, stream)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
+    """Write ``obj`` with ``torch.save`` atomically (see ``atr_tamp.files.atomic_write``)."""
+    return atomic_write(path, lambda stream: torch.save(obj, stream))
 
 
 def _mismatches(meta: Mapping[str, Any], skill: str, points_per_object: int | None,

@@ -33,10 +33,8 @@ import csv
 import dataclasses
 import io
 import json
-import os
 import random
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -47,6 +45,7 @@ import numpy as np
 import torch
 import yaml
 
+from atr_tamp.files import atomic_write
 from atr_tamp.policy import (
     PointCloudPolicy,
     PolicyConfig,
@@ -220,17 +219,7 @@ def seed_everything(seed: int) -> None:
 
 
 def _atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(data)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda stream: stream.write(data))
 
 
 def _atomic_write_text(path: str | Path, text: str) -> Path:

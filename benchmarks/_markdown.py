@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
+
+from atr_tamp.files import atomic_write
 
 
 def write_section(path: Path, section: str, start_marker: str, end_marker: str) -> None:
@@ -25,14 +25,4 @@ def write_section(path: Path, section: str, start_marker: str, end_marker: str) 
         text = text[:start] + section.rstrip("\n") + text[end + len(end_marker):]
     else:
         text = text.rstrip("\n") + "\n\n" + section
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = path.stat().st_mode & 0o777 if path.is_file() else 0o644
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write(text)
-        os.chmod(temporary, mode)  # mkstemp makes the file private (0600)
-        os.replace(temporary, path)
-    except BaseException:
-        os.unlink(temporary)
-        raise
+    atomic_write(path, lambda stream: stream.write(text.encode()))

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 import pybullet
 
+from atr_tamp.files import atomic_write
 from atr_tamp.sim.perception import Camera
 from atr_tamp.sim.world import World
 
@@ -79,14 +78,7 @@ def write_gif(path: str | Path, frames: Sequence[np.ndarray], fps: int = GIF_FPS
 
     if not frames:
         raise ValueError(f"no frames to write to {path}")
-    path = Path(path)
     images = [Image.fromarray(frame) for frame in frames]
-    handle, temporary = tempfile.mkstemp(suffix=".gif", dir=path.parent or ".")
-    os.close(handle)
-    try:
-        images[0].save(temporary, save_all=True, append_images=images[1:],
-                       duration=round(1000 / fps), loop=0)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda stream: images[0].save(
+        stream, format="GIF", save_all=True, append_images=images[1:],
+        duration=round(1000 / fps), loop=0))
