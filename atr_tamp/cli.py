@@ -103,7 +103,7 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
         parser.error("--record writes a GIF: give a file name ending in .gif")
     domain_path = args.domain or default_domain_path()
     if not args.symbolic:
-        return _plan_in_simulation(args, domain_path)
+        return _plan_in_simulation(args)
     try:
         started = time.perf_counter()
         domain, problem = _load(args.domain, args.problem)
@@ -152,7 +152,7 @@ def _load(domain_path: Path | None, problem_path: Path) -> tuple[Domain, Problem
     return domain, load_problem(problem_path, domain)
 
 
-def _plan_in_simulation(args: argparse.Namespace, domain_path: Path) -> int:
+def _plan_in_simulation(args: argparse.Namespace) -> int:
     """Run the closed loop on the problem in simulation; return the exit code."""
     # The simulator is imported here so that ``atr-plan --symbolic`` does not pay for it.
     from atr_tamp.executor import PolicyUnavailable, execute_problem

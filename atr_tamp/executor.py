@@ -120,8 +120,8 @@ class Executor:
         self.registry = registry
         self.max_skills = max_skills
         self.planner = planner
-        skills = [registry.get(action) for action in domain.actions if action in
-                  registry.names()]
+        registered = set(registry.names())
+        skills = [registry.get(action) for action in domain.actions if action in registered]
         self.policy = choose_policy(policy, skills)
 
     def run(self, goal: Iterable[Atom],

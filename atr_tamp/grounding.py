@@ -514,10 +514,10 @@ def ground(domain: Domain, problem: Problem) -> StripsTask:
     goal_disjuncts = [
         d for d in _dnf(grounder.simplify(_formula(problem.goal), {})) if d[0] <= known
     ]
-    return _index(problem, grounder, fluent_init, instances, goal_disjuncts, known)
+    return _index(grounder, fluent_init, instances, goal_disjuncts, known)
 
 
-def _index(problem, grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTask:
+def _index(grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTask:
     """Number the fluent facts and build bitmask operators."""
     relevant: set[Atom] = set(fluent_init)
     for disjuncts, adds, _ in instances.values():

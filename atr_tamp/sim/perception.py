@@ -71,10 +71,6 @@ def _body(world: World, name: str) -> int:
     return world.table if name == TABLE else world.objects[name].body
 
 
-def _type(world: World, name: str) -> str:
-    return "table" if name == TABLE else world.objects[name].type
-
-
 def _aabb(world: World, name: str) -> tuple[np.ndarray, np.ndarray]:
     if name == TABLE:
         (x0, x1), (y0, y1) = layout.TABLE_X, layout.TABLE_Y
