@@ -84,6 +84,7 @@ class SkillEnv(gymnasium.Env):
         self.arm = Panda(self.world)
         self.task: SkillTask | None = None
         self._before: SceneGraph | None = None
+        self._scene: SceneGraph | None = None
         self.frames: list[np.ndarray] = []
         self.record_every = record_every
         self._recorder = Recorder(self.world, every=record_every or 20)
@@ -111,8 +112,9 @@ class SkillEnv(gymnasium.Env):
                     raise
         self.task = current
         self.frames = []
-        self._before = perceive(self.world)
-        return self._observation(), {"task": current, "draws": draws}
+        observation = self._observation()
+        self._before = self._scene  # what held before the skill runs
+        return observation, {"task": current, "draws": draws}
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict]:
         """Run the primitive once; return the observation, reward, True, False and ``info``.
@@ -153,7 +155,7 @@ class SkillEnv(gymnasium.Env):
     def _observation(self) -> dict[str, np.ndarray]:
         assert self.task is not None
         task = self.task
-        scene = perceive(self.world)
+        scene = self._scene = perceive(self.world)
         order = self.layout.slot_order(scene)
         clouds = segmented_point_clouds(self.world, Camera.from_context(task.env_context),
                                         self.points_per_object, rng=self._rng)
