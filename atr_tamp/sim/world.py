@@ -25,6 +25,10 @@ HAND_LINK = 8
 #: Arm configuration at rest: above the near table edge, gripper down and open.
 HOME_CONFIGURATION = (0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785)
 FINGER_OPEN = 0.04
+#: Constraint-solver iterations per physics step. PyBullet's default of 50 costs a quarter
+#: more per step than 20 and changed no measured scripted success rate; contacts here are
+#: few (a box on a box, fingers on a box) and the grasp is a fixed constraint.
+SOLVER_ITERATIONS = 20
 
 
 @dataclass
@@ -56,11 +60,14 @@ class World:
         pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=p)
         pybullet.setGravity(0, 0, layout.GRAVITY, physicsClientId=p)
         pybullet.setTimeStep(1.0 / layout.PHYSICS_HZ, physicsClientId=p)
+        pybullet.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS,
+                                           physicsClientId=p)
         if gui:
             pybullet.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0, physicsClientId=p)
         self.table = self._create_table()
+        # No self-collision: the gripper always points down, so the arm never folds onto
+        # itself, and the link-pair checks cost a fifth of every physics step.
         self.robot = pybullet.loadURDF("franka_panda/panda.urdf", [0, 0, 0], useFixedBase=True,
-                                       flags=pybullet.URDF_USE_SELF_COLLISION,
                                        physicsClientId=p)
         for finger in FINGER_JOINTS:
             pybullet.changeDynamics(self.robot, finger, lateralFriction=1.5,
