@@ -206,3 +206,17 @@ def test_config_is_frozen() -> None:
     config = ControlConfig()
     with pytest.raises(AttributeError):
         config.free_speed = 2.0  # type: ignore[misc]
+
+
+def test_exact_turn_spares_the_wrist(panda: Panda) -> None:
+    # Turning clockwise is the short way to this heading (2.88 rad), but it would drive
+    # the wrist (joint 7) past its limit; the controller turns anticlockwise instead.
+    lower, upper = -2.8973, 2.8973
+    target = (0.45, 0.0, 0.15)
+    assert panda.move_to(target, 0.0, symmetric=False)
+    predicted = panda.wrist_after(target, 3.4, symmetric=False)
+    assert lower < predicted < upper
+    assert panda.move_to(target, 3.4, symmetric=False)
+    wrist = panda.joint_positions()[6]
+    assert lower < wrist < upper and abs(predicted - wrist) < 0.15
+    assert abs(math.remainder(panda.grasp_yaw() - 3.4, 2 * math.pi)) < 0.05

@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 
 from atr_tamp.scene_graph import EnvironmentContext, SceneGraph, from_pddl_problem
-from atr_tamp.sim.generate import InfeasibleScene, check_realisable, generate_scene
+from atr_tamp.sim.generate import (
+    InfeasibleScene,
+    blocks_pull_lane,
+    check_realisable,
+    generate_scene,
+)
 from atr_tamp.sim.objects import TABLE_SIZE, create_object, default_size
 from atr_tamp.sim.perception import (
     Camera,
@@ -248,6 +253,27 @@ def test_crowded_scene_fails_after_bounded_attempts(world: World) -> None:
     with pytest.raises(InfeasibleScene, match="no valid scene in 3 attempts"):
         generate_scene(world, graph, np.random.default_rng(0), max_attempts=3)
     assert time.perf_counter() - start < 5.0
+
+
+def test_objects_beyond_the_workspace_keep_their_pull_lane_clear(world: World) -> None:
+    # A rack in the workspace and two boxes beyond it: the hook must be able to drag
+    # each box straight toward the robot, so no rack stands in its lane.
+    graph = SceneGraph()
+    graph.add_object("table", "table")
+    graph.add_object("rack", "rack", (0.30, 0.16, 0.22))
+    graph.add_relation("on", "rack", "table")
+    for name in ("yogurt", "pasta"):
+        graph.add_object(name, "box", None, "beyondworkspace")
+        graph.add_relation("on", name, "table")
+    for seed in range(6):
+        generate_scene(world, graph, np.random.default_rng(seed))
+        for name in ("yogurt", "pasta"):
+            position, _ = world.pose(name)
+            assert not blocks_pull_lane(world, "rack", position)
+    # The lane test itself: a point straight behind the rack is blocked.
+    rack_centre, _ = world.pose("rack")
+    behind = rack_centre * (0.80 / np.linalg.norm(rack_centre[:2]))
+    assert blocks_pull_lane(world, "rack", behind)
 
 
 # ------------------------------------------------------------------- classifiers

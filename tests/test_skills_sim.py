@@ -100,7 +100,7 @@ def test_scripted_success_rate_over_30_episodes(skill: str) -> None:
     finally:
         env.close()
     print(f"{skill}: scripted success rate {rate:.2f} over 30 episodes")
-    if skill in ("place-onto", "place-nextto"):
+    if skill != "push-under":
         assert rate >= 0.8
 
 

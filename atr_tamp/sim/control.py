@@ -325,8 +325,7 @@ class Panda:
         lengths = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:], strict=False)]
         total = sum(lengths)
         start_yaw = self.grasp_yaw()
-        turn = (self._plan_turn(start, start_yaw, waypoints[-1], yaw) if symmetric
-                else _wrap(yaw - start_yaw))
+        turn = self._plan_turn(start, start_yaw, waypoints[-1], yaw, symmetric)
         goal_yaw = start_yaw + turn
         # Translation and rotation share one time profile: the slower of the two sets it.
         duration, fraction = max(
@@ -380,28 +379,49 @@ class Panda:
         return points[-1]
 
     def _plan_turn(self, start: np.ndarray, start_yaw: float, target: np.ndarray,
-                   yaw: float) -> float:
-        """Return the yaw change to make, choosing between ``yaw`` and ``yaw + pi``.
+                   yaw: float, symmetric: bool = True) -> float:
+        """Return the yaw change to make toward ``yaw``, sparing the wrist's limits.
 
-        The gripper is symmetric, so either serves. Take the shorter turn while it leaves
-        the wrist (joint 7) within ``config.wrist_band`` of the middle of its range;
-        otherwise take the one that ends with the wrist nearest the middle. The wrist turns
-        against the gripper's yaw relative to the bearing of the grasp point from the base
-        (the base joint follows the bearing), which predicts where it ends up.
+        A symmetric gripper may end at ``yaw`` or ``yaw + pi``; an exact turn at ``yaw``
+        plus any whole turn. Take the shortest change while it leaves the wrist (joint 7)
+        within ``config.wrist_band`` of the middle of its range; otherwise the one that ends
+        with the wrist nearest the middle. See ``wrist_after``.
         """
-        bearing_change = _wrap(math.atan2(target[1], target[0])
-                               - math.atan2(start[1], start[0]))
-        slot = self._arm_slots[-1]
-        middle = 0.5 * (self._lower[slot] + self._upper[slot])
-        wrist = float(self._joint_states([ARM_JOINTS[-1]])[0][0])
+        period = math.pi if symmetric else 2.0 * math.pi
+        short = _wrap(yaw - start_yaw)
+        if symmetric:
+            short = math.remainder(short, period)
+        middle = self.wrist_middle()
 
         def off_middle(turn: float) -> float:
-            return abs(wrist - (turn - bearing_change) - middle)
+            return abs(self._wrist_after_turn(start, target, turn) - middle)
 
-        short = _wrap(yaw - start_yaw)
         if off_middle(short) <= self.config.wrist_band:
             return short
-        return min((short + k * math.pi for k in (-2, -1, 1, 2)), key=off_middle)
+        return min((short + k * period for k in (-2, -1, 0, 1, 2)), key=off_middle)
+
+    def wrist_after(self, position: Vector, yaw: float, symmetric: bool = True) -> float:
+        """Predict the wrist angle (joint 7) after a move of the grasp point to ``position``.
+
+        The wrist turns against the gripper's yaw relative to the bearing of the grasp
+        point from the base (the base joint follows the bearing). Primitives use it to
+        choose between grasps that leave the wrist room for a later turn.
+        """
+        start, _ = self.grasp_pose()
+        target = np.asarray(position, dtype=float)
+        turn = self._plan_turn(start, self.grasp_yaw(), target, yaw, symmetric)
+        return self._wrist_after_turn(start, target, turn)
+
+    def _wrist_after_turn(self, start: np.ndarray, target: np.ndarray, turn: float) -> float:
+        bearing_change = _wrap(math.atan2(target[1], target[0])
+                               - math.atan2(start[1], start[0]))
+        wrist = float(self._joint_states([ARM_JOINTS[-1]])[0][0])
+        return wrist - (turn - bearing_change)
+
+    def wrist_middle(self) -> float:
+        """Return the middle of the wrist's (joint 7) range, rad."""
+        slot = self._arm_slots[-1]
+        return 0.5 * (self._lower[slot] + self._upper[slot])
 
     def _joint_positions_all(self) -> list[float]:
         return [state[0] for state in self._joint_states(self._dof_joints)]

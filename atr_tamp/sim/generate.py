@@ -16,7 +16,10 @@ It then runs bounded rejection sampling. One attempt places the objects one afte
 another, supports before what they carry: racks (fixed, in or beyond the workspace
 as their load asks), objects under racks, the other objects standing on the table
 (next to their requested neighbours, at least ``NEXTTO_DISTANCE`` plus a margin away
-from everything else they stand beside), then stacked objects. Each object gets a
+from everything else they stand beside; an object beyond the workspace keeps its *pull
+lane*, the strip from it toward the robot that a hook sweeps, clear of racks, so that
+``beyondworkspace`` means what the domain takes it to mean: the hook can fetch it),
+then stacked objects. Each object gets a
 few candidate poses, each checked against the perception classifiers it must
 satisfy, for interpenetration (``getClosestPoints`` against every placed body, the
 robot included), and for staying on the table. A complete placement is perceived
@@ -78,6 +81,11 @@ REST_SPEED = 0.01
 ROBOT_CLEARANCE = 0.02
 #: Fraction of a surface that the footprints of the objects on it may cover.
 _PACKING = 0.8
+#: Half width of the pull lane of an object beyond the workspace: half the longest hook
+#: head, and the hand beside it, m.
+PULL_LANE_HALF_WIDTH = 0.12
+#: Radius from the base down to which the pull lane runs, m.
+PULL_LANE_END = 0.25
 _WORKSPACE_MARGIN = 0.015
 _TABLE_MARGIN = 0.01
 _PARKING = np.array([50.0, 50.0, 5.0])
@@ -619,6 +627,9 @@ def _violation(attempt: _Attempt, name: str) -> str | None:
     for rack in attempt.placed:
         if request.types[rack] == "rack" and rack != name and _over_rack(world, rack, center):
             return f"{name} would stand under rack {rack}"
+        if (request.types[rack] == "rack" and fact == "beyondworkspace"
+                and blocks_pull_lane(world, rack, center)):
+            return f"rack {rack} would stand in the way of pulling {name} in"
     for other in attempt.table_level():
         if other == name:
             continue
@@ -636,6 +647,19 @@ def _over_rack(world: World, rack: str, point: np.ndarray, margin: float = 0.02)
     local = rotation.T @ (point - center)
     size = world.objects[rack].size
     return abs(local[0]) <= size[0] / 2 + margin and abs(local[1]) <= size[1] / 2 + margin
+
+
+def blocks_pull_lane(world: World, rack: str, point: np.ndarray) -> bool:
+    """Return whether ``rack`` stands in the pull lane from table point ``point`` inward."""
+    radius = math.hypot(point[0], point[1])
+    inward = -np.array([point[0], point[1], 0.0]) / max(radius, 1e-9)
+    across = np.array([-inward[1], inward[0], 0.0])
+    for along in np.arange(0.0, max(radius - PULL_LANE_END, 0.0), 0.02):
+        for side in np.linspace(-PULL_LANE_HALF_WIDTH, PULL_LANE_HALF_WIDTH, 7):
+            sample = np.array([point[0], point[1], 0.0]) + along * inward + side * across
+            if _over_rack(world, rack, sample, margin=0.0):
+                return True
+    return False
 
 
 def _place(attempt: _Attempt, name: str) -> str | None:

@@ -37,8 +37,11 @@ from atr_tamp.vocabulary import MOVABLE_TYPES
 TABLE_REFERENCE = np.array([0.45, 0.0, 0.0])
 #: Height of approach and retreat above a grasp or release point, m.
 APPROACH_HEIGHT = 0.10
-#: How far the hook is pulled toward the robot, m.
-PULL_DISTANCE = 0.35
+#: Distance from the base at which a pull ends with the head's inner face, m: what the
+#: head drags in then lies in the workspace, and the gripper still above the table.
+PULL_END_RADIUS = 0.60
+#: Shortest pull, m, when the head is put down nearer than ``PULL_END_RADIUS``.
+MIN_PULL_DISTANCE = 0.05
 #: Lowest the grasp point goes while pushing: the closed fingertips just clear the table, m.
 MIN_PUSH_HEIGHT = 0.03
 #: Height of the held hook's grasp point above the tallest other object while carried, m.
@@ -105,6 +108,22 @@ def _tallest(world: World, exclude: set[str]) -> float:
     return max(tops, default=0.0)
 
 
+def _hook_grasp_yaw(world: World, arm: Panda, name: str, point: np.ndarray) -> float:
+    """Return the yaw at which to grip hook ``name`` at ``point``: its own, if the wrist allows.
+
+    Gripped at the hook's own yaw, the hand ends the turn toward the pulled object with
+    the wrist mid-range; gripped the other way round it ends near a limit. The other way
+    round is taken only where the hook lies so that the wrist cannot grip it at its own yaw.
+    """
+    yaw = object_yaw(world, name)
+    middle = arm.wrist_middle()
+    for candidate in (yaw, yaw + math.pi):
+        after = arm.wrist_after(_above(point), candidate, symmetric=False)
+        if abs(after - middle) <= arm.config.wrist_band:
+            return candidate
+    return yaw
+
+
 def hook_inner_face(world: World, name: str) -> np.ndarray:
     """Return the world position of the middle of the inner (handle-side) face of a hook's head.
 
@@ -141,13 +160,16 @@ def _above(point: np.ndarray, height: float = APPROACH_HEIGHT) -> np.ndarray:
     return point + np.array([0.0, 0.0, height])
 
 
-def _pick(run: _Run, name: str, point: np.ndarray, yaw: float) -> str:
-    """Grasp object ``name`` with the grasp point at ``point``; return an error or ''."""
+def _pick(run: _Run, name: str, point: np.ndarray, yaw: float, symmetric: bool = True) -> str:
+    """Grasp object ``name`` with the grasp point at ``point``; return an error or ''.
+
+    ``symmetric`` as for ``Panda.move_to``: False grasps at exactly ``yaw``.
+    """
     arm = run.arm
     arm.open_gripper()
-    if not arm.move_to(_above(point), yaw):
+    if not arm.move_to(_above(point), yaw, symmetric=symmetric):
         return f"could not reach above {name}"
-    if not arm.move_linear(point):
+    if not arm.move_linear(point, symmetric=symmetric):
         return f"could not reach the grasp point on {name}"
     run.grasped = arm.grasp(run.world.objects[name])
     if not run.grasped:
@@ -219,12 +241,13 @@ def pull_with(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> O
     action, clipped = ACTION_BOUNDS["pull-with"].clip(action)
     run = _Run(world, arm, action, clipped)
     grasp_point = reference_point(world, j) + action[3:]
-    error = _pick(run, j, grasp_point, grasp_yaw(world, j))
+    target = reference_point(world, i)
+    bearing = math.atan2(target[1], target[0])
+    error = _pick(run, j, grasp_point, _hook_grasp_yaw(world, arm, j, grasp_point),
+                  symmetric=False)
     if error:
         return run.outcome(False, error)
     # Turn the hook so that its handle points away from the robot along i's bearing.
-    target = reference_point(world, i)
-    bearing = math.atan2(target[1], target[0])
     turn = math.remainder(bearing - object_yaw(world, j), 2 * math.pi)
     # Carry the hook above everything else on the table: it sweeps a wide area.
     lift = max(grasp_point[2] + APPROACH_HEIGHT, _tallest(world, exclude={j}) + HOOK_CLEARANCE)
@@ -253,7 +276,9 @@ def pull_with(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> O
     if not arm.move_linear(grasp_target, symmetric=False):
         return give_up(f"could not lower {j} behind {i}")
     toward_robot = -np.array([math.cos(bearing), math.sin(bearing), 0.0])
-    if not arm.move_linear(grasp_target + PULL_DISTANCE * toward_robot, speed=CONTACT_SPEED,
+    distance = max(float(np.linalg.norm(head_target[:2])) - PULL_END_RADIUS,
+                   MIN_PULL_DISTANCE)
+    if not arm.move_linear(grasp_target + distance * toward_robot, speed=CONTACT_SPEED,
                            symmetric=False):
         return run.outcome(False, f"the pull of {i} with {j} was blocked")
     arm.release()

@@ -14,7 +14,12 @@ import pybullet
 
 from atr_tamp.sim import layout
 from atr_tamp.sim.objects import bbox_pose
-from atr_tamp.sim.primitives import TABLE_REFERENCE, reference_point, target_problem
+from atr_tamp.sim.primitives import (
+    PULL_END_RADIUS,
+    TABLE_REFERENCE,
+    reference_point,
+    target_problem,
+)
 from atr_tamp.sim.world import World
 
 #: How far below an object's top the fingertips grip it, m.
@@ -27,8 +32,18 @@ NEXTTO_GAP = 0.015
 PUSH_HEIGHT = 0.04
 #: Distance of the fingertips from the plate's edge where a push ends, m.
 PUSH_END_GAP = 0.03
-#: Where along its handle the hook is gripped, from the handle's near end, m.
-HOOK_GRIP = 0.06
+#: Least distance along the handle from the head's inner face to the grip, m.
+HOOK_GRIP_MIN = 0.12
+#: Room between the pulled object's near side and the grip, m.
+HOOK_GRIP_CLEARANCE = 0.05
+#: Least distance of the grip from the handle's near end, m.
+HOOK_GRIP_END = 0.03
+#: Farthest the grasp point reaches down to the table, m from the base (measured: 0.75).
+HOOK_REACH_RADIUS = 0.72
+#: Nearest to the base the grasp point goes down to the table, m (measured: 0.30).
+HOOK_NEAR_RADIUS = 0.31
+#: Least horizontal room between the hook's grip and any other object, m (the fingers').
+HOOK_GRIP_ROOM = 0.04
 
 
 def _half_extents(world: World, name: str) -> np.ndarray:
@@ -127,21 +142,42 @@ def _plate_reach(world: World, rack: str, direction: np.ndarray) -> float:
 
 
 def pull_with(world: World, i: str, j: str) -> np.ndarray:
-    """Grip the hook near the end of its handle; put the head's inner face just beyond i."""
+    """Grip the hook's handle where the arm reaches it all along the pull; head just beyond i.
+
+    The head's inner face goes down just beyond i. Along the handle, the grip keeps
+    ``HOOK_GRIP_MIN`` from the face and room for i, which lies between the face and the
+    hand; within that, it is the point nearest the face that the hand reaches on the
+    table where the hook lies now, at the pull's start and at its end.
+    """
     hook = world.objects[j]
-    handle, head, thickness = hook.size
-    position, orientation = world.pose(j)
-    rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
-    grip_local = np.array([-handle / 2 + HOOK_GRIP, 0.0, 0.0])
-    grip = position + rotation @ grip_local
-    p_j = grip - reference_point(world, j)
+    handle, _, thickness = hook.size
     target = reference_point(world, i)
     bearing = math.atan2(target[1], target[0])
     outward = np.array([math.cos(bearing), math.sin(bearing), 0.0])
     reach = float(np.max(_half_extents(world, i)[:2]))
     p_i = outward * (reach + thickness / 2 + 0.02)
     p_i[2] = thickness / 2 + 0.004 - target[2]
-    return np.concatenate([p_i, p_j])
+    face_radius = float(np.linalg.norm((target + p_i)[:2]))
+    position, orientation = world.pose(j)
+    rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
+
+    def grip_at(from_face: float) -> np.ndarray:
+        return position + rotation @ np.array([handle / 2 - thickness - from_face, 0.0, 0.0])
+
+    def shortfall(from_face: float) -> float:
+        """How far (m) gripping here leaves the hand out of reach or crowded; 0 if not."""
+        grip = grip_at(from_face)
+        radii = (float(np.linalg.norm(grip[:2])), face_radius - from_face,
+                 PULL_END_RADIUS - from_face)
+        short = sum(max(HOOK_NEAR_RADIUS - r, r - HOOK_REACH_RADIUS, 0.0) for r in radii)
+        return short + max(HOOK_GRIP_ROOM - _clearance(world, grip, ignore={j}), 0.0)
+
+    nearest = max(HOOK_GRIP_MIN, 2 * reach + HOOK_GRIP_CLEARANCE)
+    farthest = max(handle - thickness - HOOK_GRIP_END, nearest)
+    options = [float(d) for d in np.linspace(nearest, farthest, 12)]
+    # The first option without shortfall, i.e. nearest the face; else the least short.
+    from_face = min(options, key=lambda d: (shortfall(d), d))
+    return np.concatenate([p_i, grip_at(from_face) - reference_point(world, j)])
 
 
 def _clearance(world: World, point: np.ndarray, ignore: set[str]) -> float:
