@@ -13,13 +13,14 @@ it). A request that fails raises
 :class:`InfeasibleScene` at once, with a reason naming the objects.
 
 It then runs bounded rejection sampling. One attempt places the objects one after
-another, supports before what they carry: racks (fixed, in or beyond the workspace
-as their load asks), objects under racks, the other objects standing on the table
-(next to their requested neighbours, at least ``NEXTTO_DISTANCE`` plus a margin away
-from everything else they stand beside; an object beyond the workspace keeps its *pull
-lane*, the strip from it toward the robot that a hook sweeps, clear of racks, so that
-``beyondworkspace`` means what the domain takes it to mean: the hook can fetch it),
-then stacked objects. Each object gets a
+another, supports before what they carry: objects standing beyond the workspace,
+racks (fixed, in or beyond the workspace as their load asks), objects under racks,
+the other objects standing on the table (next to their requested neighbours, at least
+``NEXTTO_DISTANCE`` plus a margin away from everything else they stand beside), then
+stacked objects. An object beyond the workspace keeps its *pull lane*, the strip from
+it toward the robot that a hook sweeps, clear of everything but hooks, so that
+``beyondworkspace`` means what the domain takes it to mean: the hook can fetch it, and
+fetching it moves nothing else. Each object gets a
 few candidate poses, each checked against the perception classifiers it must
 satisfy, for interpenetration (``getClosestPoints`` against every placed body, the
 robot included), and for staying on the table. A complete placement is perceived
@@ -410,7 +411,11 @@ def _placement_order(request: _Request) -> list[str]:
     free = [n for n in types if support.get(n) == TABLE and n not in request.under
             and types[n] != "rack"]
     free.sort(key=lambda n: -request.sizes[n][0] * request.sizes[n][1])
-    order = racks + stored
+    # Objects beyond the workspace first: their pull lanes are long, and a rack placed
+    # before them would leave little of the band beyond the workspace with a clear lane.
+    pulled = [n for n in free if request.workspace.get(n) == "beyondworkspace"]
+    free = [n for n in free if n not in pulled]
+    order = pulled + racks + stored
     while free:
         linked = [n for n in free if request.beside[n] & set(order)]
         chosen = (linked or free)[0]
@@ -627,9 +632,9 @@ def _violation(attempt: _Attempt, name: str) -> str | None:
     for rack in attempt.placed:
         if request.types[rack] == "rack" and rack != name and _over_rack(world, rack, center):
             return f"{name} would stand under rack {rack}"
-        if (request.types[rack] == "rack" and fact == "beyondworkspace"
-                and blocks_pull_lane(world, rack, center)):
-            return f"rack {rack} would stand in the way of pulling {name} in"
+    lane_problem = _pull_lane_violation(attempt, name)
+    if lane_problem:
+        return lane_problem
     for other in attempt.table_level():
         if other == name:
             continue
@@ -649,17 +654,45 @@ def _over_rack(world: World, rack: str, point: np.ndarray, margin: float = 0.02)
     return abs(local[0]) <= size[0] / 2 + margin and abs(local[1]) <= size[1] / 2 + margin
 
 
-def blocks_pull_lane(world: World, rack: str, point: np.ndarray) -> bool:
-    """Return whether ``rack`` stands in the pull lane from table point ``point`` inward."""
+def _pull_lane_violation(attempt: _Attempt, name: str) -> str | None:
+    """Return why table-level ``name`` would block a pull lane, or have its own blocked."""
+    world, request = attempt.world, attempt.request
+
+    def pulled(other: str) -> bool:
+        return (request.workspace.get(other) == "beyondworkspace"
+                and request.support.get(other) == TABLE)
+
+    others = [n for n in attempt.placed if n != name and request.types[n] != "hook"]
+    if pulled(name):
+        centre, _ = bbox_pose(world, name)
+        for other in others:
+            if blocks_pull_lane(world, other, centre):
+                return f"{other} would stand in the way of pulling {name} in"
+    if request.types[name] != "hook":
+        for other in others:
+            if pulled(other) and blocks_pull_lane(world, name, bbox_pose(world, other)[0]):
+                return f"{name} would stand in the way of pulling {other} in"
+    return None
+
+
+def blocks_pull_lane(world: World, obstacle: str, point: np.ndarray) -> bool:
+    """Return whether ``obstacle``'s footprint reaches into the pull lane from ``point``.
+
+    The lane runs from the table point ``point`` straight toward the robot's base down
+    to ``PULL_LANE_END``, ``PULL_LANE_HALF_WIDTH`` to either side: what a hook sweeps
+    when it drags an object in from there.
+    """
     radius = math.hypot(point[0], point[1])
-    inward = -np.array([point[0], point[1], 0.0]) / max(radius, 1e-9)
-    across = np.array([-inward[1], inward[0], 0.0])
-    for along in np.arange(0.0, max(radius - PULL_LANE_END, 0.0), 0.02):
-        for side in np.linspace(-PULL_LANE_HALF_WIDTH, PULL_LANE_HALF_WIDTH, 7):
-            sample = np.array([point[0], point[1], 0.0]) + along * inward + side * across
-            if _over_rack(world, rack, sample, margin=0.0):
-                return True
-    return False
+    inward = -np.array([point[0], point[1]]) / max(radius, 1e-9)
+    across = np.array([-inward[1], inward[0]])
+    along = np.arange(0.0, max(radius - PULL_LANE_END, 0.0) + 1e-9, 0.02)
+    sides = np.linspace(-PULL_LANE_HALF_WIDTH, PULL_LANE_HALF_WIDTH, 7)
+    lane = (np.asarray(point[:2])[None, None, :] + along[:, None, None] * inward
+            + sides[None, :, None] * across).reshape(-1, 2)
+    centre, rotation = bbox_pose(world, obstacle)
+    local = (lane - centre[:2]) @ rotation[:2, :2]
+    half = np.asarray(world.objects[obstacle].size[:2]) / 2
+    return bool(np.any(np.all(np.abs(local) <= half, axis=1)))
 
 
 def _place(attempt: _Attempt, name: str) -> str | None:

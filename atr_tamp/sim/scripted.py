@@ -42,6 +42,10 @@ HOOK_GRIP_END = 0.03
 HOOK_REACH_RADIUS = 0.72
 #: Nearest to the base the grasp point goes down to the table, m (measured: 0.30).
 HOOK_NEAR_RADIUS = 0.31
+#: How far the fingertips reach below the grasp point, m (measured on the Panda hand).
+FINGERTIP_DROP = 0.012
+#: Gap kept between the fingertips and the table when gripping the hook, m.
+FINGERTIP_TABLE_GAP = 0.005
 #: Least horizontal room between the hook's grip and any other object, m (the fingers').
 HOOK_GRIP_ROOM = 0.04
 
@@ -177,7 +181,10 @@ def pull_with(world: World, i: str, j: str) -> np.ndarray:
     options = [float(d) for d in np.linspace(nearest, farthest, 12)]
     # The first option without shortfall, i.e. nearest the face; else the least short.
     from_face = min(options, key=lambda d: (shortfall(d), d))
-    return np.concatenate([p_i, grip_at(from_face) - reference_point(world, j)])
+    grip = grip_at(from_face)
+    # Grip high enough on the thin handle that the fingertips clear the table.
+    grip[2] = max(grip[2], FINGERTIP_DROP + FINGERTIP_TABLE_GAP)
+    return np.concatenate([p_i, grip - reference_point(world, j)])
 
 
 def _clearance(world: World, point: np.ndarray, ignore: set[str]) -> float:
