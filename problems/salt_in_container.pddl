@@ -3,6 +3,9 @@
 ;; on the table in front of the rack.
 ;; Optimal plan: pull-with(salt, hook), place-onto(salt, container),
 ;;               push-under(container, rack).
+;; The rack is taller than the default (0.13 m) so that the container with the salt
+;; standing in it (0.112 m) passes under its plate.
+;; size rack 0.22 0.40 0.18
 (define (problem salt-in-container)
   (:domain tabletop)
   (:objects

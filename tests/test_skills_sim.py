@@ -128,18 +128,25 @@ def test_an_object_knocked_off_the_table_fails_every_skill(envs) -> None:
     assert any("off the table" in reason for reason in verdict.reasons)
 
 
-def test_a_toppled_object_is_not_placed_onto(envs) -> None:
-    env = envs["place-onto"]
+@pytest.mark.parametrize("skill", ["place-onto", "pull-with"])
+def test_a_toppled_object_fails_the_skill(envs, skill: str) -> None:
+    # Knocked over by the skill, whichever object it is: the scene graph would still
+    # read the goal, but the next skill fails on a can lying on its side.
+    env = envs[skill]
     env.reset(seed=1)
-    reward, _ = run(env, 1)
-    i = env.task.i
-    body = env.world.objects[i].body
-    position, _ = pybullet.getBasePositionAndOrientation(body, physicsClientId=env.world.client)
-    tilted = pybullet.getQuaternionFromEuler([np.pi / 2, 0, 0])
-    pybullet.resetBasePositionAndOrientation(body, position, tilted,
-                                             physicsClientId=env.world.client)
-    verdict = check(env.world, "place-onto", i, env.task.j, settle=False)
-    assert f"{i} is not upright" in verdict.reasons
+    run(env, 1)
+    for name in (env.task.i, next(n for n in env.world.objects
+                                  if n not in (env.task.i, env.task.j))):
+        body = env.world.objects[name].body
+        position, upright_pose = pybullet.getBasePositionAndOrientation(
+            body, physicsClientId=env.world.client)
+        tilted = pybullet.getQuaternionFromEuler([np.pi / 2, 0, 0])
+        pybullet.resetBasePositionAndOrientation(body, position, tilted,
+                                                 physicsClientId=env.world.client)
+        verdict = check(env.world, skill, env.task.i, env.task.j, settle=False)
+        assert f"not upright: {name}" in verdict.reasons
+        pybullet.resetBasePositionAndOrientation(body, position, upright_pose,
+                                                 physicsClientId=env.world.client)
 
 
 @pytest.mark.parametrize("skill, i, j", [

@@ -29,8 +29,9 @@ TABLE_THICKNESS = 0.05
 class Workspace:
     """The reachable region of the table top: radial distance from the base and its x range."""
 
-    min_radius: float = 0.25
-    """Closer than this the arm folds onto itself."""
+    min_radius: float = 0.30
+    """Closer than this the arm folds onto itself: its grasp point reaches down to the
+    table top no nearer to the base (measured)."""
     max_radius: float = 0.68
     """Farther than this a top-down grasp is out of reach."""
     min_x: float = 0.15

@@ -3,12 +3,13 @@
 A skill succeeds when, after the world has settled, the perceived scene graph holds the
 skill's goal atom and the physical checks pass:
 
-* ``place-onto(i, j)``: ``(on i j)``, i upright, every object at rest;
+* ``place-onto(i, j)``: ``(on i j)``, every object at rest;
 * ``place-nextto(i, j)``: ``(nextto i j)`` and ``(on i table)``;
 * ``push-under(i, j)``: ``(under i j)``;
 * ``pull-with(i, j)``: ``(inworkspace i)``;
-* every skill: no object fell off the table (its lowest point above ``-FALL_DEPTH`` and
-  its bounding-box centre over the table top).
+* every skill: every object upright (the scene graph cannot say that a can lies on its
+  side, but the next skill fails on it), and none fell off the table (its lowest point
+  above ``-FALL_DEPTH`` and its bounding-box centre over the table top).
 """
 
 from __future__ import annotations
@@ -103,9 +104,10 @@ def check(world: World, skill: str, i: str, j: str, settle: bool = True,
     scene = perceive(world)
     if not scene.has(*atom):
         reasons.append(f"({' '.join(atom)}) is not perceived")
+    toppled = sorted(name for name in world.objects if not upright(world, name))
+    if toppled:
+        reasons.append(f"not upright: {', '.join(toppled)}")
     if skill == "place-onto":
-        if not upright(world, i):
-            reasons.append(f"{i} is not upright")
         moving = sorted(name for name, speed in world.object_speeds().items()
                         if speed >= REST_SPEED)
         if moving:
