@@ -529,7 +529,25 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     checkpoint_every = config.checkpoint_every or config.eval_every
     began = time.perf_counter()
     loss = float("nan")
+
+    def evaluate(iteration: int) -> None:
+        clock = time.perf_counter()
+        problem_rate, sampled_rate = _evaluate(env, policy, config, problems, iteration)
+        timings["eval"] += time.perf_counter() - clock
+        curve.append({"iteration": iteration, "problem_success": problem_rate,
+                      "sampled_success": sampled_rate,
+                      "train_success": float(np.mean(recent)) if recent else None,
+                      "successes_stored": len(replay.successes()),
+                      "seconds": round(time.perf_counter() - began, 2)})
+        write_curve_csv(out / CURVE_CSV, curve)
+        write_curve_png(out / CURVE_PNG, curve, f"{config.skill}, {config.sampler}")
+        say(f"[{config.skill}/{config.sampler}] eval at {iteration}: problems "
+            f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}")
+
     try:
+        if start == 0:
+            # The untrained policy's rates: where the learning curve starts from.
+            evaluate(0)
         for iteration in range(start + 1, config.iterations + 1):
             clock = time.perf_counter()
             task = sampler.propose(1)[0]
@@ -600,18 +618,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
 
             last = iteration == config.iterations
             if iteration % config.eval_every == 0 or last:
-                clock = time.perf_counter()
-                problem_rate, sampled_rate = _evaluate(env, policy, config, problems, iteration)
-                timings["eval"] += time.perf_counter() - clock
-                curve.append({"iteration": iteration, "problem_success": problem_rate,
-                              "sampled_success": sampled_rate,
-                              "train_success": float(np.mean(recent)) if recent else None,
-                              "successes_stored": len(replay.successes()),
-                              "seconds": round(time.perf_counter() - began, 2)})
-                write_curve_csv(out / CURVE_CSV, curve)
-                write_curve_png(out / CURVE_PNG, curve, f"{config.skill}, {config.sampler}")
-                say(f"[{config.skill}/{config.sampler}] eval at {iteration}: problems "
-                    f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}")
+                evaluate(iteration)
             if iteration % checkpoint_every == 0 or last:
                 save_checkpoint(iteration)
                 # A SkillEnv's outcomes depend on its history, not only on the reset seed

@@ -30,7 +30,9 @@ def test_cli_smoke_writes_curve_config_and_checkpoint(tmp_path, capsys):
                  "policy.pt", "summary.json"):
         assert (out / name).is_file(), name
     rows = (out / "learning_curve.csv").read_text().splitlines()
-    assert rows[0].startswith("iteration,problem_success") and len(rows) == 3
+    # The untrained policy's evaluation, then one every 2 iterations.
+    assert rows[0].startswith("iteration,problem_success") and len(rows) == 4
+    assert [row.split(",")[0] for row in rows[1:]] == ["0", "2", "4"]
     assert TrainConfig.from_yaml(out / "config.yaml").iterations == 4
     from atr_tamp.policy import load_policy
 
