@@ -191,7 +191,8 @@ def _place(world: World, arm: Panda, i: str, j: str, action: np.ndarray,
     lift = max(grasp_point[2], release_point[2]) + APPROACH_HEIGHT
     if not arm.move_linear(np.array([*grasp_point[:2], lift])):
         return run.outcome(False, f"could not lift {i}")
-    if not arm.move_to(np.array([*release_point[:2], lift])):
+    # Carry i without turning it: where it lands beside or on j is then its box there.
+    if not arm.move_to(np.array([*release_point[:2], lift]), arm.grasp_yaw()):
         return run.outcome(False, f"could not carry {i} to {j}")
     if not arm.move_linear(release_point, speed=CONTACT_SPEED):
         # Lowering stops early when i touches down on j: that is fine, let go there.

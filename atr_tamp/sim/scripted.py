@@ -7,6 +7,7 @@ state of the world; they see the simulator's ground truth, not the point cloud.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -96,15 +97,26 @@ def place_onto(world: World, i: str, j: str) -> np.ndarray:
 
 
 def place_nextto(world: World, i: str, j: str) -> np.ndarray:
-    """Grip i and release it on the table beside j, on the side with the most room."""
+    """Grip i and release it on the table beside j, on the side with the most room.
+
+    The sides are j's own (a turned object's world bounding box overstates its reach),
+    and i keeps its heading while carried, so its reach toward j is that of its box.
+    Beside a rack, i goes next to one of its legs: beside the middle of a side it would
+    be farther from the raised plate than ``NEXTTO_DISTANCE``.
+    """
     p_i = _pick_offset(world, i)
     reference = reference_point(world, j)
-    reach_j = _half_extents(world, j)
-    reach_i = _half_extents(world, i)
+    _, rotation_j = bbox_pose(world, j)
+    half_j = np.asarray(world.objects[j].size) / 2
+    leg = world.objects[j].properties.get("leg_width") if world.objects[j].type == "rack" else None
     best, best_room = None, -math.inf
-    for axis, sign in ((1, 1.0), (1, -1.0), (0, -1.0), (0, 1.0)):
-        offset = np.zeros(3)
-        offset[axis] = sign * (reach_j[axis] + reach_i[axis] + NEXTTO_GAP)
+    for (axis, sign), along in itertools.product(
+            ((1, 1.0), (1, -1.0), (0, -1.0), (0, 1.0)), (-1.0, 1.0) if leg else (0.0,)):
+        direction = sign * rotation_j[:, axis]
+        offset = direction * (half_j[axis] + _reach(world, i, direction) + NEXTTO_GAP)
+        if leg:
+            side = rotation_j[:, 1 - axis]
+            offset = offset + along * side * (half_j[1 - axis] - leg / 2)
         spot = reference + offset
         if not layout.WORKSPACE.contains(spot[0], spot[1]):
             continue
@@ -112,9 +124,16 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         if room > best_room:
             best, best_room = offset, room
     if best is None:
-        best = np.array([0.0, reach_j[1] + reach_i[1] + NEXTTO_GAP, 0.0])
+        best = rotation_j[:, 1] * (half_j[1] + _reach(world, i, rotation_j[:, 1]) + NEXTTO_GAP)
     best[2] = _release_height(world, i) - reference[2]
     return np.concatenate([p_i, best])
+
+
+def _reach(world: World, name: str, direction: np.ndarray) -> float:
+    """Return how far an object's box reaches from its centre along a horizontal direction."""
+    _, rotation = bbox_pose(world, name)
+    half = np.asarray(world.objects[name].size) / 2
+    return float(np.abs(rotation[:2, :2].T @ direction[:2]) @ half[:2])
 
 
 def push_under(world: World, i: str, j: str) -> np.ndarray:
