@@ -10,7 +10,10 @@ Every iteration (the paper collects one environment step per iteration):
    heuristic picks it) and the primitive runs once: reward 1 on success, else 0;
 4. ``(observation, action, reward, task vector)`` goes into the replay buffer;
 5. one gradient step (``gradient_steps``) maximises the mean log-likelihood of a
-   minibatch of *successful* pairs, once there is any;
+   minibatch of *successful* pairs, once the buffer holds ``learning_starts`` of them
+   (fitting the Gaussian to one or two successes collapses it onto their actions,
+   which serve those two tasks only: measured, an untrained place-onto policy at 0.97
+   on feasible tasks fell to 0.10-0.17 after imitating its one success);
 6. ``sampler.update([(w, reward)])`` (ATR trains its task encoder and value head).
 
 Every ``eval_every`` iterations (and after the last) the policy is evaluated with
@@ -84,7 +87,10 @@ class TrainConfig:
     batch_size: int = 128
     """Successful (s, a) pairs per gradient step, drawn with replacement."""
     gradient_steps: int = 1
-    """Policy gradient steps per iteration (once the buffer holds a success)."""
+    """Policy gradient steps per iteration (once the buffer holds ``learning_starts``
+    successes)."""
+    learning_starts: int = 16
+    """Successful transitions the replay buffer must hold before the policy learns."""
     eval_every: int = 1000
     """Evaluate (and checkpoint) every this many iterations, and after the last."""
     eval_episodes: int = 50
@@ -127,7 +133,7 @@ class TrainConfig:
             raise ValueError(f"unknown sampler {self.sampler!r}; known samplers: "
                              f"{', '.join(SAMPLERS)}")
         for name in ("iterations", "eval_every", "batch_size", "points_per_object",
-                     "sampler_batch", "gradient_steps"):
+                     "sampler_batch", "gradient_steps", "learning_starts"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         for name in ("eval_episodes", "eval_sampled_episodes", "scripted_warmup_iterations",
@@ -593,7 +599,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
 
             clock = time.perf_counter()
             wins = replay.successes()
-            if len(wins):
+            if len(wins) >= config.learning_starts:
                 for _ in range(config.gradient_steps):
                     picks = wins[loop_rng.integers(len(wins), size=config.batch_size)]
                     batch_obs, actions = replay.batch(picks)

@@ -61,11 +61,23 @@ def test_config_yaml_round_trip(tmp_path):
     assert TrainConfig.from_yaml(path) == config
 
 
+# The scripted heuristic acts throughout, on typed targets, so that the tiny runs have
+# successes and the policy learns from the first one.
+LEARNING = {"learning_starts": 1, "scripted_warmup_iterations": 6, "scripted_fraction": 1.0,
+            "typed_targets": True}
+
+
+# Seeds whose six tiny iterations include a success (most prior tasks are infeasible).
+SEEDS_WITH_A_SUCCESS = {"atr": 3, "uniform": 1}
+
+
 @pytest.mark.parametrize("sampler", ["atr", "uniform"])
 def test_resume_gives_the_same_policy(tmp_path, sampler):
-    straight = train(_tiny(sampler=sampler), tmp_path / "straight")
-    train(_tiny(sampler=sampler, iterations=3), tmp_path / "split")
-    resumed = train(_tiny(sampler=sampler), tmp_path / "split", resume=True)
+    run = {"sampler": sampler, "seed": SEEDS_WITH_A_SUCCESS[sampler], **LEARNING}
+    straight = train(_tiny(**run), tmp_path / "straight")
+    assert straight.train_successes > 0
+    train(_tiny(iterations=3, **run), tmp_path / "split")
+    resumed = train(_tiny(**run), tmp_path / "split", resume=True)
     a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)
     b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)
     for key, value in a["policy"].items():
@@ -73,6 +85,17 @@ def test_resume_gives_the_same_policy(tmp_path, sampler):
     assert (a["replay"]["reward"] == b["replay"]["reward"]).all()
     assert straight.curve == [
         {**row, "seconds": straight.curve[k]["seconds"]} for k, row in enumerate(resumed.curve)]
+
+
+def test_policy_learns_only_once_the_buffer_holds_learning_starts_successes(tmp_path):
+    waiting = train(_tiny(**{**LEARNING, "learning_starts": 1000}), tmp_path / "waiting")
+    learning = train(_tiny(**LEARNING), tmp_path / "learning")
+    assert waiting.train_successes == learning.train_successes > 0
+    untouched = torch.load(tmp_path / "waiting" / "checkpoint.pt", weights_only=False)
+    learned = torch.load(tmp_path / "learning" / "checkpoint.pt", weights_only=False)
+    assert untouched["optimizer"]["state"] == {}
+    assert any(not torch.equal(value, untouched["policy"][key])
+               for key, value in learned["policy"].items())
 
 
 def test_resume_refuses_another_config(tmp_path):
