@@ -32,7 +32,10 @@ scene with a perceived one; see its docstring for exactly what it compares.
 
 The simulated depth camera renders with PyBullet's TinyRenderer, back-projects depth
 to points in the world frame (the robot's base frame) and splits them by the
-segmentation mask.
+segmentation mask. It does not see the robot: the Panda's meshes are most of
+TinyRenderer's work (57 ms of a 128 x 128 frame, 6 ms without them, measured), the
+segmented clouds drop the robot's pixels anyway, and observations are taken with the
+arm at home, where it hid no object pixel in 24 scenes of three skills (measured).
 """
 
 from __future__ import annotations
@@ -344,9 +347,10 @@ class Camera:
     def render(self, world: World) -> CameraImage:
         """Render the world and back-project every pixel's depth to a world point."""
         view, projection = self.view_matrix(), self.projection_matrix()
-        _, _, _, depth, mask = pybullet.getCameraImage(
-            self.width, self.height, view, projection, renderer=pybullet.ER_TINY_RENDERER,
-            physicsClientId=world.client)
+        with world.robot_hidden():
+            _, _, _, depth, mask = pybullet.getCameraImage(
+                self.width, self.height, view, projection,
+                renderer=pybullet.ER_TINY_RENDERER, physicsClientId=world.client)
         depth = np.asarray(depth, dtype=np.float64).reshape(self.height, self.width)
         mask = np.asarray(mask, dtype=np.int64).reshape(self.height, self.width)
         columns = (np.arange(self.width) + 0.5) / self.width * 2.0 - 1.0

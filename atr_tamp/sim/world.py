@@ -7,6 +7,8 @@ random generator is reseeded, so collection stays fast and deterministic under a
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -72,6 +74,8 @@ class World:
         for finger in FINGER_JOINTS:
             pybullet.changeDynamics(self.robot, finger, lateralFriction=1.5,
                                     spinningFriction=0.002, physicsClientId=p)
+        self._robot_colours = {shape[1]: shape[7] for shape in
+                               pybullet.getVisualShapeData(self.robot, physicsClientId=p)}
         self.reset_robot()
 
     # -- construction --------------------------------------------------------------------
@@ -170,6 +174,21 @@ class World:
             lows.append(low)
             highs.append(high)
         return np.min(lows, axis=0), np.max(highs, axis=0)
+
+    @contextmanager
+    def robot_hidden(self) -> Iterator[None]:
+        """Make the robot invisible to renders inside the block (its visuals transparent)."""
+        p = self.client
+        colours = self._robot_colours
+        for link, colour in colours.items():
+            pybullet.changeVisualShape(self.robot, link, rgbaColor=[*colour[:3], 0.0],
+                                       physicsClientId=p)
+        try:
+            yield
+        finally:
+            for link, colour in colours.items():
+                pybullet.changeVisualShape(self.robot, link, rgbaColor=list(colour),
+                                           physicsClientId=p)
 
     # -- lifetime ------------------------------------------------------------------------
     def close(self) -> None:
