@@ -627,12 +627,6 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                 evaluate(iteration)
             if iteration % checkpoint_every == 0 or last:
                 save_checkpoint(iteration)
-                # A SkillEnv's outcomes depend on its history, not only on the reset seed
-                # (the same task, seed and action can succeed in a fresh env and fail in a
-                # used one). A fresh env after every checkpoint gives a resumed run the
-                # very episodes an uninterrupted one has.
-                env.close()
-                env = SkillEnv(config.skill, points_per_object=config.points_per_object)
     finally:
         env.close()
     result = TrainResult(max(config.iterations, start), curve, train_successes, infeasible,

@@ -14,6 +14,7 @@ from atr_tamp.sim.generate import (
     blocks_pull_lane,
     check_realisable,
     generate_scene,
+    pull_lane_sides,
 )
 from atr_tamp.sim.objects import TABLE_SIZE, create_object, default_size
 from atr_tamp.sim.perception import (
@@ -262,6 +263,8 @@ def test_objects_beyond_the_workspace_keep_their_pull_lane_clear(world: World) -
     graph.add_object("table", "table")
     graph.add_object("rack", "rack", (0.30, 0.16, 0.22))
     graph.add_relation("on", "rack", "table")
+    graph.add_object("hook", "hook", (0.30, 0.15, 0.02), "inworkspace")
+    graph.add_relation("on", "hook", "table")
     for name in ("yogurt", "pasta"):
         graph.add_object(name, "box", None, "beyondworkspace")
         graph.add_relation("on", name, "table")
@@ -269,11 +272,11 @@ def test_objects_beyond_the_workspace_keep_their_pull_lane_clear(world: World) -
         generate_scene(world, graph, np.random.default_rng(seed))
         for name in ("yogurt", "pasta"):
             position, _ = world.pose(name)
-            assert not blocks_pull_lane(world, "rack", position)
+            assert not blocks_pull_lane(world, "rack", position, pull_lane_sides(0.15))
     # The lane test itself: a point straight behind the rack is blocked.
     rack_centre, _ = world.pose("rack")
     behind = rack_centre * (0.80 / np.linalg.norm(rack_centre[:2]))
-    assert blocks_pull_lane(world, "rack", behind)
+    assert blocks_pull_lane(world, "rack", behind, pull_lane_sides(0.15))
 
 
 # ------------------------------------------------------------------- classifiers

@@ -82,9 +82,13 @@ REST_SPEED = 0.01
 ROBOT_CLEARANCE = 0.02
 #: Fraction of a surface that the footprints of the objects on it may cover.
 _PACKING = 0.8
-#: Half width of the pull lane of an object beyond the workspace: half the longest hook
-#: head, and the hand beside it, m.
-PULL_LANE_HALF_WIDTH = 0.12
+#: Least gap between the plate of a rack and an object standing beside it, m.
+RACK_MARGIN = 0.02
+#: Margin on either side of what a pull sweeps, m (see ``pull_lane_sides``).
+PULL_LANE_MARGIN = 0.02
+#: Reach of the Panda hand's body to either side of the handle it grips, m; it is low
+#: enough over a gripped hook to sweep a box.
+HAND_HALF_LENGTH = 0.106
 #: Radius from the base down to which the pull lane runs, m.
 PULL_LANE_END = 0.25
 _WORKSPACE_MARGIN = 0.015
@@ -628,10 +632,9 @@ def _violation(attempt: _Attempt, name: str) -> str | None:
         if not under(world, name, request.under[name]):
             return f"(under {name} {request.under[name]}) would not be perceived"
         return None
-    center, _ = bbox_pose(world, name)
     for rack in attempt.placed:
-        if request.types[rack] == "rack" and rack != name and _over_rack(world, rack, center):
-            return f"{name} would stand under rack {rack}"
+        if request.types[rack] == "rack" and rack != name and _reaches_under(world, name, rack):
+            return f"{name} would stand (partly) under rack {rack}"
     lane_problem = _pull_lane_violation(attempt, name)
     if lane_problem:
         return lane_problem
@@ -647,6 +650,19 @@ def _violation(attempt: _Attempt, name: str) -> str | None:
     return None
 
 
+def _reaches_under(world: World, name: str, rack: str) -> bool:
+    """Return whether any part of ``name``'s footprint is within ``RACK_MARGIN`` of the plate's.
+
+    An object partly under the plate would be neither under the rack nor reachable from
+    above: the hand comes down on the plate.
+    """
+    centre, rotation = bbox_pose(world, name)
+    half = np.asarray(world.objects[name].size[:2]) / 2
+    outline = [(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)]
+    return any(_over_rack(world, rack, centre + rotation[:, :2] @ (np.array(corner) * half),
+                          margin=RACK_MARGIN) for corner in outline)
+
+
 def _over_rack(world: World, rack: str, point: np.ndarray, margin: float = 0.02) -> bool:
     center, rotation = bbox_pose(world, rack)
     local = rotation.T @ (point - center)
@@ -654,9 +670,27 @@ def _over_rack(world: World, rack: str, point: np.ndarray, margin: float = 0.02)
     return abs(local[0]) <= size[0] / 2 + margin and abs(local[1]) <= size[1] / 2 + margin
 
 
+def pull_lane_sides(head: float) -> tuple[float, float]:
+    """Return how far a pull sweeps to the left and right of its lane's axis, m.
+
+    Facing away from the robot along the lane: the head's inner face is centred on the
+    axis and the head runs to the left, so the handle lies half a head to the right of
+    the axis, and the hand gripping it reaches ``HAND_HALF_LENGTH`` beyond that.
+    """
+    return (head / 2 + PULL_LANE_MARGIN,
+            head / 2 + HAND_HALF_LENGTH + PULL_LANE_MARGIN)
+
+
 def _pull_lane_violation(attempt: _Attempt, name: str) -> str | None:
-    """Return why table-level ``name`` would block a pull lane, or have its own blocked."""
+    """Return why table-level ``name`` would block a pull lane, or have its own blocked.
+
+    Only scenes with a hook have pull lanes, as wide as its longest head needs.
+    """
     world, request = attempt.world, attempt.request
+    heads = [request.sizes[n][1] for n in request.types if request.types[n] == "hook"]
+    if not heads:
+        return None
+    sides = pull_lane_sides(max(heads))
 
     def pulled(other: str) -> bool:
         return (request.workspace.get(other) == "beyondworkspace"
@@ -666,29 +700,31 @@ def _pull_lane_violation(attempt: _Attempt, name: str) -> str | None:
     if pulled(name):
         centre, _ = bbox_pose(world, name)
         for other in others:
-            if blocks_pull_lane(world, other, centre):
+            if blocks_pull_lane(world, other, centre, sides):
                 return f"{other} would stand in the way of pulling {name} in"
     if request.types[name] != "hook":
         for other in others:
-            if pulled(other) and blocks_pull_lane(world, name, bbox_pose(world, other)[0]):
+            if pulled(other) and blocks_pull_lane(world, name, bbox_pose(world, other)[0],
+                                                  sides):
                 return f"{name} would stand in the way of pulling {other} in"
     return None
 
 
-def blocks_pull_lane(world: World, obstacle: str, point: np.ndarray) -> bool:
+def blocks_pull_lane(world: World, obstacle: str, point: np.ndarray,
+                     sides: tuple[float, float]) -> bool:
     """Return whether ``obstacle``'s footprint reaches into the pull lane from ``point``.
 
     The lane runs from the table point ``point`` straight toward the robot's base down
-    to ``PULL_LANE_END``, ``PULL_LANE_HALF_WIDTH`` to either side: what a hook sweeps
-    when it drags an object in from there.
+    to ``PULL_LANE_END``, ``sides`` (left, right; see ``pull_lane_sides``) to either
+    side of its axis: what a hook and the hand sweep when they drag an object in.
     """
     radius = math.hypot(point[0], point[1])
-    inward = -np.array([point[0], point[1]]) / max(radius, 1e-9)
-    across = np.array([-inward[1], inward[0]])
+    outward = np.array([point[0], point[1]]) / max(radius, 1e-9)
+    left = np.array([-outward[1], outward[0]])
     along = np.arange(0.0, max(radius - PULL_LANE_END, 0.0) + 1e-9, 0.02)
-    sides = np.linspace(-PULL_LANE_HALF_WIDTH, PULL_LANE_HALF_WIDTH, 7)
-    lane = (np.asarray(point[:2])[None, None, :] + along[:, None, None] * inward
-            + sides[None, :, None] * across).reshape(-1, 2)
+    across = np.linspace(-sides[1], sides[0], 9)
+    lane = (np.asarray(point[:2])[None, None, :] - along[:, None, None] * outward
+            + across[None, :, None] * left).reshape(-1, 2)
     centre, rotation = bbox_pose(world, obstacle)
     local = (lane - centre[:2]) @ rotation[:2, :2]
     half = np.asarray(world.objects[obstacle].size[:2]) / 2

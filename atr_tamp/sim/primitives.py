@@ -46,6 +46,14 @@ MIN_PULL_DISTANCE = 0.05
 MIN_PUSH_HEIGHT = 0.03
 #: Height of the held hook's grasp point above the tallest other object while carried, m.
 HOOK_CLEARANCE = 0.06
+#: Widest object side the open gripper closes across with a margin, m (opening 0.08).
+MAX_GRIP_WIDTH = 0.07
+#: Half extents of the Panda hand's footprint along the gripper's x and closing axes, m.
+HAND_HALF_EXTENTS = np.array([0.036, 0.106])
+#: Height of the hand's underside above the grasp point, m (measured on the Panda).
+HAND_CLEARANCE = 0.035
+#: Room around the hand beyond which more room does not matter, m.
+HAND_ROOM = 0.03
 #: Speed of pushes and pulls, m/s.
 CONTACT_SPEED = 0.25
 
@@ -89,17 +97,55 @@ def object_yaw(world: World, name: str) -> float:
     return math.atan2(rotation[1, 0], rotation[0, 0])
 
 
-def grasp_yaw(world: World, name: str) -> float:
-    """Return the gripper yaw that closes the fingers across the object's narrower side.
+def grasp_yaw(world: World, name: str, point: np.ndarray | None = None) -> float:
+    """Return the gripper yaw that closes the fingers across the object, clear of the rest.
 
-    At yaw 0 the fingers close along the world y axis. A hook is gripped across its
-    handle, which runs along its x axis.
+    At yaw 0 the fingers close along the world y axis. A box is gripped across its
+    narrower side, or across its wider one where that fits the open gripper too and
+    leaves the hand more room from its neighbours: the hand is much longer along its
+    closing axis than the object, and beside a rack or a tall box the narrow-side grasp
+    can bring it down on them. A hook is gripped across its handle, which runs along
+    its x axis.
+
+    Args:
+        world: the world.
+        name: the object to grip.
+        point: the grasp point, world frame; the object's centre when omitted.
     """
     obj = world.objects[name]
     yaw = object_yaw(world, name)
-    if obj.type == "hook" or obj.size[1] <= obj.size[0]:
+    if obj.type == "hook":
         return yaw
-    return yaw + math.pi / 2
+    narrow, wide = (yaw, yaw + math.pi / 2) if obj.size[1] <= obj.size[0] else (
+        yaw + math.pi / 2, yaw)
+    if max(obj.size[:2]) > MAX_GRIP_WIDTH:
+        return narrow
+    if point is None:
+        point = bbox_pose(world, name)[0]
+    room_narrow, room_wide = (min(_hand_room(world, name, point, y), HAND_ROOM)
+                              for y in (narrow, wide))
+    return wide if room_wide > room_narrow else narrow
+
+
+def _hand_room(world: World, name: str, point: np.ndarray, yaw: float) -> float:
+    """Return the horizontal room between the gripping hand and the objects it could hit.
+
+    The hand's footprint is a rectangle centred over the grasp point, ``HAND_HALF_EXTENTS``
+    along the gripper's x and closing axes; only objects reaching above the hand's
+    underside (``HAND_CLEARANCE`` over the grasp point) count.
+    """
+    axes = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
+    grid = np.array([(a, b) for a in np.linspace(-1, 1, 3) for b in np.linspace(-1, 1, 9)])
+    points = np.asarray(point)[:2] + (grid * HAND_HALF_EXTENTS) @ axes
+    room = math.inf
+    for other, obj in world.objects.items():
+        if other == name or world.aabb(other)[1][2] < point[2] + HAND_CLEARANCE:
+            continue
+        other_centre, rotation = bbox_pose(world, other)
+        local = np.abs((points - other_centre[:2]) @ rotation[:2, :2]) - np.asarray(
+            obj.size[:2]) / 2
+        room = min(room, float(np.min(np.linalg.norm(np.maximum(local, 0.0), axis=1))))
+    return room
 
 
 def _tallest(world: World, exclude: set[str]) -> float:
@@ -185,7 +231,7 @@ def _place(world: World, arm: Panda, i: str, j: str, action: np.ndarray,
     run = _Run(world, arm, action, clipped)
     grasp_point = reference_point(world, i) + action[:3]
     release_point = reference_point(world, j) + action[3:]
-    error = _pick(run, i, grasp_point, grasp_yaw(world, i))
+    error = _pick(run, i, grasp_point, grasp_yaw(world, i, grasp_point))
     if error:
         return run.outcome(False, error)
     lift = max(grasp_point[2], release_point[2]) + APPROACH_HEIGHT

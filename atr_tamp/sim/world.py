@@ -62,7 +62,12 @@ class World:
         pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=p)
         pybullet.setGravity(0, 0, layout.GRAVITY, physicsClientId=p)
         pybullet.setTimeStep(1.0 / layout.PHYSICS_HZ, physicsClientId=p)
+        # Sorted overlapping pairs: the solver then visits contacts in an order that does
+        # not depend on which bodies the world held before, so an episode depends on its
+        # seed alone (without it, 12 of 12 pull-with episodes came out differently in a
+        # fresh world and in one that had run an episode before).
         pybullet.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS,
+                                           deterministicOverlappingPairs=1,
                                            physicsClientId=p)
         if gui:
             pybullet.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0, physicsClientId=p)
