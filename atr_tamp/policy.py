@@ -71,8 +71,15 @@ class PolicyConfig:
     """Lower clamp of the log standard deviation, in normalised action units."""
     max_log_std: float = 0.0
     """Upper clamp of the log standard deviation, in normalised action units."""
-    initial_log_std: float = -0.7
-    """Log standard deviation of the untrained policy (bias of the log-std output)."""
+    initial_std: float = 0.01
+    """Standard deviation of the untrained policy in every action dimension, metres.
+
+    The bias of the log-std output is set per dimension from the skill's bounds. A
+    physical scale, not a share of the bounds: the bounds' half widths run from 6 to
+    35 cm, and a shared normalised std wide enough to explore the narrow ones scatters
+    the wide ones. Measured on 30 feasible place-onto tasks, the untrained policy
+    succeeds with its mean action on 0.85; sampling, on 0.47 at 1 cm, 0.07 at 2 cm,
+    0.03 at a fifth of every half width and 0.00 at half of it."""
 
 
 def _mlp(widths: Sequence[int]) -> nn.Sequential:
@@ -156,7 +163,8 @@ class PointCloudPolicy(nn.Module):
             self.mean_out.weight.mul_(0.1)
             self.mean_out.bias.zero_()
             self.log_std_out.weight.mul_(0.1)
-            self.log_std_out.bias.fill_(cfg.initial_log_std)
+            self.log_std_out.bias.copy_((cfg.initial_std / self.action_half).log().clamp(
+                cfg.min_log_std, cfg.max_log_std))
 
     # -- the network -------------------------------------------------------------------
 
