@@ -8,14 +8,15 @@ bounding box; for the table, the centre of the workspace on the table top).
   point at ``ref_j + p_j``.
 * ``place-nextto(i, j)``: the same, with a target region beside j.
 * ``push-under(i, j)``: close the gripper, lower it at ``ref_i + p_i`` (behind i), push in
-  a straight line to ``ref_j + p_j`` (relative to rack j).
+  a straight line to ``ref_j + p_j`` (relative to rack j); a push that would enter the
+  rack steeply first lines i up in front of the rack's side (see :func:`push_stages`).
 * ``pull-with(i, j)``: grasp hook j at ``ref_j + p_j``, turn it so its handle points away
   from the robot along the bearing of i, put the inner face of its head at
   ``ref_i + p_i`` (beyond i), and pull it straight toward the robot.
 
 The primitive picks the gripper's yaw itself: across an object's narrower side, across a
-hook's handle. Every skill has bounds on its action; an action outside them is clipped
-and the outcome says so.
+hook's handle, square to a push. Every skill has bounds on its action; an action outside
+them is clipped and the outcome says so.
 """
 
 from __future__ import annotations
@@ -45,6 +46,17 @@ MIN_PUSH_HEIGHT = 0.03
 HOOK_CLEARANCE = 0.06
 #: Speed of pushes and pulls, m/s.
 CONTACT_SPEED = 0.25
+#: How far the closed fingers reach ahead of the grasp point across the hand's thin side, m.
+FINGER_REACH = 0.0115
+#: Distances from the robot's base (least, most) at which the arm can lower the gripper to
+#: push, m: measured, it cannot fold closer nor stretch farther with the gripper down.
+PUSH_REACH = (0.27, 0.76)
+#: How far the hand backs off from where a push ended before it lifts, m.
+PUSH_RETREAT = 0.03
+#: Largest angle from a rack side's normal at which a push enters it in one go, rad.
+SQUARE_ANGLE = math.radians(12.0)
+#: Least share of a lining-up push that goes along the rack's side, toward the line.
+LINE_UP_SLANT = 0.3
 
 
 #: Action bounds per skill: (p_i xyz, p_j xyz), metres.
@@ -53,8 +65,8 @@ ACTION_BOUNDS: dict[str, ActionBounds] = {
                                (0.10, 0.10, 0.12, 0.30, 0.40, 0.30)),
     "place-nextto": ActionBounds((-0.10, -0.10, -0.06, -0.35, -0.35, 0.0),
                                  (0.10, 0.10, 0.12, 0.35, 0.35, 0.25)),
-    "push-under": ActionBounds((-0.25, -0.25, -0.05, -0.20, -0.25, -0.15),
-                               (0.25, 0.25, 0.08, 0.20, 0.25, 0.05)),
+    "push-under": ActionBounds((-0.25, -0.25, -0.05, -0.35, -0.35, -0.15),
+                               (0.25, 0.25, 0.08, 0.35, 0.35, 0.05)),
     "pull-with": ActionBounds((-0.10, -0.25, -0.06, -0.25, -0.15, -0.03),
                               (0.25, 0.25, 0.06, 0.25, 0.15, 0.05)),
 }
@@ -189,27 +201,134 @@ def place_nextto(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -
     return _place(world, arm, i, j, action, ACTION_BOUNDS["place-nextto"])
 
 
+def object_reach(world: World, name: str, direction: np.ndarray) -> float:
+    """Return how far an object reaches from its centre along a horizontal ``direction``."""
+    obj = world.objects[name]
+    if obj.type == "can":
+        return obj.size[0] / 2
+    _, rotation = bbox_pose(world, name)
+    local = np.abs(rotation[:2, :2].T @ np.asarray(direction[:2]))
+    return float(local @ np.asarray(obj.size[:2]) / 2)
+
+
+def _entry_side(world: World, rack: str, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the inward normal and the lateral axis of the rack side ``end`` lies before.
+
+    That is the side whose edge ``end`` (x, y) is farthest out from.
+    """
+    centre, rotation = bbox_pose(world, rack)
+    local = rotation[:2, :2].T @ (np.asarray(end[:2]) - centre[:2])
+    beyond = np.abs(local) - np.asarray(world.objects[rack].size[:2]) / 2
+    axis = int(np.argmax(beyond))
+    inward = -math.copysign(1.0, float(local[axis])) * rotation[:2, axis]
+    return inward, np.array([-inward[1], inward[0]])
+
+
+def _square_push(centre: np.ndarray, inward: np.ndarray, distance: float, end: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return the push along ``inward`` from ``distance`` behind ``centre`` to ``end``'s depth."""
+    start = np.array([*(centre[:2] - inward * distance), end[2]])
+    finish = start.copy()
+    finish[:2] += inward * float((end[:2] - start[:2]) @ inward)
+    return start, finish, inward
+
+
+def push_stages(world: World, i: str, j: str, start: np.ndarray, end: np.ndarray
+                ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Return the straight pushes of a push under rack j: (start, end, lead) of the grasp point.
+
+    ``lead`` is the direction the hand's thin side faces. A push that enters the rack side
+    ``end`` lies before within ``SQUARE_ANGLE`` of square is one push, the hand square to
+    the side. A steeper one is two: first the hand pushes i from ``start`` straight on,
+    away from ``start``, until i's centre is on the side's normal through ``end`` (along
+    the side instead when that push would not get it there); then, from as far behind i
+    as ``start`` was, straight in along the normal to ``end``. The second push is planned
+    for where the first should leave i.
+    """
+    direction = end[:2] - start[:2]
+    inward, lateral = _entry_side(world, j, end)
+    if math.atan2(abs(float(direction @ lateral)), float(direction @ inward)) <= SQUARE_ANGLE:
+        return [(start, end, inward)]
+    centre = reference_point(world, i)
+    distance = float(np.linalg.norm(centre[:2] - start[:2]))
+    shift = float((end[:2] - centre[:2]) @ lateral)
+    lead = (centre[:2] - start[:2]) / max(distance, 1e-6)
+    first = start
+    if float(lead @ lateral) * math.copysign(1.0, shift) < LINE_UP_SLANT:
+        lead = lateral * math.copysign(1.0, shift)
+        first = np.array([*(centre[:2] - lead * distance), start[2]])
+    # How far i must go to be on the line, and the fingers with it, just behind it.
+    travel = shift / float(lead @ lateral)
+    reach = float((centre[:2] - first[:2]) @ lead) - object_reach(world, i, -lead) - FINGER_REACH
+    lined = centre.copy()
+    lined[:2] += lead * travel
+    return [(first, first + np.array([*(lead * (travel + reach)), 0.0]), lead),
+            _square_push(lined, inward, distance, end)]
+
+
+def within_reach(point: np.ndarray) -> bool:
+    """Return whether the arm can lower the gripper to ``point`` on the table for a push."""
+    return PUSH_REACH[0] <= math.hypot(point[0], point[1]) <= PUSH_REACH[1]
+
+
+def _heading(direction: np.ndarray) -> float:
+    """Return the gripper yaw whose hand leads a push along ``direction`` with its thin side.
+
+    At yaw 0 the fingers close along the world y axis, so the hand's thin side leads a push
+    along x.
+    """
+    return math.atan2(direction[1], direction[0])
+
+
+def _push(run: _Run, i: str, j: str, start: np.ndarray, end: np.ndarray, yaw: float) -> str:
+    """Lower the closed gripper at ``start`` and push i in a straight line to ``end``.
+
+    Return an error, or '' when the push arrived.
+    """
+    arm = run.arm
+    if not arm.move_to(_above(start), yaw):
+        return f"could not reach above the start of the push behind {i}"
+    if not arm.move_linear(start):
+        return f"could not lower the gripper behind {i}"
+    if not arm.move_linear(end, speed=CONTACT_SPEED):
+        return f"the push of {i} toward {j} was blocked"
+    # Back off before lifting: fingers rising along i's back would drag it back out.
+    back = start - end
+    back[2] = 0.0
+    retreat = end + back * min(1.0, PUSH_RETREAT / max(float(np.linalg.norm(back)), 1e-6))
+    arm.move_linear(retreat, speed=CONTACT_SPEED)
+    arm.move_linear(_above(retreat, 0.05))
+    return ""
+
+
 def push_under(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> Outcome:
-    """Push object i in a straight line from behind it to a point under rack j."""
+    """Push object i from behind it to a point under rack j, the last push square to j.
+
+    The pushes are those of ``push_stages``: i lined up with the end first when the push
+    would enter the rack steeply. The hand leads with its thin side, the last push square
+    to the rack's side: its front then gets as close to the plate's edge as the hand can,
+    which takes i, ahead of the fingers, farthest under the plate.
+    """
     action, clipped = ACTION_BOUNDS["push-under"].clip(action)
     run = _Run(world, arm, action, clipped)
     start = reference_point(world, i) + action[:3]
     end = reference_point(world, j) + action[3:]
     start[2] = max(start[2], MIN_PUSH_HEIGHT)
     end[2] = max(end[2], MIN_PUSH_HEIGHT)
-    direction = end[:2] - start[:2]
-    if np.linalg.norm(direction) < 1e-3:
+    if np.linalg.norm(end[:2] - start[:2]) < 1e-3:
         return run.outcome(False, "the push has no length")
-    # Close the fingers across the push direction: they push with their flat side.
-    yaw = math.atan2(direction[1], direction[0])
+    stages = push_stages(world, i, j, start, end)
+    if not all(within_reach(point) for first, last, _ in stages for point in (first, last)):
+        return run.outcome(False, f"the push of {i} toward {j} is out of the arm's reach")
     arm.close_gripper()
-    if not arm.move_to(_above(start), yaw):
-        return run.outcome(False, f"could not reach above the start of the push behind {i}")
-    if not arm.move_linear(start):
-        return run.outcome(False, f"could not lower the gripper behind {i}")
-    if not arm.move_linear(end, speed=CONTACT_SPEED):
-        return run.outcome(False, f"the push of {i} toward {j} was blocked")
-    arm.move_linear(_above(end, 0.05))
+    behind = float(np.linalg.norm(action[:2]))
+    for stage, (first, last, lead) in enumerate(stages):
+        if stage:
+            # Aim the last push from where the first one really left i.
+            first, last, lead = _square_push(reference_point(world, i), lead, behind, end)
+        error = _push(run, i, j, first, last, _heading(lead))
+        if error:
+            return run.outcome(False, error)
     arm.open_gripper()
     return run.outcome(True)
 
