@@ -14,7 +14,16 @@ import pybullet
 
 from atr_tamp.sim import layout
 from atr_tamp.sim.objects import bbox_pose
-from atr_tamp.sim.primitives import TABLE_REFERENCE, reference_point, target_problem
+from atr_tamp.sim.primitives import (
+    FINGER_REACH,
+    MIN_PUSH_HEIGHT,
+    TABLE_REFERENCE,
+    object_reach,
+    push_stages,
+    reference_point,
+    target_problem,
+    within_reach,
+)
 from atr_tamp.sim.world import World
 
 #: How far below an object's top the fingertips grip it, m.
@@ -23,10 +32,33 @@ GRIP_DEPTH = 0.025
 RELEASE_CLEARANCE = 0.012
 #: Gap left between objects placed next to each other, m.
 NEXTTO_GAP = 0.015
-#: Height of the fingertips above the table while pushing, m.
-PUSH_HEIGHT = 0.04
-#: Distance of the fingertips from the plate's edge where a push ends, m.
-PUSH_END_GAP = 0.03
+#: Highest the fingertips push an object, in its half depths: an object pushed higher than
+#: about 1/mu (mu = 0.36, the box's and the table's friction of 0.6 multiplied) tips over.
+TIP_RATIO = 2.2
+#: How far below a pushed object's top the fingertips at least go, m.
+FINGER_HOLD = 0.015
+#: How far the fingertips reach below the grasp point, m.
+FINGERTIP_DEPTH = 0.008
+#: The Panda hand's profile across its thin side, from the gripper pointing down: how far it
+#: reaches ahead of the grasp point (second row) at each height above it (first row), m.
+#: The closed fingers reach least; the hand above them widens toward the wrist.
+HAND_PROFILE = ((-0.008, 0.035, 0.040, 0.095, 0.105, 0.110, 0.115, 0.300),
+                (FINGER_REACH, FINGER_REACH, 0.0184, 0.0326, 0.0326, 0.0385, 0.045, 0.045))
+#: How far the plate's band may reach up into the hand: above the fingers, it widens, m.
+FINGER_BAND = 0.035
+#: Half the width of the Panda hand along the fingers' closing axis, with a margin, m.
+HAND_HALF_WIDTH = 0.12
+#: How far in front of a rack's side (beyond the object's reach) a push may line the object
+#: up before pushing it in square, m.
+STAGING_STANDOFFS = (0.03, 0.06, 0.10, 0.15, 0.20, 0.30)
+#: Gap between the fingers and the object where a push starts, m.
+PUSH_START_GAP = 0.02
+#: Gap between the hand's front and the plate's edge where a push ends, m.
+PUSH_END_GAP = 0.002
+#: Distance of the grasp point from the plate's edge where a push toward the centre ends, m.
+CENTRE_PUSH_END = 0.03
+#: Room kept between a pushed object and the rack's legs as it passes between them, m.
+LEG_CLEARANCE = 0.01
 #: Where along its handle the hook is gripped, from the handle's near end, m.
 HOOK_GRIP = 0.06
 
@@ -99,19 +131,150 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
 
 
 def push_under(world: World, i: str, j: str) -> np.ndarray:
-    """Push i from behind along the line to the rack's centre until it is just under the plate.
+    """Push i into the rack square through a side whose opening it can be lined up with.
 
-    The hand is taller than the gap under the plate, so the push ends with the fingertips
-    at the plate's near edge: i, ahead of them, is then under the rack.
+    The hand is taller than the gap under the plate, so the push ends with the hand's
+    front at the plate's edge: i, ahead of the fingers, is then under the plate. The push
+    goes as high as keeps i upright: the hand is narrowest just above the fingers, so the
+    lower on it the plate meets it, the farther i gets under. Of the sides and the points
+    in front of them that i can be lined up on first (see ``primitives.push_stages``), the
+    push takes one the arm can reach in the fewest pushes, and then the shortest.
     """
+    height = _push_height(world, i, j)
+    plate_top = world.aabb(j)[1][2]
+    plate_bottom = plate_top - world.objects[j].properties["plate_thickness"]
+    hand = _hand_reach(plate_bottom - height, plate_top - height)
+    pushes = []
+    for side in _SIDES:
+        end = _entry_end(world, i, j, side, hand)
+        if end is None:
+            continue
+        end = np.array([*end, height])
+        for start in _starts(world, i, j, side, end):
+            stages = push_stages(world, i, j, start, end)
+            if _feasible(world, i, j, stages):
+                length = sum(float(np.linalg.norm(b - a)) for a, b, _ in stages)
+                pushes.append((len(stages), length, start, end))
+    if pushes:
+        start, end = min(pushes, key=lambda push: push[:2])[2:]
+    else:
+        start, end = (np.array([*point, height]) for point in _toward_centre(world, i, j))
+    return np.concatenate([start - reference_point(world, i), end - reference_point(world, j)])
+
+
+def _feasible(world: World, i: str, rack: str,
+              stages: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> bool:
+    """Return whether the arm reaches every push and lining i up keeps it and the hand clear.
+
+    While i is lined up in front of the rack, the hand's wide side sweeps across the push
+    and must pass the plate; i itself must stay out of the rack's footprint.
+    """
+    if not all(within_reach(point) for first, last, _ in stages for point in (first, last)):
+        return False
+    if len(stages) == 1:
+        return True
+    (first, last, _), (square_start, _, inward) = stages
+    centre = bbox_pose(world, i)[0]
+    lined = square_start[:2] + inward * float(np.linalg.norm(first[:2] - centre[:2]))
+    return (_plate_distance(world, rack, first, last) >= HAND_HALF_WIDTH
+            and _plate_distance(world, rack, centre, lined)
+            >= min(world.objects[i].size[:2]) / 2 + STAGING_STANDOFFS[0])
+
+
+def _plate_distance(world: World, rack: str, a: np.ndarray, b: np.ndarray) -> float:
+    """Return the least horizontal distance from the segment a-b to the rack's footprint."""
+    centre, rotation = bbox_pose(world, rack)
+    half = np.asarray(world.objects[rack].size[:2]) / 2
+    points = np.linspace(np.asarray(a[:2]), np.asarray(b[:2]), 25) - centre[:2]
+    local = np.abs(points @ rotation[:2, :2])
+    return float(np.min(np.linalg.norm(np.maximum(local - half, 0.0), axis=1)))
+
+
+def _entry_end(world: World, i: str, rack: str, side: tuple[int, float], hand: float
+               ) -> np.ndarray | None:
+    """Return where the grasp point ends a push of i into ``rack`` through ``side``, or None.
+
+    The push ends with the hand's front, ``hand`` ahead of the grasp point, at the side's
+    edge, on the side's normal through i's centre, or through the nearest point of the
+    opening between the legs when i stands beside it; None when i is not in front of the
+    side or does not fit between its legs.
+    """
+    axis, sign = side
+    centre, rotation = bbox_pose(world, rack)
+    size = world.objects[rack].size
+    outward, lateral = sign * rotation[:2, axis], rotation[:2, 1 - axis]
+    depth = size[axis] / 2
+    offset = bbox_pose(world, i)[0][:2] - centre[:2]
+    leg = world.objects[rack].properties["leg_width"]
+    room = size[1 - axis] / 2 - leg - object_reach(world, i, lateral) - LEG_CLEARANCE
+    if room < 0 or float(offset @ outward) - object_reach(world, i, outward) <= depth:
+        return None
+    across = float(np.clip(offset @ lateral, -room, room))
+    return centre[:2] + outward * (depth + hand + PUSH_END_GAP) + lateral * across
+
+
+def _starts(world: World, i: str, rack: str, side: tuple[int, float], end: np.ndarray
+            ) -> list[np.ndarray]:
+    """Return starts behind i of pushes through ``side`` to ``end``.
+
+    One aims i straight at ``end``; the others push it first toward points on the side's
+    normal through ``end``, ``STAGING_STANDOFFS`` out from the side (nearer than i is),
+    and from where it stands now along the side.
+    """
+    axis, sign = side
+    centre, rotation = bbox_pose(world, rack)
+    outward = sign * rotation[:2, axis]
+    position = bbox_pose(world, i)[0][:2]
+    edge = world.objects[rack].size[axis] / 2 + object_reach(world, i, outward)
+    foot = end[:2] - outward * float((end[:2] - centre[:2]) @ outward)
+    out = float((position - centre[:2]) @ outward)
+    targets = [end[:2], foot + outward * out,
+               *(foot + outward * (edge + standoff) for standoff in STAGING_STANDOFFS
+                 if edge + standoff < out)]
+    starts = []
+    for target in targets:
+        direction = target - position
+        if np.linalg.norm(direction) < 1e-3:
+            continue
+        direction /= np.linalg.norm(direction)
+        behind = object_reach(world, i, -direction) + FINGER_REACH + PUSH_START_GAP
+        starts.append(np.array([*(position - direction * behind), end[2]]))
+    return starts
+
+
+def _push_height(world: World, i: str, rack: str) -> float:
+    """Return the grasp point's height for pushing i: as high as is of use and keeps i upright.
+
+    Above the fingers the hand widens, so the push gains nothing from going higher than
+    where the plate meets only the fingers; and the fingertips stay low enough on i that
+    it slides rather than tips, and far enough below its top to hold it.
+    """
+    obj = world.objects[i]
+    half_depth = min(obj.size[:2]) / 2
+    top = world.aabb(i)[1][2]
+    plate_top = world.aabb(rack)[1][2]
+    fingertips = min(TIP_RATIO * half_depth, top - FINGER_HOLD)
+    return max(MIN_PUSH_HEIGHT, min(fingertips + FINGERTIP_DEPTH, plate_top - FINGER_BAND))
+
+
+def _hand_reach(low: float, high: float) -> float:
+    """Return how far the hand reaches ahead of the grasp point between two heights above it."""
+    heights = [low, high, *(h for h in HAND_PROFILE[0] if low < h < high)]
+    return float(np.max(np.interp(heights, *HAND_PROFILE)))
+
+
+#: The rack's sides, each as (axis of the rack's frame, sign of its outward normal).
+_SIDES = ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))
+
+
+def _toward_centre(world: World, i: str, j: str) -> tuple[np.ndarray, np.ndarray]:
+    """Return (start, end) of a push of i toward the rack's centre, ending at the plate's edge."""
     start_ref, rack_ref = reference_point(world, i), reference_point(world, j)
     direction = rack_ref[:2] - start_ref[:2]
     direction /= max(np.linalg.norm(direction), 1e-6)
-    behind = float(np.max(_half_extents(world, i)[:2])) + 0.03
-    plate_reach = _plate_reach(world, j, direction)
-    p_i = np.array([*(-direction * behind), PUSH_HEIGHT - start_ref[2]])
-    p_j = np.array([*(-direction * (plate_reach + PUSH_END_GAP)), PUSH_HEIGHT - rack_ref[2]])
-    return np.concatenate([p_i, p_j])
+    behind = float(np.max(_half_extents(world, i)[:2])) + PUSH_START_GAP + FINGER_REACH
+    stop = _plate_reach(world, j, direction) + CENTRE_PUSH_END
+    return start_ref[:2] - direction * behind, rack_ref[:2] - direction * stop
 
 
 def _plate_reach(world: World, rack: str, direction: np.ndarray) -> float:
