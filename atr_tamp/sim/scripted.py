@@ -51,6 +51,8 @@ HAND_HALF_WIDTH = 0.12
 #: How far in front of a rack's side (beyond the object's reach) a push may line the object
 #: up before pushing it in square, m.
 STAGING_STANDOFFS = (0.03, 0.06, 0.10, 0.15, 0.20, 0.30)
+#: Least distance from where the gripper is lowered for a push to any other object, m.
+LOWERING_CLEARANCE = 0.04
 #: Gap between the fingers and the object where a push starts, m.
 PUSH_START_GAP = 0.02
 #: Gap between the hand's front and the plate's edge where a push ends, m.
@@ -138,7 +140,8 @@ def push_under(world: World, i: str, j: str) -> np.ndarray:
     goes as high as keeps i upright: the hand is narrowest just above the fingers, so the
     lower on it the plate meets it, the farther i gets under. Of the sides and the points
     in front of them that i can be lined up on first (see ``primitives.push_stages``), the
-    push takes one the arm can reach in the fewest pushes, and then the shortest.
+    push takes one the arm can reach in the fewest pushes, then the squarest (a slanted
+    push slides i along the fingers), then the shortest.
     """
     height = _push_height(world, i, j)
     plate_top = world.aabb(j)[1][2]
@@ -146,33 +149,45 @@ def push_under(world: World, i: str, j: str) -> np.ndarray:
     hand = _hand_reach(plate_bottom - height, plate_top - height)
     pushes = []
     for side in _SIDES:
-        end = _entry_end(world, i, j, side, hand)
-        if end is None:
-            continue
-        end = np.array([*end, height])
-        for start in _starts(world, i, j, side, end):
+        for start, end in _pushes(world, i, j, side, hand, height):
             stages = push_stages(world, i, j, start, end)
             if _feasible(world, i, j, stages):
+                first, last, inward = stages[-1]
+                skew = _skew(last - first, inward)
                 length = sum(float(np.linalg.norm(b - a)) for a, b, _ in stages)
-                pushes.append((len(stages), length, start, end))
+                pushes.append((len(stages), skew, length, start, end))
     if pushes:
-        start, end = min(pushes, key=lambda push: push[:2])[2:]
+        start, end = min(pushes, key=lambda push: push[:3])[3:]
     else:
         start, end = (np.array([*point, height]) for point in _toward_centre(world, i, j))
     return np.concatenate([start - reference_point(world, i), end - reference_point(world, j)])
 
 
+def _skew(direction: np.ndarray, inward: np.ndarray) -> float:
+    """Return the angle between a push along ``direction`` and a side's inward normal, rad."""
+    return math.atan2(abs(float(direction[0] * inward[1] - direction[1] * inward[0])),
+                      float(direction[:2] @ inward))
+
+
 def _feasible(world: World, i: str, rack: str,
               stages: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> bool:
-    """Return whether the arm reaches every push and lining i up keeps it and the hand clear.
+    """Return whether the arm can make the pushes ``stages`` of i into ``rack``.
 
-    While i is lined up in front of the rack, the hand's wide side sweeps across the push
-    and must pass the plate; i itself must stay out of the rack's footprint.
+    The arm must reach every push and lower the gripper clear of the other objects; a
+    single push must have i ahead of it. While i is lined up in front of the rack, the
+    hand's wide side sweeps across the push and must pass the plate, and i itself must
+    stay out of the rack's footprint.
     """
     if not all(within_reach(point) for first, last, _ in stages for point in (first, last)):
         return False
+    if any(_clearance(world, first, ignore={i, rack}) < LOWERING_CLEARANCE
+           for first, _, _ in stages):
+        return False
     if len(stages) == 1:
-        return True
+        # A lining-up start that turned out square to the side may lie ahead of i.
+        first, last, _ = stages[0]
+        ahead = bbox_pose(world, i)[0][:2] - first[:2]
+        return float(ahead @ (last[:2] - first[:2])) > 0.0
     (first, last, _), (square_start, _, inward) = stages
     centre = bbox_pose(world, i)[0]
     lined = square_start[:2] + inward * float(np.linalg.norm(first[:2] - centre[:2]))
@@ -190,56 +205,45 @@ def _plate_distance(world: World, rack: str, a: np.ndarray, b: np.ndarray) -> fl
     return float(np.min(np.linalg.norm(np.maximum(local - half, 0.0), axis=1)))
 
 
-def _entry_end(world: World, i: str, rack: str, side: tuple[int, float], hand: float
-               ) -> np.ndarray | None:
-    """Return where the grasp point ends a push of i into ``rack`` through ``side``, or None.
+def _pushes(world: World, i: str, rack: str, side: tuple[int, float], hand: float,
+            height: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Return (start, end) of pushes of i into ``rack`` through ``side`` at ``height``.
 
-    The push ends with the hand's front, ``hand`` ahead of the grasp point, at the side's
-    edge, on the side's normal through i's centre, or through the nearest point of the
-    opening between the legs when i stands beside it; None when i is not in front of the
-    side or does not fit between its legs.
+    Every push ends with the hand's front, ``hand`` ahead of the grasp point, at the side's
+    edge. One aims i straight at the opening between the legs: on the side's normal
+    through i's centre, or through the opening's nearest point when i stands beside it.
+    The others line i up first, for the middle of the opening (a lining-up push leaves i
+    off its line by a few centimetres), at ``STAGING_STANDOFFS`` out from the side or
+    where it stands now. There are none when i is not in front of the side or does not
+    fit between its legs.
     """
     axis, sign = side
     centre, rotation = bbox_pose(world, rack)
     size = world.objects[rack].size
     outward, lateral = sign * rotation[:2, axis], rotation[:2, 1 - axis]
     depth = size[axis] / 2
-    offset = bbox_pose(world, i)[0][:2] - centre[:2]
+    position = bbox_pose(world, i)[0][:2]
+    out, across = (float((position - centre[:2]) @ axis_) for axis_ in (outward, lateral))
     leg = world.objects[rack].properties["leg_width"]
     room = size[1 - axis] / 2 - leg - object_reach(world, i, lateral) - LEG_CLEARANCE
-    if room < 0 or float(offset @ outward) - object_reach(world, i, outward) <= depth:
-        return None
-    across = float(np.clip(offset @ lateral, -room, room))
-    return centre[:2] + outward * (depth + hand + PUSH_END_GAP) + lateral * across
-
-
-def _starts(world: World, i: str, rack: str, side: tuple[int, float], end: np.ndarray
-            ) -> list[np.ndarray]:
-    """Return starts behind i of pushes through ``side`` to ``end``.
-
-    One aims i straight at ``end``; the others push it first toward points on the side's
-    normal through ``end``, ``STAGING_STANDOFFS`` out from the side (nearer than i is),
-    and from where it stands now along the side.
-    """
-    axis, sign = side
-    centre, rotation = bbox_pose(world, rack)
-    outward = sign * rotation[:2, axis]
-    position = bbox_pose(world, i)[0][:2]
-    edge = world.objects[rack].size[axis] / 2 + object_reach(world, i, outward)
-    foot = end[:2] - outward * float((end[:2] - centre[:2]) @ outward)
-    out = float((position - centre[:2]) @ outward)
-    targets = [end[:2], foot + outward * out,
-               *(foot + outward * (edge + standoff) for standoff in STAGING_STANDOFFS
-                 if edge + standoff < out)]
-    starts = []
-    for target in targets:
+    edge = depth + object_reach(world, i, outward)
+    if room < 0 or out <= edge:
+        return []
+    middle = centre[:2] + outward * (depth + hand + PUSH_END_GAP)
+    ahead = middle + lateral * float(np.clip(across, -room, room))
+    targets = [(ahead, ahead), (middle, middle + outward * (out - depth - hand - PUSH_END_GAP))]
+    targets += [(middle, middle + outward * (edge + standoff - depth - hand - PUSH_END_GAP))
+                for standoff in STAGING_STANDOFFS]
+    pushes = []
+    for end, target in targets:
         direction = target - position
         if np.linalg.norm(direction) < 1e-3:
             continue
         direction /= np.linalg.norm(direction)
         behind = object_reach(world, i, -direction) + FINGER_REACH + PUSH_START_GAP
-        starts.append(np.array([*(position - direction * behind), end[2]]))
-    return starts
+        pushes.append((np.array([*(position - direction * behind), height]),
+                       np.array([*end, height])))
+    return pushes
 
 
 def _push_height(world: World, i: str, rack: str) -> float:
