@@ -9,10 +9,12 @@ import pybullet
 import pytest
 
 from atr_tamp.sim.env import SkillEnv
-from atr_tamp.sim.objects import bbox_pose
+from atr_tamp.sim.objects import bbox_pose, create_object
+from atr_tamp.sim.primitives import FINGER_REACH, push_stages
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.success import check, fallen, goal_atom
 from atr_tamp.sim.tasks import applicable, sample_task, task_from_problem
+from atr_tamp.sim.world import World
 from atr_tamp.vocabulary import BUILTIN_SKILLS
 
 
@@ -73,6 +75,44 @@ def test_scripted_push_moves_the_object_toward_the_rack(envs) -> None:
     assert closer >= 2
 
 
+def _rack_and_box(box_xy: tuple[float, float]) -> World:
+    world = World()
+    create_object(world, "rack", "rack", (0.22, 0.40, 0.13), (0.55, 0.0, 0.065), 0.0)
+    create_object(world, "box", "box", (0.06, 0.06, 0.08), (*box_xy, 0.04), 0.0)
+    return world
+
+
+def test_a_push_from_in_front_of_the_rack_goes_straight_in() -> None:
+    world = _rack_and_box((0.30, 0.05))
+    try:
+        start, end = np.array([0.24, 0.05, 0.05]), np.array([0.41, 0.05, 0.05])
+        [(first, last, lead)] = push_stages(world, "box", "rack", start, end)
+        assert np.allclose(first, start) and np.allclose(last, end)
+        assert np.allclose(lead, [1.0, 0.0])
+    finally:
+        world.close()
+
+
+def test_a_push_from_beside_the_rack_lines_the_object_up_first() -> None:
+    world = _rack_and_box((0.45, 0.40))
+    try:
+        # From beside the rack's +y end, diagonally behind the box, aimed at the opening.
+        start, end = np.array([0.40, 0.45, 0.05]), np.array([0.55, 0.23, 0.05])
+        (first, last, lead), (square, finish, inward) = push_stages(
+            world, "box", "rack", start, end)
+        assert np.allclose(inward, [0.0, -1.0])
+        # The first push goes on diagonally until the box, ahead of the fingers, is on the
+        # side's normal through the end point ...
+        assert np.allclose(first, start) and np.allclose(lead, [0.5**0.5, -(0.5**0.5)])
+        box_reach = 0.03 * 2 * 0.5**0.5
+        assert abs(last[0] + lead[0] * (box_reach + FINGER_REACH) - 0.55) < 1e-6
+        # ... and the last one goes straight in along that normal, to the end point.
+        assert np.allclose(square[0], 0.55) and square[1] > 0.30
+        assert np.allclose(finish, end)
+    finally:
+        world.close()
+
+
 def test_scripted_pull_succeeds_on_some_seeded_tasks(envs) -> None:
     rewards = [run(envs["pull-with"], seed)[0] for seed in (5, 6, 7)]
     assert sum(rewards) >= 1, rewards
@@ -102,6 +142,10 @@ def test_scripted_success_rate_over_30_episodes(skill: str) -> None:
     print(f"{skill}: scripted success rate {rate:.2f} over 30 episodes")
     if skill in ("place-onto", "place-nextto"):
         assert rate >= 0.8
+    elif skill == "push-under":
+        # 25/30 on these seeds; the misses are mostly containers, which fit between the
+        # legs only across the rack's long side, where no push start is within reach.
+        assert rate >= 0.75
 
 
 # ------------------------------------------------------------ success predicates
