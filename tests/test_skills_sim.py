@@ -143,7 +143,7 @@ def test_scripted_success_rate_over_30_episodes(skill: str) -> None:
     if skill in ("place-onto", "place-nextto"):
         assert rate >= 0.8
     elif skill == "push-under":
-        # 25/30 on these seeds; the misses are mostly containers, which fit between the
+        # 24/30 on these seeds; the misses are mostly containers, which fit between the
         # legs only across the rack's long side, where no push start is within reach.
         assert rate >= 0.75
 

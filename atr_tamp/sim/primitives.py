@@ -49,8 +49,8 @@ CONTACT_SPEED = 0.25
 #: How far the closed fingers reach ahead of the grasp point across the hand's thin side, m.
 FINGER_REACH = 0.0115
 #: Distances from the robot's base (least, most) at which the arm can lower the gripper to
-#: push, m: measured, it cannot fold closer nor stretch farther with the gripper down.
-PUSH_REACH = (0.27, 0.76)
+#: push, m: measured, at most yaws it cannot fold closer nor stretch farther gripper down.
+PUSH_REACH = (0.25, 0.78)
 #: How far the hand backs off from where a push ended before it lifts, m.
 PUSH_RETREAT = 0.03
 #: Largest angle from a rack side's normal at which a push enters it in one go, rad.
