@@ -3,9 +3,13 @@
 ;; on the table in front of the rack.
 ;; Optimal plan: pull-with(salt, hook), place-onto(salt, container),
 ;;               push-under(container, rack).
-;; The rack is taller than the default (0.13 m) so that the container with the salt
-;; standing in it (0.112 m) passes under its plate.
+;; Sizes: the rack is taller than the default (0.13 m) so that the container with the
+;; salt standing in it (0.112 m) passes under its plate, and the container is smaller
+;; than the default (0.20 x 0.25 m) so that it passes between the rack's legs from any
+;; side: the default one fits only through the long sides, and from most places the
+;; arm cannot reach the start of that push.
 ;; size rack 0.22 0.40 0.18
+;; size container 0.16 0.16 0.11
 (define (problem salt-in-container)
   (:domain tabletop)
   (:objects

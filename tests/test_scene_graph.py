@@ -104,11 +104,12 @@ def tasks(draw, layout: TaskVectorLayout):
     return graph, contexts, draw(environments)
 
 
-def salt_scene(rack_size: tuple[float, float, float] | None = None) -> SceneGraph:
+def salt_scene(rack_size: tuple[float, float, float] | None = None,
+               container_size: tuple[float, float, float] | None = None) -> SceneGraph:
     graph = SceneGraph()
     graph.add_object("table", "table")
     graph.add_object("rack", "rack", rack_size)
-    graph.add_object("container", "container", workspace="inworkspace")
+    graph.add_object("container", "container", container_size, workspace="inworkspace")
     graph.add_object("hook", "hook", workspace="inworkspace")
     graph.add_object("salt", "can", workspace="beyondworkspace")
     for obj in ("rack", "container", "hook", "salt"):
@@ -223,9 +224,10 @@ def test_salt_scene_matches_problem_file() -> None:
     start, goal, name = from_pddl_problem(SALT_PROBLEM.read_text(), str(SALT_PROBLEM))
     assert name == "salt-in-container"
     assert salt_scene().to_propositions() == start.to_propositions()
-    # The file sizes its rack (a ``;; size`` comment); the rest keep their defaults.
-    assert start.sizes() == {"rack": (0.22, 0.40, 0.18)}
-    assert salt_scene(rack_size=(0.22, 0.40, 0.18)) == start
+    # The file sizes its rack and container (``;; size`` comments); the rest keep their
+    # defaults.
+    assert start.sizes() == {"rack": (0.22, 0.40, 0.18), "container": (0.16, 0.16, 0.11)}
+    assert salt_scene(rack_size=(0.22, 0.40, 0.18), container_size=(0.16, 0.16, 0.11)) == start
     assert goal == {("on", "salt", "container"), ("under", "container", "rack")}
 
 
