@@ -19,7 +19,8 @@ same (shared, noisy) machine at the same time:
    The benchmark wraps those methods while it runs; it edits no library code.
 2. **The physical floor** of the same world: the raw ``pybullet.stepSimulation`` rate with
    a freshly generated scene of the skill loaded (the arm holding its home pose), and the
-   camera's ``getCameraImage`` time for that scene. An episode's floor is
+   camera's ``getCameraImage`` time for that scene, drawn as ``Camera.render`` draws it
+   (without the robot). An episode's floor is
    ``steps / raw steps per second + renders * render time``.
 3. **The round trip** generate -> perceive -> compare (``scene_mismatches``) on feasible
    scene graphs: the random feasible graphs of ``tests/test_generate_perceive.py``
@@ -287,9 +288,11 @@ def measure_floor(skill: str, seed: int) -> Floor:
             view, projection = camera.view_matrix(), camera.projection_matrix()
             for index in range(FLOOR_RENDERS + 1):
                 start = time.perf_counter()
-                pybullet.getCameraImage(camera.width, camera.height, view, projection,
-                                        renderer=pybullet.ER_TINY_RENDERER,
-                                        physicsClientId=client)
+                # What Camera.render draws: the scene without the robot.
+                with env.world.robot_hidden():
+                    pybullet.getCameraImage(camera.width, camera.height, view, projection,
+                                            renderer=pybullet.ER_TINY_RENDERER,
+                                            physicsClientId=client)
                 if index or scene:  # the very first render loads the meshes
                     renders.append(time.perf_counter() - start)
             start = time.perf_counter()
