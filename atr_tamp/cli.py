@@ -228,9 +228,9 @@ def _eval_parser() -> argparse.ArgumentParser:
 
 def _evaluate_sequential(args: argparse.Namespace) -> int:
     """Run the closed loop on each problem for ``args.episodes`` seeds; print the rates."""
-    from atr_tamp.executor import Executor, PolicyUnavailable, execute_problem
+    from atr_tamp.executor import Executor, PolicyUnavailable, execute_problem, initial_scene
     from atr_tamp.scene_graph import SceneGraphError, from_pddl_problem
-    from atr_tamp.sim.generate import InfeasibleScene
+    from atr_tamp.sim.generate import InfeasibleScene, check_realisable
     from atr_tamp.sim.recording import RecordingWorld, write_gif
     from atr_tamp.skill import SkillError
 
@@ -241,23 +241,35 @@ def _evaluate_sequential(args: argparse.Namespace) -> int:
         for path in args.problems:
             domain, problem = _load(None, path)
             sizes = from_pddl_problem(path.read_text(), str(path)).start.sizes()
+            # A problem no scene can realise is bad input; it fails before any episode.
+            check_realisable(initial_scene(problem, sizes))
             executor = Executor(world, domain, policy=args.policy)
-            successes, skills = 0, []
+            successes, unbuilt, skills = 0, 0, []
             for episode in range(args.episodes):
                 record = args.record is not None and episode == 0
-                execution, shot = execute_problem(domain, problem, sizes=sizes,
-                                                  seed=args.seed + episode, record=record,
-                                                  executor=executor)
+                label = f"{problem.name} episode {episode + 1}/{args.episodes}"
+                try:
+                    execution, shot = execute_problem(domain, problem, sizes=sizes,
+                                                      seed=args.seed + episode, record=record,
+                                                      executor=executor)
+                except InfeasibleScene as error:
+                    # Rejection sampling ran out of attempts for this seed: a failed
+                    # episode, counted apart, not a reason to stop the evaluation.
+                    unbuilt += 1
+                    skills.append(0)
+                    print(f"{label}: failure: the initial state could not be built: {error}")
+                    continue
                 frames.extend(shot)
                 successes += execution.success
                 skills.append(execution.skills_used)
-                print(f"{problem.name} episode {episode + 1}/{args.episodes}: "
+                print(f"{label}: "
                       f"{'success' if execution.success else 'failure: ' + execution.reason}"
                       f" ({execution.skills_used} skills)")
             rows.append({"problem": problem.name, "file": str(path),
                          "episodes": args.episodes,
                          "success_rate": successes / args.episodes,
-                         "mean_skills": sum(skills) / len(skills)})
+                         "mean_skills": sum(skills) / len(skills),
+                         "unbuilt_episodes": unbuilt})
     except (PDDLError, SceneGraphError, InfeasibleScene, PolicyUnavailable, SkillError,
             ValueError, OSError) as error:
         print(f"atr-eval: error: {error}", file=sys.stderr)

@@ -59,14 +59,16 @@ def section(report: dict, episodes: int, seed: int, seconds: float) -> str:
         f"Target: every sequential task reaches its goal in at least {TARGET:.0%} of episodes "
         "(the issue asks for 100 episodes per task).",
         "",
-        "| Problem | Episodes | Success rate | Mean skills | >= 80% |",
-        "|---|---|---|---|---|",
+        "| Problem | Episodes | Success rate | Mean skills | Scene not built | >= 80% |",
+        "|---|---|---|---|---|---|",
     ]
     for row in report["tasks"]:
         mark = "pass" if row["success_rate"] >= TARGET else "**FAIL**"
         lines.append(f"| `{Path(row['file']).name}` | {row['episodes']} | "
-                     f"{row['success_rate']:.0%} | {row['mean_skills']:.2f} | {mark} |")
-    lines += ["", END_MARKER, ""]
+                     f"{row['success_rate']:.0%} | {row['mean_skills']:.2f} | "
+                     f"{row['unbuilt_episodes']} | {mark} |")
+    lines += ["", "*Scene not built*: episodes whose initial state rejection sampling could not "
+              "realise for that seed (counted as failures).", "", END_MARKER, ""]
     return "\n".join(lines)
 
 

@@ -148,6 +148,30 @@ def test_atr_eval_reports_sequential_tasks(tmp_path, capsys):
     assert row["success_rate"] == 1.0 and row["mean_skills"] == 1.0
 
 
+def test_atr_eval_counts_an_episode_whose_scene_cannot_be_built(tmp_path, capsys,
+                                                                monkeypatch):
+    from atr_tamp import executor
+    from atr_tamp.cli import eval_main
+    from atr_tamp.scene_graph import to_pddl_problem
+    from atr_tamp.sim.generate import InfeasibleScene
+
+    problem = tmp_path / "tidy.pddl"
+    problem.write_text(to_pddl_problem(initial_scene(_problem()), GOAL[:1], name="tidy"))
+    real = executor.execute_problem
+
+    def unlucky_second_seed(*args, seed, **kwargs):
+        if seed == 1:
+            raise InfeasibleScene("no valid scene in 20 attempts")
+        return real(*args, seed=seed, **kwargs)
+
+    monkeypatch.setattr(executor, "execute_problem", unlucky_second_seed)
+    assert eval_main([str(problem), "--episodes", "2", "--json"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert "episode 2/2: failure: the initial state could not be built" in lines[1]
+    (row,) = json.loads(lines[-1])["tasks"]
+    assert row["success_rate"] == 0.5 and row["unbuilt_episodes"] == 1
+
+
 def test_atr_eval_needs_either_a_skill_or_problems(capsys):
     from atr_tamp.cli import eval_main
 

@@ -66,6 +66,8 @@ from atr_tamp.vocabulary import FIXED_TYPES
 
 #: Candidate poses tried per object in one attempt.
 POSES_PER_OBJECT = 30
+#: ... per rack: a rack is large and must keep clear of every pull lane placed before it.
+POSES_PER_RACK = 120
 #: Gap between objects that must not touch, metres.
 CLEARANCE = 0.004
 #: Extra distance kept between objects that must not be perceived next to each other.
@@ -734,7 +736,8 @@ def blocks_pull_lane(world: World, obstacle: str, point: np.ndarray,
 def _place(attempt: _Attempt, name: str) -> str | None:
     """Place ``name`` in a valid pose; return ``None``, or the most common failure."""
     failures: Counter[str] = Counter()
-    for _ in range(POSES_PER_OBJECT):
+    tries = POSES_PER_RACK if attempt.request.types[name] == "rack" else POSES_PER_OBJECT
+    for _ in range(tries):
         position, yaw = _candidate(attempt, name)
         set_bbox_pose(attempt.world, name, position, yaw)
         reason = _violation(attempt, name)
@@ -743,7 +746,7 @@ def _place(attempt: _Attempt, name: str) -> str | None:
             return None
         failures[reason] += 1
     reason = failures.most_common(1)[0][0]
-    return f"no valid pose for {name} in {POSES_PER_OBJECT} tries (most often: {reason})"
+    return f"no valid pose for {name} in {tries} tries (most often: {reason})"
 
 
 def _park(world: World, names: list[str]) -> None:
