@@ -534,6 +534,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     timings = {"env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0, "eval": 0.0}
     checkpoint_every = config.checkpoint_every or config.eval_every
     began = time.perf_counter()
+    # The curve's seconds count the whole run, across resumptions (up to its last row).
+    seconds_before = float(curve[-1]["seconds"]) if curve else 0.0
     loss = float("nan")
 
     def evaluate(iteration: int) -> None:
@@ -544,7 +546,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                       "sampled_success": sampled_rate,
                       "train_success": float(np.mean(recent)) if recent else None,
                       "successes_stored": len(replay.successes()),
-                      "seconds": round(time.perf_counter() - began, 2)})
+                      "seconds": round(seconds_before + time.perf_counter() - began, 2)})
         write_curve_csv(out / CURVE_CSV, curve)
         write_curve_png(out / CURVE_PNG, curve, f"{config.skill}, {config.sampler}")
         say(f"[{config.skill}/{config.sampler}] eval at {iteration}: problems "

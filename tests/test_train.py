@@ -85,6 +85,9 @@ def test_resume_gives_the_same_policy(tmp_path, sampler):
     assert (a["replay"]["reward"] == b["replay"]["reward"]).all()
     assert straight.curve == [
         {**row, "seconds": straight.curve[k]["seconds"]} for k, row in enumerate(resumed.curve)]
+    # Seconds count the whole run, across the resumption.
+    seconds = [row["seconds"] for row in resumed.curve]
+    assert seconds == sorted(seconds) and seconds[0] >= 0
 
 
 def test_policy_learns_only_once_the_buffer_holds_learning_starts_successes(tmp_path):
