@@ -67,6 +67,20 @@ class TaskParams:
         object.__setattr__(self, "scene", self.scene.copy())
         object.__setattr__(self, "skill_contexts", contexts)
 
+    @classmethod
+    def _adopt(cls, scene: SceneGraph, skill_contexts: tuple[SkillContext, ...],
+               env_context: EnvironmentContext) -> TaskParams:
+        """Return a task that owns ``scene`` (no defensive copy) with trusted contexts.
+
+        For the prior, which builds a fresh scene per task and draws its contexts from
+        the scene's objects: the copy was a third of a draw's time.
+        """
+        task = object.__new__(cls)
+        object.__setattr__(task, "scene", scene)
+        object.__setattr__(task, "skill_contexts", skill_contexts)
+        object.__setattr__(task, "env_context", env_context)
+        return task
+
     # -- the paper's names -------------------------------------------------------------
 
     @property
@@ -286,7 +300,7 @@ class TaskPrior:
                 scene.add_relation("nextto", name, others[int(rng.integers(len(others)))])
 
         i, j = self._targets(skill, names, types)
-        return TaskParams(scene, ((skill, i, j),), self._env_context())
+        return TaskParams._adopt(scene, ((skill, i, j),), self._env_context())
 
     def _targets(self, skill: str, names: list[str], types: list[str]) -> tuple[str, str]:
         """Draw the skill's two targets (see ``PriorConfig.typed_targets``)."""

@@ -68,7 +68,7 @@ LEARNING = {"learning_starts": 1, "scripted_warmup_iterations": 6, "scripted_fra
 
 
 # Seeds whose six tiny iterations include a success (most prior tasks are infeasible).
-SEEDS_WITH_A_SUCCESS = {"atr": 3, "uniform": 1}
+SEEDS_WITH_A_SUCCESS = {"atr": 4, "uniform": 1}
 
 
 @pytest.mark.parametrize("sampler", ["atr", "uniform"])
@@ -91,8 +91,9 @@ def test_resume_gives_the_same_policy(tmp_path, sampler):
 
 
 def test_policy_learns_only_once_the_buffer_holds_learning_starts_successes(tmp_path):
-    waiting = train(_tiny(**{**LEARNING, "learning_starts": 1000}), tmp_path / "waiting")
-    learning = train(_tiny(**LEARNING), tmp_path / "learning")
+    run = {**LEARNING, "seed": SEEDS_WITH_A_SUCCESS["atr"]}
+    waiting = train(_tiny(**{**run, "learning_starts": 1000}), tmp_path / "waiting")
+    learning = train(_tiny(**run), tmp_path / "learning")
     assert waiting.train_successes == learning.train_successes > 0
     untouched = torch.load(tmp_path / "waiting" / "checkpoint.pt", weights_only=False)
     learned = torch.load(tmp_path / "learning" / "checkpoint.pt", weights_only=False)

@@ -52,8 +52,10 @@ class ATRConfig:
     """Temperature of the softmax over the scores."""
     epsilon: float = 0.1
     """Chance of taking a task straight from the prior instead of the scored batch."""
-    gradient_steps: int = 5
-    """Gradient steps on phi and V per call of update()."""
+    gradient_steps: int = 1
+    """Gradient steps on phi and V per call of update(), i.e. per trained task, like the
+    policy's one step per iteration (5 steps made the sampler's update 35 ms of an
+    iteration, measured)."""
     learning_rate: float = 3e-4
     """Adam learning rate of phi and V."""
     train_batch_size: int = 128
