@@ -141,7 +141,7 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     for (axis, sign), along in itertools.product(
             ((1, 1.0), (1, -1.0), (0, -1.0), (0, 1.0)), (-1.0, 1.0) if leg else (0.0,)):
         direction = sign * rotation_j[:, axis]
-        offset = direction * (half_j[axis] + _reach(world, i, direction) + NEXTTO_GAP)
+        offset = direction * (half_j[axis] + object_reach(world, i, direction) + NEXTTO_GAP)
         if leg:
             side = rotation_j[:, 1 - axis]
             offset = offset + along * side * (half_j[1 - axis] - leg / 2)
@@ -152,16 +152,10 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         if room > best_room:
             best, best_room = offset, room
     if best is None:
-        best = rotation_j[:, 1] * (half_j[1] + _reach(world, i, rotation_j[:, 1]) + NEXTTO_GAP)
+        side = rotation_j[:, 1]
+        best = side * (half_j[1] + object_reach(world, i, side) + NEXTTO_GAP)
     best[2] = _release_height(world, i) - reference[2]
     return np.concatenate([p_i, best])
-
-
-def _reach(world: World, name: str, direction: np.ndarray) -> float:
-    """Return how far an object's box reaches from its centre along a horizontal direction."""
-    _, rotation = bbox_pose(world, name)
-    half = np.asarray(world.objects[name].size) / 2
-    return float(np.abs(rotation[:2, :2].T @ direction[:2]) @ half[:2])
 
 
 def push_under(world: World, i: str, j: str) -> np.ndarray:
