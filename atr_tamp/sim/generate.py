@@ -61,7 +61,7 @@ from atr_tamp.sim.perception import (
     scene_mismatches,
     under,
 )
-from atr_tamp.sim.world import SimObject, World
+from atr_tamp.sim.world import HAND_HALF_EXTENTS, SimObject, World
 from atr_tamp.vocabulary import FIXED_TYPES
 
 #: Candidate poses tried per object in one attempt.
@@ -88,9 +88,6 @@ _PACKING = 0.8
 RACK_MARGIN = 0.02
 #: Margin on either side of what a pull sweeps, m (see ``pull_lane_sides``).
 PULL_LANE_MARGIN = 0.02
-#: Reach of the Panda hand's body to either side of the handle it grips, m; it is low
-#: enough over a gripped hook to sweep a box.
-HAND_HALF_LENGTH = 0.106
 #: Radius from the base down to which the pull lane runs, m.
 PULL_LANE_END = 0.25
 _WORKSPACE_MARGIN = 0.015
@@ -677,10 +674,11 @@ def pull_lane_sides(head: float) -> tuple[float, float]:
 
     Facing away from the robot along the lane: the head's inner face is centred on the
     axis and the head runs to the left, so the handle lies half a head to the right of
-    the axis, and the hand gripping it reaches ``HAND_HALF_LENGTH`` beyond that.
+    the axis, and the hand gripping it reaches half its length (``HAND_HALF_EXTENTS``)
+    beyond that, low enough over a gripped hook to sweep a box.
     """
     return (head / 2 + PULL_LANE_MARGIN,
-            head / 2 + HAND_HALF_LENGTH + PULL_LANE_MARGIN)
+            head / 2 + HAND_HALF_EXTENTS[1] + PULL_LANE_MARGIN)
 
 
 def _pull_lane_violation(attempt: _Attempt, name: str) -> str | None:

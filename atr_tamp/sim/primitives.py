@@ -30,7 +30,7 @@ import pybullet
 
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.objects import bbox_pose
-from atr_tamp.sim.world import World
+from atr_tamp.sim.world import HAND_HALF_EXTENTS, World
 from atr_tamp.skill import ActionBounds
 from atr_tamp.vocabulary import MOVABLE_TYPES
 
@@ -49,8 +49,6 @@ MIN_PUSH_HEIGHT = 0.03
 HOOK_CLEARANCE = 0.06
 #: Widest object side the open gripper closes across with a margin, m (opening 0.08).
 MAX_GRIP_WIDTH = 0.07
-#: Half extents of the Panda hand's footprint along the gripper's x and closing axes, m.
-HAND_HALF_EXTENTS = np.array([0.036, 0.106])
 #: Height of the hand's underside above the grasp point, m (measured on the Panda).
 HAND_CLEARANCE = 0.035
 #: Room around the hand beyond which more room does not matter, m.
@@ -148,7 +146,7 @@ def _hand_room(world: World, name: str, point: np.ndarray, yaw: float) -> float:
     """
     axes = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
     grid = np.array([(a, b) for a in np.linspace(-1, 1, 3) for b in np.linspace(-1, 1, 9)])
-    points = np.asarray(point)[:2] + (grid * HAND_HALF_EXTENTS) @ axes
+    points = np.asarray(point)[:2] + (grid * np.asarray(HAND_HALF_EXTENTS)) @ axes
     room = math.inf
     for other, obj in world.objects.items():
         if other == name or world.aabb(other)[1][2] < point[2] + HAND_CLEARANCE:

@@ -26,7 +26,7 @@ from atr_tamp.sim.primitives import (
     target_problem,
     within_reach,
 )
-from atr_tamp.sim.world import World
+from atr_tamp.sim.world import HAND_HALF_EXTENTS, World
 
 #: How far below an object's top the fingertips grip it, m.
 GRIP_DEPTH = 0.025
@@ -49,7 +49,7 @@ HAND_PROFILE = ((-0.008, 0.035, 0.040, 0.095, 0.105, 0.110, 0.115, 0.300),
 #: How far the plate's band may reach up into the hand: above the fingers, it widens, m.
 FINGER_BAND = 0.035
 #: Half the width of the Panda hand along the fingers' closing axis, with a margin, m.
-HAND_HALF_WIDTH = 0.12
+HAND_HALF_WIDTH = HAND_HALF_EXTENTS[1] + 0.014
 #: How far in front of a rack's side (beyond the object's reach) a push may line the object
 #: up before pushing it in square, m.
 STAGING_STANDOFFS = (0.03, 0.06, 0.10, 0.15, 0.20, 0.30)

@@ -24,6 +24,9 @@ FINGER_JOINTS = (9, 10)
 #: The link between the fingertips; inverse kinematics targets it.
 GRASP_LINK = 11
 HAND_LINK = 8
+#: Half extents of the hand's footprint (link 8) along the gripper's x axis and along its
+#: fingers' closing axis, m (its bounding box, the gripper pointing down).
+HAND_HALF_EXTENTS = (0.036, 0.106)
 #: Arm configuration at rest: above the near table edge, gripper down and open.
 HOME_CONFIGURATION = (0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785)
 FINGER_OPEN = 0.04
