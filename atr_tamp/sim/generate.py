@@ -50,6 +50,7 @@ from atr_tamp.sim.objects import (
     bbox_pose,
     create_object,
     default_size,
+    footprint_excess,
     set_bbox_pose,
 )
 from atr_tamp.sim.perception import (
@@ -657,16 +658,13 @@ def _reaches_under(world: World, name: str, rack: str) -> bool:
     """
     centre, rotation = bbox_pose(world, name)
     half = np.asarray(world.objects[name].size[:2]) / 2
-    outline = [(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)]
-    return any(_over_rack(world, rack, centre + rotation[:, :2] @ (np.array(corner) * half),
-                          margin=RACK_MARGIN) for corner in outline)
+    outline = np.array([(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)])
+    points = centre[:2] + (outline * half) @ rotation[:2, :2].T
+    return bool(np.any(np.all(footprint_excess(world, rack, points) <= RACK_MARGIN, axis=1)))
 
 
 def _over_rack(world: World, rack: str, point: np.ndarray, margin: float = 0.02) -> bool:
-    center, rotation = bbox_pose(world, rack)
-    local = rotation.T @ (point - center)
-    size = world.objects[rack].size
-    return abs(local[0]) <= size[0] / 2 + margin and abs(local[1]) <= size[1] / 2 + margin
+    return bool(np.all(footprint_excess(world, rack, point) <= margin))
 
 
 def pull_lane_sides(head: float) -> tuple[float, float]:
@@ -725,10 +723,7 @@ def blocks_pull_lane(world: World, obstacle: str, point: np.ndarray,
     across = np.linspace(-sides[1], sides[0], 9)
     lane = (np.asarray(point[:2])[None, None, :] - along[:, None, None] * outward
             + across[None, :, None] * left).reshape(-1, 2)
-    centre, rotation = bbox_pose(world, obstacle)
-    local = (lane - centre[:2]) @ rotation[:2, :2]
-    half = np.asarray(world.objects[obstacle].size[:2]) / 2
-    return bool(np.any(np.all(np.abs(local) <= half, axis=1)))
+    return bool(np.any(np.all(footprint_excess(world, obstacle, lane) <= 0.0, axis=1)))
 
 
 def _place(attempt: _Attempt, name: str) -> str | None:

@@ -173,6 +173,24 @@ def bbox_pose(world: World, name: str) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(position) + rotation @ offset, rotation
 
 
+def footprint_excess(world: World, name: str, points: np.ndarray) -> np.ndarray:
+    """Return how far table points lie outside an upright object's footprint, per axis.
+
+    Args:
+        world: the world holding the object.
+        name: the object.
+        points: table points (N, 2), or (N, 3) whose height is ignored, or one point.
+
+    Returns:
+        (N, 2): along the object's x and y axes, the distance of each point beyond the
+        footprint's edge (negative inside), so that a point lies in the footprint grown by
+        ``margin`` when both entries are at most ``margin``.
+    """
+    centre, rotation = bbox_pose(world, name)
+    local = (np.atleast_2d(points)[:, :2] - centre[:2]) @ rotation[:2, :2]
+    return np.abs(local) - np.asarray(world.objects[name].size[:2]) / 2
+
+
 def set_bbox_pose(world: World, name: str, center: Sequence[float], yaw: float) -> None:
     """Move an object, at rest, so that its bounding box is upright at ``center`` with ``yaw``."""
     obj = world.objects[name]

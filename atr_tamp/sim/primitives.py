@@ -29,7 +29,7 @@ import numpy as np
 import pybullet
 
 from atr_tamp.sim.control import Panda
-from atr_tamp.sim.objects import bbox_pose
+from atr_tamp.sim.objects import bbox_pose, footprint_excess
 from atr_tamp.sim.world import HAND_HALF_EXTENTS, World
 from atr_tamp.skill import ActionBounds
 from atr_tamp.vocabulary import MOVABLE_TYPES
@@ -148,13 +148,11 @@ def _hand_room(world: World, name: str, point: np.ndarray, yaw: float) -> float:
     grid = np.array([(a, b) for a in np.linspace(-1, 1, 3) for b in np.linspace(-1, 1, 9)])
     points = np.asarray(point)[:2] + (grid * np.asarray(HAND_HALF_EXTENTS)) @ axes
     room = math.inf
-    for other, obj in world.objects.items():
+    for other in world.objects:
         if other == name or world.aabb(other)[1][2] < point[2] + HAND_CLEARANCE:
             continue
-        other_centre, rotation = bbox_pose(world, other)
-        local = np.abs((points - other_centre[:2]) @ rotation[:2, :2]) - np.asarray(
-            obj.size[:2]) / 2
-        room = min(room, float(np.min(np.linalg.norm(np.maximum(local, 0.0), axis=1))))
+        excess = np.maximum(footprint_excess(world, other, points), 0.0)
+        room = min(room, float(np.min(np.linalg.norm(excess, axis=1))))
     return room
 
 
