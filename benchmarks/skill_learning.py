@@ -173,17 +173,17 @@ def summary_rows(runs: Sequence[Run], root: Path) -> list[list[str]]:
         for sampler in dict.fromkeys(run.sampler for run in runs):
             cells = [f"`{skill}`", sampler]
             group = [run for run in runs if run.skill == skill and run.sampler == sampler]
-            for metric, _ in METRICS:
-                steps, mean, std, seeds = aggregate(runs, root, skill, sampler, metric)
-                start = f"{mean[0]:.2f}" if seeds else "–"
-                final = f"{mean[-1]:.2f} ± {std[-1]:.2f}" if seeds else "–"
+            bands = [aggregate(runs, root, skill, sampler, metric) for metric, _ in METRICS]
+            for _, mean, std, band_seeds in bands:
+                start = f"{mean[0]:.2f}" if band_seeds else "–"
+                final = f"{mean[-1]:.2f} ± {std[-1]:.2f}" if band_seeds else "–"
                 cells += [start, final]
-            steps, *_, seeds = aggregate(runs, root, skill, sampler, METRICS[0][0])
+            steps, _, _, seeds = bands[0]
             stored = [json.loads(path.read_text()) for path in
                       (run.folder(root) / "summary.json" for run in group) if path.is_file()]
             successes = [int(s["train_successes"]) for s in stored]
-            minutes = [float(read_curve(run.folder(root))[-1]["seconds"]) / 60 for run in group
-                       if read_curve(run.folder(root))]
+            curves = [read_curve(run.folder(root)) for run in group]
+            minutes = [curve[-1]["seconds"] / 60 for curve in curves if curve]
             cells += [str(seeds), str(int(steps[-1])) if seeds else "0",
                       f"{np.mean(successes):.0f}" if successes else "–",
                       f"{np.mean(minutes):.1f}" if minutes else "–"]
