@@ -39,17 +39,23 @@ Vector = Sequence[float] | np.ndarray
 
 @dataclass(frozen=True)
 class ControlConfig:
-    """Speeds, gains and limits of the arm and gripper controllers."""
+    """Speeds, gains and limits of the arm and gripper controllers.
 
-    free_speed: float = 1.0
+    The Cartesian speeds are the real Panda's limits (1.7 m/s, 2.5 rad/s, 25 rad/s^2),
+    except the acceleration: at the Panda's 13 m/s^2 the position-controlled arm lags
+    its reference enough for inverse kinematics near the workspace's inner edge to fold
+    the elbow onto a joint limit (measured), so it is 10 m/s^2.
+    """
+
+    free_speed: float = 1.7
     """Peak Cartesian speed of ``move_to`` in free space, m/s."""
-    linear_speed: float = 0.5
+    linear_speed: float = 1.0
     """Default peak Cartesian speed of ``move_linear`` (approach, carry, push), m/s."""
-    acceleration: float = 5.0
+    acceleration: float = 10.0
     """Cartesian acceleration and braking of the grasp point, m/s^2."""
-    angular_speed: float = 2.0
+    angular_speed: float = 2.5
     """Peak yaw rate of the gripper, rad/s."""
-    angular_acceleration: float = 10.0
+    angular_acceleration: float = 25.0
     """Yaw acceleration and braking of the gripper, rad/s^2."""
     joint_speed: float = 1.5
     """Peak joint speed of joint-space motions (``home``), rad/s."""

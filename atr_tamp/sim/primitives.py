@@ -38,6 +38,8 @@ from atr_tamp.vocabulary import MOVABLE_TYPES
 TABLE_REFERENCE = np.array([0.45, 0.0, 0.0])
 #: Height of approach and retreat above a grasp or release point, m.
 APPROACH_HEIGHT = 0.10
+#: How far the hand lifts off after a push, or after a failed primitive, m.
+CLEAR_HEIGHT = 0.05
 #: Distance from the base at which a pull ends with the head's inner face, m: what the
 #: head drags in then lies in the workspace, and the gripper still above the table.
 PULL_END_RADIUS = 0.60
@@ -53,8 +55,10 @@ MAX_GRIP_WIDTH = 0.07
 HAND_CLEARANCE = 0.035
 #: Room around the hand beyond which more room does not matter, m.
 HAND_ROOM = 0.03
-#: Speed of pushes and pulls, m/s.
+#: Speed of pushes, pulls and the last part of lowering an object onto another, m/s.
 CONTACT_SPEED = 0.25
+#: Height above the release point below which an object is lowered at ``CONTACT_SPEED``, m.
+SOFT_LANDING = 0.03
 #: How far the closed fingers reach ahead of the grasp point across the hand's thin side, m.
 FINGER_REACH = 0.0115
 #: Distances from the robot's base (least, most) at which the arm can lower the gripper to
@@ -201,10 +205,17 @@ class _Run:
         self.grasped: bool | None = None
 
     def outcome(self, completed: bool, message: str = "") -> Outcome:
+        """End the run: let go, lift the hand clear after a failure, and let the scene settle.
+
+        The arm stays where the primitive left it, above the scene: the camera renders
+        without it, and the next motion (the next skill's, or ``Panda.home``) starts from
+        there. A controlled trip home after every skill took a quarter of an episode.
+        """
         if self.arm.holding is not None:
             self.arm.release()
-        if not self.arm.home():
-            message = message or "the arm did not get back home"
+        if not completed:
+            # A failed motion may leave the hand pressed against an object.
+            self.arm.move_linear(_above(self.arm.grasp_pose()[0], CLEAR_HEIGHT))
         self.world.settle(max_steps=240)
         return Outcome(completed, self.clipped, self.action, self.world.steps - self.start_steps,
                        message, self.grasped)
@@ -248,9 +259,11 @@ def _place(world: World, arm: Panda, i: str, j: str, action: np.ndarray,
     # Carry i without turning it: where it lands beside or on j is then its box there.
     if not arm.move_to(np.array([*release_point[:2], lift]), arm.grasp_yaw()):
         return run.outcome(False, f"could not carry {i} to {j}")
-    if not arm.move_linear(release_point, speed=CONTACT_SPEED):
-        # Lowering stops early when i touches down on j: that is fine, let go there.
-        pass
+    # Lower quickly to just above the release point, then gently: lowering stops early
+    # when i touches down on j, and that is fine, i is let go there.
+    if release_point[2] + SOFT_LANDING < lift:
+        arm.move_linear(release_point + np.array([0.0, 0.0, SOFT_LANDING]))
+    arm.move_linear(release_point, speed=CONTACT_SPEED)
     arm.release()
     arm.move_linear(_above(arm.grasp_pose()[0]))
     return run.outcome(True)
@@ -362,7 +375,7 @@ def _push(run: _Run, i: str, j: str, start: np.ndarray, end: np.ndarray, yaw: fl
     back[2] = 0.0
     retreat = end + back * min(1.0, PUSH_RETREAT / max(float(np.linalg.norm(back)), 1e-6))
     arm.move_linear(retreat, speed=CONTACT_SPEED)
-    arm.move_linear(_above(retreat, 0.05))
+    arm.move_linear(_above(retreat, CLEAR_HEIGHT))
     return ""
 
 
@@ -394,7 +407,7 @@ def push_under(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> 
         error = _push(run, i, j, first, last, _heading(lead))
         if error:
             return run.outcome(False, error)
-    arm.open_gripper()
+    # The gripper stays closed: the next grasp opens it on its way.
     return run.outcome(True)
 
 
