@@ -213,9 +213,11 @@ class _Run:
         """
         if self.arm.holding is not None:
             self.arm.release()
-        if not completed:
+        hand = self.arm.grasp_pose()[0]
+        clear = max(hand[2], self.arm.config.safe_height)
+        if not completed and hand[2] < clear:
             # A failed motion may leave the hand pressed against an object.
-            self.arm.move_linear(_above(self.arm.grasp_pose()[0], CLEAR_HEIGHT))
+            self.arm.move_linear(_above(hand, min(CLEAR_HEIGHT, clear - hand[2])))
         self.world.settle(max_steps=240)
         return Outcome(completed, self.clipped, self.action, self.world.steps - self.start_steps,
                        message, self.grasped)
@@ -319,9 +321,9 @@ def push_stages(world: World, i: str, j: str, start: np.ndarray, end: np.ndarray
     ``end`` lies before within ``SQUARE_ANGLE`` of square is one push, the hand square to
     the side. A steeper one is two: first the hand pushes i from ``start`` straight on,
     away from ``start``, until i's centre is on the side's normal through ``end`` (along
-    the side instead when that push would not get it there); then, from as far behind i
-    as ``start`` was, straight in along the normal to ``end``. The second push is planned
-    for where the first should leave i.
+    the side instead when that push would not get it there); then, with as much room
+    between the hand and i as the first push started with, straight in along the normal
+    to ``end``. The second push is planned for where the first should leave i.
     """
     direction = end[:2] - start[:2]
     inward, lateral = _entry_side(world, j, end)
@@ -340,8 +342,9 @@ def push_stages(world: World, i: str, j: str, start: np.ndarray, end: np.ndarray
     reach = float((centre[:2] - first[:2]) @ lead) - object_reach(world, i, -lead) - FINGER_REACH
     lined = centre.copy()
     lined[:2] += lead * travel
+    room = distance - object_reach(world, i, -lead)
     return [(first, first + np.array([*(lead * (travel + reach)), 0.0]), lead),
-            _square_push(lined, inward, distance, end)]
+            _square_push(lined, inward, object_reach(world, i, -inward) + room, end)]
 
 
 def within_reach(point: np.ndarray) -> bool:
@@ -399,11 +402,14 @@ def push_under(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> 
     if not all(within_reach(point) for first, last, _ in stages for point in (first, last)):
         return run.outcome(False, f"the push of {i} toward {j} is out of the arm's reach")
     arm.close_gripper()
-    behind = float(np.linalg.norm(action[:2]))
+    # The room between the hand and i where the first push starts; the last push
+    # starts with as much room behind i, along its own direction.
+    room = float(np.linalg.norm(action[:2])) - object_reach(world, i, -stages[0][2])
     for stage, (first, last, lead) in enumerate(stages):
         if stage:
             # Aim the last push from where the first one really left i.
-            first, last, lead = _square_push(reference_point(world, i), lead, behind, end)
+            first, last, lead = _square_push(reference_point(world, i), lead,
+                                             object_reach(world, i, -lead) + room, end)
         error = _push(run, i, j, first, last, _heading(lead))
         if error:
             return run.outcome(False, error)

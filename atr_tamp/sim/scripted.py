@@ -260,13 +260,16 @@ def _pushes(world: World, i: str, rack: str, side: tuple[int, float], hand: floa
     targets = [(ahead, ahead), (middle, middle + outward * (out - depth - hand - PUSH_END_GAP))]
     targets += [(middle, middle + outward * (edge + standoff - depth - hand - PUSH_END_GAP))
                 for standoff in STAGING_STANDOFFS]
+    # Lowered behind a tall object, the hand above the fingers, which reaches farther
+    # ahead, must clear it too.
+    hand_ahead = _hand_reach(-FINGERTIP_DEPTH, world.aabb(i)[1][2] - height)
     pushes = []
     for end, target in targets:
         direction = target - position
         if np.linalg.norm(direction) < 1e-3:
             continue
         direction /= np.linalg.norm(direction)
-        behind = object_reach(world, i, -direction) + FINGER_REACH + PUSH_START_GAP
+        behind = object_reach(world, i, -direction) + hand_ahead + PUSH_START_GAP
         pushes.append((np.array([*(position - direction * behind), height]),
                        np.array([*end, height])))
     return pushes
@@ -277,12 +280,17 @@ def _push_height(world: World, i: str, rack: str) -> float:
 
     Above the fingers the hand widens, so the push gains nothing from going higher than
     where the plate meets only the fingers; and the fingertips stay low enough on i that
-    it slides rather than tips, and far enough below its top to hold it.
+    it slides rather than tips, and far enough below its top to hold it. A container is
+    pushed as low as the fingertips clear the table.
     """
     obj = world.objects[i]
     half_depth = min(obj.size[:2]) / 2
     top = world.aabb(i)[1][2]
     plate_top = world.aabb(rack)[1][2]
+    if obj.type == "container":
+        # Pushed near its rim, a container turns about the fingers and they ride over
+        # the wall into it (measured); pushed low, the hand's whole front meets the wall.
+        return MIN_PUSH_HEIGHT
     fingertips = min(TIP_RATIO * half_depth, top - FINGER_HOLD)
     return max(MIN_PUSH_HEIGHT, min(fingertips + FINGERTIP_DEPTH, plate_top - FINGER_BAND))
 
