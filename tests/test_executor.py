@@ -122,6 +122,19 @@ def test_atr_plan_runs_the_closed_loop_in_simulation(tmp_path):
     assert gif.stat().st_size > 10_000
 
 
+def test_readme_main_command_reaches_the_salt_goal_in_simulation():
+    """``atr-plan problems/salt_in_container.pddl`` on shipped defaults (seed 0, auto policy)."""
+    done = subprocess.run([sys.executable, "-m", "atr_tamp.cli",
+                           str(REPO / "problems" / "salt_in_container.pddl"), "--json"],
+                          capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["success"] and report["reason"] == "the goal holds"
+    attempted = list(dict.fromkeys(tuple(step["action"]) for step in report["steps"]))
+    assert attempted == [("pull-with", "salt", "hook"), ("place-onto", "salt", "container"),
+                         ("push-under", "container", "rack")]
+
+
 def test_atr_plan_rejects_an_unrealisable_scene(tmp_path, capsys):
     from atr_tamp.cli import plan_main
 
