@@ -10,7 +10,8 @@ import pytest
 
 from atr_tamp.sim.env import SkillEnv
 from atr_tamp.sim.objects import bbox_pose, create_object
-from atr_tamp.sim.primitives import FINGER_REACH, push_stages
+from atr_tamp.sim.control import Panda
+from atr_tamp.sim.primitives import FINGER_REACH, PRIMITIVES, push_stages
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.success import check, fallen, goal_atom
 from atr_tamp.sim.tasks import applicable, sample_task, task_from_problem
@@ -106,9 +107,29 @@ def test_a_push_from_beside_the_rack_lines_the_object_up_first() -> None:
         assert np.allclose(first, start) and np.allclose(lead, [0.5**0.5, -(0.5**0.5)])
         box_reach = 0.03 * 2 * 0.5**0.5
         assert abs(last[0] + lead[0] * (box_reach + FINGER_REACH) - 0.55) < 1e-6
-        # ... and the last one goes straight in along that normal, to the end point.
-        assert np.allclose(square[0], 0.55) and square[1] > 0.30
+        # ... and the last one goes straight in along that normal, to the end point, from
+        # as far behind the lined-up box (at y = 0.30) as the first push started behind
+        # it: its reach along the push plus the same room.
+        room = float(np.linalg.norm(start[:2] - [0.45, 0.40])) - box_reach
+        assert np.allclose(square[:2], [0.55, 0.30 + 0.03 + room])
         assert np.allclose(finish, end)
+    finally:
+        world.close()
+
+
+def test_failed_primitives_leave_the_hand_where_it_was_above_the_scene() -> None:
+    world = _rack_and_box((0.45, 0.40))
+    try:
+        arm = Panda(world)
+        height = arm.grasp_pose()[0][2]
+        assert height > arm.config.safe_height
+        # A push that starts beyond the arm's reach fails without moving; retried, it must
+        # not lift the hand any higher each time.
+        action = np.array([0.0, 0.25, 0.0, 0.0, 0.35, 0.0])
+        for _ in range(3):
+            outcome = PRIMITIVES["push-under"](world, arm, "box", "rack", action)
+            assert not outcome.completed and "reach" in outcome.message
+            assert abs(arm.grasp_pose()[0][2] - height) < 0.01
     finally:
         world.close()
 
