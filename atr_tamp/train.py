@@ -9,7 +9,8 @@ Every iteration (the paper collects one environment step per iteration):
 3. the policy samples an action (or, during the optional scripted warm-up, the scripted
    heuristic picks it) and the primitive runs once: reward 1 on success, else 0;
 4. ``(observation, action, reward, task vector)`` goes into the replay buffer;
-5. one gradient step (``gradient_steps``) maximises the mean log-likelihood of a
+5. one gradient step (``gradient_steps``; at most ``updates_per_success`` per stored
+   success over the run, when set) maximises the mean log-likelihood of a
    minibatch of *successful* pairs, once the buffer holds ``learning_starts`` of them
    (fitting the Gaussian to one or two successes collapses it onto their actions,
    which serve those two tasks only: measured, an untrained place-onto policy at 0.97
@@ -26,8 +27,9 @@ resume=True)`` continues from ``checkpoint.pt`` and gives the same result as a r
 was never interrupted.
 
 All randomness flows from ``TrainConfig.seed`` through :func:`seed_everything` and a
-few named generators whose states are checkpointed; evaluation draws from generators
-seeded afresh each time, so that evaluating does not change what training does.
+few named generators whose states are checkpointed; evaluation draws from a generator
+seeded afresh each time, so that evaluating does not change what training does and
+every evaluation of a run sees the same episodes.
 """
 
 from __future__ import annotations
@@ -91,6 +93,12 @@ class TrainConfig:
     successes)."""
     learning_starts: int = 16
     """Successful transitions the replay buffer must hold before the policy learns."""
+    updates_per_success: float | None = None
+    """Most policy gradient steps per stored success, over the run (an update-to-data
+    cap); None takes ``gradient_steps`` every iteration, as the paper does. A deviation
+    for budgets with few successes: one step of 128 every iteration replays each of a
+    few dozen successes hundreds of times, and the mean then fits their exploration
+    noise and acts as noisily as the exploration (see ``docs/benchmarks.md``)."""
     eval_every: int = 1000
     """Evaluate (and checkpoint) every this many iterations, and after the last."""
     eval_episodes: int = 50
@@ -144,6 +152,9 @@ class TrainConfig:
             raise ValueError(f"scripted_fraction must be in [0, 1], got {self.scripted_fraction}")
         if self.learning_rate <= 0:
             raise ValueError(f"learning_rate must be positive, got {self.learning_rate}")
+        if self.updates_per_success is not None and self.updates_per_success <= 0:
+            raise ValueError(f"updates_per_success must be positive or null, got "
+                             f"{self.updates_per_success}")
         for name in ("checkpoint_every", "replay_capacity"):
             value = getattr(self, name)
             if value is not None and value < 1:
@@ -401,13 +412,15 @@ def _problem_tasks(config: TrainConfig) -> list[Any]:
     return [task_from_problem(path, config.skill) for path in sorted(folder.glob("*.pddl"))]
 
 
-def _evaluate(env: Any, policy: PointCloudPolicy, config: TrainConfig, problems: list[Any],
-              iteration: int) -> tuple[float | None, float | None]:
+def _evaluate(env: Any, policy: PointCloudPolicy, config: TrainConfig,
+              problems: list[Any]) -> tuple[float | None, float | None]:
     """Return the deterministic success rates on the problems and on sampled tasks."""
     from atr_tamp.sim.generate import InfeasibleScene
 
-    # Fresh seeds per evaluation, independent of the training generators.
-    seeds = np.random.default_rng([config.seed, 1, iteration])
+    # The same episodes at every evaluation (independent of the training generators), so
+    # that the curve's changes come from the policy, not from drawing other tasks: with
+    # 20 fresh tasks per evaluation, the untrained policy's rate alone moved by +-0.1.
+    seeds = np.random.default_rng([config.seed, 1])
 
     def run(task: Any | None) -> float:
         seed = int(seeds.integers(2**31))
@@ -426,6 +439,14 @@ def _evaluate(env: Any, policy: PointCloudPolicy, config: TrainConfig, problems:
         rewards = [run(None) for _ in range(config.eval_sampled_episodes)]
         sampled_rate = float(np.mean(rewards))
     return problem_rate, sampled_rate
+
+
+def _allowed_steps(config: TrainConfig, successes: int, updates: int) -> int:
+    """Return the policy gradient steps of this iteration (see ``updates_per_success``)."""
+    if config.updates_per_success is None:
+        return config.gradient_steps
+    room = int(config.updates_per_success * successes) - updates
+    return max(0, min(config.gradient_steps, room))
 
 
 def _rng_state(rng: np.random.Generator) -> dict[str, Any]:
@@ -481,7 +502,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     scripted = SCRIPTED_POLICIES[config.skill]
 
     start, curve = 0, []
-    train_successes = infeasible = step_errors = 0
+    train_successes = infeasible = step_errors = updates = 0
     recent: list[float] = []
     checkpoint_path = out / CHECKPOINT_FILE
     if resume:
@@ -510,6 +531,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         start, curve = int(state["iteration"]), list(state["curve"])
         train_successes, infeasible = int(state["train_successes"]), int(state["infeasible"])
         recent = list(state["recent"])
+        updates = int(state.get("updates", 0))
     config.write_yaml(out / CONFIG_FILE)
 
     def save_checkpoint(iteration: int) -> None:
@@ -525,7 +547,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                     "action": action_gen.get_state(), "python": random.getstate(),
                     "numpy": np.random.get_state(), "torch": torch.get_rng_state()},
             "curve": curve, "train_successes": train_successes, "infeasible": infeasible,
-            "recent": recent,
+            "recent": recent, "updates": updates,
         }, checkpoint_path)
         policy.save(out / POLICY_FILE)
 
@@ -540,7 +562,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
 
     def evaluate(iteration: int) -> None:
         clock = time.perf_counter()
-        problem_rate, sampled_rate = _evaluate(env, policy, config, problems, iteration)
+        problem_rate, sampled_rate = _evaluate(env, policy, config, problems)
         timings["eval"] += time.perf_counter() - clock
         curve.append({"iteration": iteration, "problem_success": problem_rate,
                       "sampled_success": sampled_rate,
@@ -602,7 +624,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             clock = time.perf_counter()
             wins = replay.successes()
             if len(wins) >= config.learning_starts:
-                for _ in range(config.gradient_steps):
+                for _ in range(_allowed_steps(config, len(wins), updates)):
                     picks = wins[loop_rng.integers(len(wins), size=config.batch_size)]
                     batch_obs, actions = replay.batch(picks)
                     objective = -policy.log_prob(batch_obs, actions).mean()
@@ -610,6 +632,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                     objective.backward()
                     optimizer.step()
                     loss = float(objective.detach())
+                    updates += 1
             timings["learn"] += time.perf_counter() - clock
 
             clock = time.perf_counter()

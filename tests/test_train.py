@@ -106,3 +106,20 @@ def test_resume_refuses_another_config(tmp_path):
     train(_tiny(iterations=1, eval_every=1), tmp_path)
     with pytest.raises(ValueError, match="learning_rate"):
         train(_tiny(learning_rate=1e-3), tmp_path, resume=True)
+
+
+def test_updates_per_success_caps_the_policy_gradient_steps(tmp_path):
+    run = {**LEARNING, "seed": SEEDS_WITH_A_SUCCESS["atr"], "gradient_steps": 3}
+    free = train(_tiny(**run), tmp_path / "free")
+    capped = train(_tiny(**run, updates_per_success=1.0), tmp_path / "capped")
+    assert free.train_successes == capped.train_successes > 0
+    steps = {name: torch.load(tmp_path / name / "checkpoint.pt", weights_only=False)["updates"]
+             for name in ("free", "capped")}
+    # Uncapped: every iteration from the first success on takes all three steps.
+    assert steps["free"] % 3 == 0 and steps["free"] >= 3
+    assert 0 < steps["capped"] <= capped.train_successes < steps["free"]
+
+
+def test_updates_per_success_must_be_positive():
+    with pytest.raises(ValueError, match="updates_per_success"):
+        _tiny(updates_per_success=0).validate()
