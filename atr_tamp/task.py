@@ -198,6 +198,13 @@ class PriorConfig:
     """Draw i and j among the objects whose types fit the skill's targets (a movable i, a
     rack for push-under's j, a hook for pull-with's j) instead of among all objects: a
     deviation from the paper's uniform draw that makes feasible tasks less rare."""
+    p_generator: float = 0.0
+    """Chance that a draw is instead a feasible task of the evaluation generator
+    :func:`~atr_tamp.sim.tasks.sample_task` (its objects renamed to the layout's canonical
+    names). 0, the paper's prior, draws every part independently of feasibility; a
+    domain-specific deviation for small budgets: measured over 200 typed draws, 6% of the
+    prior's place-onto tasks and 1% of its pull-with tasks are solvable even by the
+    scripted oracle, so a 1000-iteration run collects some 20 successes to learn from."""
 
 
 class TaskPrior:
@@ -226,6 +233,9 @@ class TaskPrior:
       :class:`~atr_tamp.scene_graph.EnvironmentContext` plus independent uniform
       offsets of at most ``camera_jitter`` and ``target_jitter`` per axis, and the
       point noise is uniform in ``[0, max_point_noise]``.
+
+    With ``p_generator``, a share of the draws are feasible tasks of the evaluation
+    generator instead (a documented deviation, off by default).
 
     Every sample is a well-formed scene that the layout encodes (one ``on`` and at
     most one ``under`` per object); many cannot be built (see
@@ -265,6 +275,8 @@ class TaskPrior:
                 f"unknown skill {skill!r}; known skills: {', '.join(self.layout.skills)}"
             )
         rng, cfg = self.rng, self.config
+        if cfg.p_generator and rng.random() < cfg.p_generator:
+            return self._generated(skill)
         count = int(rng.integers(cfg.min_objects, self._max_objects + 1))
         drawn = [PRIOR_TYPES[k] for k in rng.integers(len(PRIOR_TYPES), size=count - 1)]
         # Slot order is type code order; canonical names then sort in slot order too.
@@ -301,6 +313,15 @@ class TaskPrior:
 
         i, j = self._targets(skill, names, types)
         return TaskParams._adopt(scene, ((skill, i, j),), self._env_context())
+
+    def _generated(self, skill: str) -> TaskParams:
+        """Draw a feasible task from ``sample_task``, named as the layout names objects."""
+        from atr_tamp.sim.tasks import sample_task
+
+        task = sample_task(skill, self.rng)
+        drawn = TaskParams._adopt(task.scene, ((skill, task.i, task.j),), task.env_context)
+        # Through the vector: it renames the objects canonically (table, box_1, ...).
+        return TaskParams.from_vector(drawn.to_vector(self.layout), self.layout)
 
     def _targets(self, skill: str, names: list[str], types: list[str]) -> tuple[str, str]:
         """Draw the skill's two targets (see ``PriorConfig.typed_targets``)."""

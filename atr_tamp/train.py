@@ -111,6 +111,9 @@ class TrainConfig:
     """Candidate tasks the ATR sampler scores per proposal (ignored by uniform)."""
     typed_targets: bool = False
     """Let the prior draw i and j among objects that fit the skill (see PriorConfig)."""
+    p_generator: float = 0.0
+    """Chance that the prior draws a feasible task of ``sample_task`` instead (see
+    ``PriorConfig.p_generator``; 0, the default, is the paper's prior)."""
     seed: int = 0
     """Seed of random, numpy, torch and every generator the run uses."""
     points_per_object: int = 128
@@ -148,6 +151,8 @@ class TrainConfig:
                      "log_every"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must not be negative, got {getattr(self, name)}")
+        if not 0.0 <= self.p_generator <= 1.0:
+            raise ValueError(f"p_generator must be in [0, 1], got {self.p_generator}")
         if not 0.0 <= self.scripted_fraction <= 1.0:
             raise ValueError(f"scripted_fraction must be in [0, 1], got {self.scripted_fraction}")
         if self.learning_rate <= 0:
@@ -489,7 +494,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     from atr_tamp.samplers import ATRConfig, UniformConfig
     from atr_tamp.task import PriorConfig
 
-    prior = PriorConfig(typed_targets=config.typed_targets)
+    prior = PriorConfig(typed_targets=config.typed_targets, p_generator=config.p_generator)
     sampler_config = (ATRConfig(batch_size=config.sampler_batch, prior=prior)
                       if config.sampler == "atr" else UniformConfig(prior=prior))
     sampler = make_sampler(config.sampler, config.skill, sampler_rng, sampler_config, layout)

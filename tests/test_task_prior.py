@@ -113,3 +113,16 @@ def test_typed_targets_draw_objects_that_fit_the_skill():
     with_hook = [pair for pair in kinds if pair[1] == "hook"]
     assert len(with_hook) > 50  # every scene that has a hook gets it as j
     assert all(kind_i not in ("table", "rack") for kind_i, kind_j in with_hook)
+
+
+@pytest.mark.parametrize("skill", ["place-onto", "pull-with"])
+def test_p_generator_mixes_in_feasible_tasks_with_canonical_names(skill):
+    layout = TaskVectorLayout()
+    prior = TaskPrior(np.random.default_rng(0), PriorConfig(p_generator=1.0), layout)
+    for _ in range(5):
+        task = prior.sample(skill)
+        assert _feasible(task)
+        assert set(task.objects) == set(layout.canonical_names(list(task.objects.values())))
+        assert TaskParams.from_vector(task.to_vector(layout), layout) == task
+    mixed = TaskPrior(np.random.default_rng(0), PriorConfig(p_generator=0.5))
+    assert 5 < sum(_feasible(mixed.sample(skill)) for _ in range(30)) < 30
