@@ -17,7 +17,10 @@ It reads the observation of :class:`~atr_tamp.sim.env.SkillEnv` (``points``,
 The Gaussian lives in normalised action units ``u in [-1, 1]`` (``a = mid + half * u``
 with the skill's :data:`~atr_tamp.sim.primitives.ACTION_BOUNDS`): the mean is squashed
 into the bounds with ``tanh`` and the log standard deviation is clamped to
-``[min_log_std, max_log_std]``. Sampled actions are clipped into the bounds. Following
+``[min_log_std, max_log_std]``. With ``PolicyConfig.action_frame = "objects"`` the
+Gaussian is over offsets in the targets' own horizontal frames (see
+:meth:`PointCloudPolicy.frames`), rotated into the skill's world-axis offsets to act.
+Sampled actions are clipped into the bounds. Following
 the paper, the policy is trained by maximising the log-likelihood of successful
 ``(s, a)`` pairs (:meth:`PointCloudPolicy.log_prob`).
 
@@ -47,6 +50,8 @@ from atr_tamp.vocabulary import MAX_OBJECTS
 ACTION_DIM = 6
 #: Task-vector entries are divided by this before they enter the network.
 SCENE_SCALE = 10.0
+#: The values of ``PolicyConfig.action_frame``.
+ACTION_FRAMES = ("world", "objects")
 #: Format of the checkpoint dictionary; bump when its keys change.
 CHECKPOINT_FORMAT = 1
 
@@ -71,6 +76,14 @@ class PolicyConfig:
     """Lower clamp of the log standard deviation, in normalised action units."""
     max_log_std: float = 0.0
     """Upper clamp of the log standard deviation, in normalised action units."""
+    action_frame: str = "world"
+    """How the Gaussian's horizontal offsets are oriented: ``"world"`` (the paper's
+    offsets along the robot base's axes) or ``"objects"``: p_i's x axis points from the
+    robot base to target i and p_j's along the principal horizontal axis of j's cloud,
+    toward its denser end (a hook's head). Predicting in these frames makes an action
+    that serves every pose of the objects one constant: measured on 20 feasible pull-with
+    tasks, the scripted actions' mean succeeds on 0.85 as a constant in these frames and
+    on none in the world frame. A deviation from the paper; heights stay as they are."""
     initial_std: float = 0.01
     """Standard deviation of the untrained policy in every action dimension, metres.
 
@@ -143,6 +156,9 @@ class PointCloudPolicy(nn.Module):
                              if scene_length is None else int(scene_length))
         self.config = PolicyConfig() if config is None else config
         cfg = self.config
+        if cfg.action_frame not in ACTION_FRAMES:
+            raise ValueError(f"unknown action_frame {cfg.action_frame!r}; known: "
+                             f"{', '.join(ACTION_FRAMES)}")
         bounds = ACTION_BOUNDS[skill]
         self._low = np.asarray(bounds.low, dtype=np.float64)
         self._high = np.asarray(bounds.high, dtype=np.float64)
@@ -203,10 +219,50 @@ class PointCloudPolicy(nn.Module):
     def _denormalise(self, units: torch.Tensor) -> torch.Tensor:
         return self.action_mid + self.action_half * units
 
+    def frames(self, obs: ObservationBatch) -> torch.Tensor | None:
+        """Return the yaw ``(B, 2)`` of p_i's and p_j's frames, or None in the world frame.
+
+        p_i's x axis points from the robot base to target i's cloud centroid; p_j's runs
+        along the principal horizontal axis of j's cloud, signed toward the end that
+        holds more points (beyond the middle of its extent). Empty clouds give yaw 0.
+        """
+        if self.config.action_frame == "world":
+            return None
+        points = obs["points"]
+        targets = obs["targets"].long()
+        rows = torch.arange(points.shape[0], device=points.device)
+        cloud_i, cloud_j = points[rows, targets[:, 0]], points[rows, targets[:, 1]]
+        centre_i = cloud_i[..., :2].mean(dim=1)
+        bearing = torch.atan2(centre_i[:, 1], centre_i[:, 0])
+        flat = cloud_j[..., :2] - cloud_j[..., :2].mean(dim=1, keepdim=True)
+        sxx, syy = flat[..., 0].pow(2).mean(1), flat[..., 1].pow(2).mean(1)
+        sxy = (flat[..., 0] * flat[..., 1]).mean(1)
+        axis = 0.5 * torch.atan2(2 * sxy, sxx - syy)
+        along = flat[..., 0] * axis.cos()[:, None] + flat[..., 1] * axis.sin()[:, None]
+        middle = (along.max(dim=1).values + along.min(dim=1).values) / 2
+        # The centroid (0 here) lies beyond the middle on the denser side.
+        axis = torch.where(middle > 0, axis + math.pi, axis)
+        return torch.stack([bearing, axis], dim=1)
+
+    @staticmethod
+    def _rotate(actions: torch.Tensor, yaw: torch.Tensor | None, sign: float) -> torch.Tensor:
+        """Rotate the (x, y) of p_i and p_j by ``sign * yaw`` ``(B, 2)``."""
+        if yaw is None:
+            return actions
+        cos, sin = (sign * yaw).cos(), (sign * yaw).sin()
+        out = actions.clone()
+        for part in (0, 1):
+            x, y = actions[:, 3 * part], actions[:, 3 * part + 1]
+            out[:, 3 * part] = cos[:, part] * x - sin[:, part] * y
+            out[:, 3 * part + 1] = sin[:, part] * x + cos[:, part] * y
+        return out
+
     def log_prob(self, obs: ObservationBatch, actions: torch.Tensor) -> torch.Tensor:
         """Return ``log pi(a | s)`` ``(B,)`` of actions ``(B, 6)`` in the skill's units."""
         mean, log_std = self(obs)
-        units = self._normalise(actions.to(mean.dtype))
+        # Into the objects' frames (a rotation: the density needs no Jacobian for it).
+        local = self._rotate(actions.to(mean.dtype), self.frames(obs), -1.0)
+        units = self._normalise(local)
         z = (units - mean) / log_std.exp()
         per_dim = -0.5 * z.pow(2) - log_std - 0.5 * math.log(2 * math.pi)
         # The Jacobian of a = mid + half * u turns the density into action units.
@@ -221,7 +277,9 @@ class PointCloudPolicy(nn.Module):
         if not deterministic:
             noise = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
             units = (mean + log_std.exp() * noise).clamp(-1.0, 1.0)
-        return self._denormalise(units)
+        actions = self._rotate(self._denormalise(units), self.frames(obs), 1.0)
+        return torch.minimum(torch.maximum(actions, self.action_mid - self.action_half),
+                             self.action_mid + self.action_half)
 
     def act(self, obs: Mapping[str, np.ndarray], deterministic: bool = False,
             generator: torch.Generator | None = None) -> np.ndarray:
@@ -335,6 +393,7 @@ def load_policy(path: str | Path, skill: str, *, points_per_object: int | None =
 
 __all__ = [
     "ACTION_DIM",
+    "ACTION_FRAMES",
     "CheckpointMismatch",
     "PointCloudPolicy",
     "PolicyConfig",

@@ -94,3 +94,45 @@ def test_checkpoint_mismatch_names_the_field(tmp_path):
     torch.save({"weights": 1}, path)
     with pytest.raises(CheckpointMismatch, match="not an atr-tamp policy checkpoint"):
         load_policy(path, "place-onto")
+
+
+def _posed_obs(bearing, axis, points=16):
+    """Target i at ``bearing`` from the base; j a bar along ``axis``, denser at its +end."""
+    obs = _obs(np.random.default_rng(0), points)
+    obs["points"][1] = [0.5 * np.cos(bearing), 0.5 * np.sin(bearing), 0.05]
+    along = np.concatenate([np.linspace(-0.15, 0.15, points - 6), np.full(6, 0.14)])
+    obs["points"][2] = np.stack([0.4 + along * np.cos(axis), along * np.sin(axis),
+                                 np.full(points, 0.01)], axis=1)
+    return obs
+
+
+def test_object_frames_follow_the_targets_and_rotate_the_action():
+    from atr_tamp.policy import batch_observations
+
+    torch.manual_seed(0)
+    policy = PointCloudPolicy("pull-with", 16, PolicyConfig(
+        point_widths=(8,), object_width=8, scene_width=0, head_widths=(8,),
+        action_frame="objects"))
+    for bearing, axis in ((0.3, -0.5), (-0.7, 2.0), (1.2, -2.9)):
+        yaw = policy.frames(batch_observations([_posed_obs(bearing, axis)]))[0]
+        difference = (yaw - torch.tensor([bearing, axis]) + np.pi) % (2 * np.pi) - np.pi
+        assert difference.abs().max() < 1e-4
+    # A constant action in the frames: turning j turns p_j with it and leaves p_i alone.
+    with torch.no_grad():
+        policy.mean_out.weight.zero_()
+        policy.mean_out.bias.copy_(torch.tensor([0.0, 0.0, 0.0, -0.3, 0.0, 0.0]))
+    a = policy.act(_posed_obs(0.0, 0.0), deterministic=True)
+    b = policy.act(_posed_obs(0.0, np.pi / 2), deterministic=True)
+    np.testing.assert_allclose(a[:3], b[:3], atol=1e-6)
+    np.testing.assert_allclose(np.hypot(*a[3:5]), np.hypot(*b[3:5]), atol=1e-5)
+    assert abs(a[4]) < 1e-6 and abs(b[3]) < 1e-6 and a[3] < 0 and b[4] < 0
+    # log_prob reads world actions: the sampled action is likelier than a turned one.
+    batch = batch_observations([_posed_obs(0.0, np.pi / 2)])
+    near = policy.log_prob(batch, torch.tensor(b[None], dtype=torch.float32))
+    far = policy.log_prob(batch, torch.tensor(a[None], dtype=torch.float32))
+    assert near > far
+
+
+def test_unknown_action_frame_is_refused():
+    with pytest.raises(ValueError, match="action_frame"):
+        PointCloudPolicy("pull-with", 16, PolicyConfig(action_frame="hook"))
