@@ -123,3 +123,23 @@ def test_updates_per_success_caps_the_policy_gradient_steps(tmp_path):
 def test_updates_per_success_must_be_positive():
     with pytest.raises(ValueError, match="updates_per_success"):
         _tiny(updates_per_success=0).validate()
+
+
+@pytest.mark.slow
+def test_bootstrap_recipe_raises_the_place_onto_success_rate(tmp_path):
+    # The small-budget recipe of benchmarks/skill_learning_bootstrap.yaml, 300 steps: the
+    # deterministic policy ends above the untrained one on the same evaluation episodes
+    # (measured, seed 0: problems 0.55 -> 0.90, sampled 0.83 -> 0.93 at 250 steps).
+    from pathlib import Path
+
+    config = TrainConfig.from_yaml(Path(__file__).resolve().parents[1] / "benchmarks"
+                                   / "skill_learning_bootstrap.yaml")
+    for key, value in {"skill": "place-onto", "sampler": "uniform", "iterations": 300,
+                       "eval_every": 300, "eval_episodes": 20, "eval_sampled_episodes": 30,
+                       "seed": 0, "log_every": 0}.items():
+        setattr(config, key, value)
+    curve = train(config, tmp_path).curve
+    start, end = curve[0], curve[-1]
+    assert end["problem_success"] + end["sampled_success"] > (
+        start["problem_success"] + start["sampled_success"])
+    assert end["sampled_success"] >= start["sampled_success"]
