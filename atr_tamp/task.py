@@ -202,7 +202,7 @@ class PriorConfig:
     """Chance that a draw is instead a feasible task of the evaluation generator
     :func:`~atr_tamp.sim.tasks.sample_task` (its objects renamed to the layout's canonical
     names). 0, the paper's prior, draws every part independently of feasibility; a
-    domain-specific deviation for small budgets: measured over 200 typed draws, 6% of the
+    domain-specific deviation for small budgets: measured on 100-200 typed draws, 6% of the
     prior's place-onto tasks and 1% of its pull-with tasks are solvable even by the
     scripted oracle, so a 1000-iteration run collects some 20 successes to learn from."""
 
