@@ -214,10 +214,10 @@ class _Run:
         if self.arm.holding is not None:
             self.arm.release()
         hand = self.arm.grasp_pose()[0]
-        clear = max(hand[2], self.arm.config.safe_height)
-        if not completed and hand[2] < clear:
+        lift = min(CLEAR_HEIGHT, self.arm.config.safe_height - hand[2])
+        if not completed and lift > 0:
             # A failed motion may leave the hand pressed against an object.
-            self.arm.move_linear(_above(hand, min(CLEAR_HEIGHT, clear - hand[2])))
+            self.arm.move_linear(_above(hand, lift))
         self.world.settle(max_steps=240)
         return Outcome(completed, self.clipped, self.action, self.world.steps - self.start_steps,
                        message, self.grasped)
@@ -413,7 +413,7 @@ def push_under(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> 
         error = _push(run, i, j, first, last, _heading(lead))
         if error:
             return run.outcome(False, error)
-    # The gripper stays closed: the next grasp opens it on its way.
+    # The gripper stays closed: the next grasp opens it first.
     return run.outcome(True)
 
 
