@@ -1,0 +1,20 @@
+# The recipe of the shipped checkpoints (skills/<skill>.pt); every field is a TrainConfig
+# field. Reproduce one with
+#   atr-train --skill place-onto --sampler atr --seed 0 --config skills/training.yaml \
+#             --out runs/shipped/place-onto
+# and copy runs/shipped/place-onto/policy.pt to skills/place_onto.pt.
+# It is the small-budget recipe of benchmarks/skill_learning_bootstrap.yaml (each
+# deviation from the paper is explained there and in docs/benchmarks.md) at 1500
+# iterations instead of the paper's 10,000, which do not fit the 2-core budget.
+sampler: atr
+iterations: 1500
+eval_every: 500
+eval_episodes: 20
+eval_sampled_episodes: 20
+typed_targets: true
+p_generator: 0.5
+updates_per_success: 2
+scripted_warmup_iterations: 300
+scripted_fraction: 0.5
+policy:
+  action_frame: objects
