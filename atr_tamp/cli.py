@@ -9,6 +9,7 @@ Exit codes of ``atr-eval``: 0 the episodes ran (whatever the success rate); 2 ba
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import tempfile
@@ -164,7 +165,7 @@ def _plan_in_simulation(args: argparse.Namespace) -> int:
     def show(step) -> None:
         verdict = "success" if step.success else f"failure ({step.message or 'not reached'})"
         plan_text = ", ".join(_format_step(s) for s in step.plan)
-        print(f"step {len(shown) + 1}: {_format_step(step.action)} -> {verdict}  "
+        print(f"step {len(shown) + 1}: {_format_step(step.action)} ({step.policy}) -> {verdict}  "
               f"[plan: {plan_text}]")
         shown.append(step)
 
@@ -189,7 +190,8 @@ def _plan_in_simulation(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({
             "plan": [list(s) for s in execution.first_plan or []],
-            "steps": [{"action": list(s.action), "success": s.success} for s in execution.steps],
+            "steps": [{"action": list(s.action), "success": s.success, "policy": s.policy}
+                      for s in execution.steps],
             "success": execution.success,
             "skills_used": execution.skills_used,
             "reason": execution.reason,
@@ -213,6 +215,9 @@ def _eval_parser() -> argparse.ArgumentParser:
     parser.add_argument("--policy", choices=["scripted", "learned", "auto"],
                         default="scripted", help="scripted: the heuristic oracle (default); "
                         "learned: trained checkpoints; auto: learned where one exists")
+    parser.add_argument("--checkpoint", type=Path, default=None, metavar="FILE",
+                        help="with --skill and --policy learned: act with this policy "
+                             "checkpoint (e.g. a run's policy.pt) instead of the shipped one")
     parser.add_argument("--episodes", type=int, default=10, metavar="N",
                         help="number of episodes (default 10)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed")
@@ -298,17 +303,28 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         parser.error("--record writes a GIF: give a file name ending in .gif")
     if bool(args.problems) == (args.skill is not None):
         parser.error("give either --skill SKILL or sequential PROBLEM files, not both")
+    if args.checkpoint is not None and (args.problems or args.policy != "learned"):
+        parser.error("--checkpoint needs --skill SKILL and --policy learned")
     if args.problems:
         return _evaluate_sequential(args)
-    if args.policy != "scripted":
-        parser.error("single-step evaluation runs --policy scripted until learned skills "
-                     "are trained (atr-train)")
     # The simulator is imported here so that ``atr-plan`` does not pay for PyBullet.
+    from atr_tamp.acting import PolicyUnavailable, SkillPolicies
     from atr_tamp.sim.env import SkillEnv
     from atr_tamp.sim.recording import write_gif
-    from atr_tamp.sim.scripted import SCRIPTED_POLICIES
     from atr_tamp.sim.tasks import task_from_problem
+    from atr_tamp.skill import REGISTRY
 
+    skill = REGISTRY.get(args.skill)
+    if args.checkpoint is not None:
+        if not args.checkpoint.is_file():
+            print(f"atr-eval: error: no checkpoint file {args.checkpoint}", file=sys.stderr)
+            return EXIT_USAGE
+        skill = dataclasses.replace(skill, checkpoint=args.checkpoint)
+    try:
+        policies = SkillPolicies(args.policy, [skill])
+    except PolicyUnavailable as error:
+        print(f"atr-eval: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
     tasks = None
     if args.tasks is not None:
         files = sorted(args.tasks.glob("*.pddl")) if args.tasks.is_dir() else []
@@ -321,7 +337,6 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         except (PDDLError, ValueError) as error:
             print(f"atr-eval: error: {error}", file=sys.stderr)
             return EXIT_USAGE
-    policy = SCRIPTED_POLICIES[args.skill]
     recording = args.record is not None
     env = SkillEnv(args.skill, render_mode="rgb_array" if recording else None,
                    record_every=20 if recording else None)
@@ -333,7 +348,8 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
             options = {"task": tasks[episode % len(tasks)]} if tasks else None
             _, reset_info = env.reset(seed=args.seed + episode, options=options)
             task = reset_info["task"]
-            action = policy(env.world, task.i, task.j)
+            policies.reseed(args.seed + episode)
+            action = policies(skill, env.world, task.i, task.j, task.env_context)
             _, reward, _, _, info = env.step(action)
             successes += reward > 0
             verdict = "success" if reward > 0 else "failure: " + "; ".join(
@@ -347,7 +363,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         env.close()
     seconds = time.perf_counter() - started
     rate = successes / args.episodes
-    print(f"{args.skill} with the {args.policy} policy: {successes}/{args.episodes} "
+    print(f"{args.skill} with the {policies.source(skill)} policy: {successes}/{args.episodes} "
           f"succeeded ({rate:.0%}) in {seconds:.1f} s "
           f"({args.episodes / seconds:.2f} episodes/s)")
     if recording:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from atr_tamp.acting import POLICIES, PolicyUnavailable, SkillPolicies
 from atr_tamp.pddl import Domain, make_problem
 from atr_tamp.planner import plan
 from atr_tamp.scene_graph import SceneGraph
@@ -23,43 +24,14 @@ from atr_tamp.sim.perception import perceive
 from atr_tamp.sim.world import World
 from atr_tamp.skill import REGISTRY, Skill, SkillRegistry
 
+__all__ = ["MAX_SKILLS", "POLICIES", "Execution", "Executor", "Policy", "PolicyUnavailable",
+           "Step", "execute_problem", "goal_atoms", "goal_holds", "initial_scene"]
+
 Atom = tuple[str, ...]
 #: The paper's budget of skills for one task.
 MAX_SKILLS = 10
-#: Policies a caller may ask for: the scripted heuristic, a learned checkpoint, or
-#: learned where a checkpoint exists and scripted elsewhere.
-POLICIES = ("scripted", "learned", "auto")
-
 #: A policy maps (skill, world, i, j) to a 6-D action.
 Policy = Callable[[Skill, World, str, str], np.ndarray]
-
-
-class PolicyUnavailable(LookupError):
-    """Raised when a learned policy is asked for but the skill has no checkpoint."""
-
-
-def scripted_policy(skill: Skill, world: World, i: str, j: str) -> np.ndarray:
-    """Return the skill's scripted action."""
-    return np.asarray(skill.scripted_policy(world, i, j), dtype=float)
-
-
-def choose_policy(name: str, skills: Iterable[Skill]) -> Policy:
-    """Return the policy function for ``name`` (one of ``POLICIES``).
-
-    Raises:
-        ValueError: for an unknown policy name.
-        PolicyUnavailable: for ``learned`` when a skill has no trained checkpoint.
-    """
-    if name not in POLICIES:
-        raise ValueError(f"unknown policy {name!r}; choose one of {', '.join(POLICIES)}")
-    missing = [skill.name for skill in skills if skill.checkpoint is None]
-    if name == "learned" and missing:
-        raise PolicyUnavailable(
-            f"no learned checkpoint for {', '.join(missing)}; train one with atr-train "
-            f"or use --policy scripted (or auto)")
-    # Learned policies arrive with the training loop; until a checkpoint exists, auto
-    # means the scripted heuristic for every skill.
-    return scripted_policy
 
 
 @dataclass
@@ -73,6 +45,9 @@ class Step:
     success: bool
     message: str = ""
     physics_steps: int = 0
+    policy: str = "scripted"
+    """Which policy picked the action: ``"scripted"``, ``"learned"`` or ``"custom"`` (one
+    set as ``Executor.policy``)."""
 
 
 @dataclass
@@ -122,12 +97,17 @@ class Executor:
         self.planner = planner
         registered = set(registry.names())
         skills = [registry.get(action) for action in domain.actions if action in registered]
-        self.policy = choose_policy(policy, skills)
+        self.policies = SkillPolicies(policy, skills)
+        #: Picks each skill's action; replace it to act with a policy of your own.
+        self.policy: Policy = self.policies
 
     def run(self, goal: Iterable[Atom],
             on_step: Callable[[Step], None] | None = None) -> Execution:
         """Drive the world to ``goal``; return the record of every step."""
         execution = Execution(goal=tuple(tuple(atom) for atom in goal))
+        if self.policies.learned:
+            # Each run's point clouds follow from the world's seed, not from earlier runs.
+            self.policies.reseed(int(self.world.rng.integers(2**63)))
         while True:
             graph = perceive(self.world)
             execution.final = graph
@@ -151,7 +131,9 @@ class Executor:
             step = Step(perceived=graph, plan=[tuple(s) for s in result.plan],
                         action=(name, i, j), parameters=[float(x) for x in action],
                         success=done, message=getattr(outcome, "message", ""),
-                        physics_steps=getattr(outcome, "steps", 0))
+                        physics_steps=getattr(outcome, "steps", 0),
+                        policy=(self.policies.source(skill) if self.policy is self.policies
+                                else "custom"))
             execution.steps.append(step)
             if on_step is not None:
                 on_step(step)

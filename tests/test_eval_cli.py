@@ -45,7 +45,6 @@ def test_record_writes_an_animated_gif(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("argv", [
     ["--skill", "juggle"],
-    ["--skill", "place-onto", "--policy", "learned"],
     ["--skill", "place-onto", "--episodes", "0"],
     ["--skill", "place-onto", "--bogus"],
 ])

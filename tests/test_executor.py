@@ -96,12 +96,16 @@ def test_unreachable_goal_stops_without_acting(world):
     assert "no plan" in execution.reason
 
 
-def test_learned_policy_without_checkpoint_is_refused():
+def test_learned_policy_without_checkpoint_is_refused(world):
     from atr_tamp.executor import PolicyUnavailable
+    from atr_tamp.sim.builtin import builtin_skill
+    from atr_tamp.skill import SkillRegistry
 
-    domain, problem = load(DOMAIN.path, REPO / "problems" / "salt_in_container.pddl")
-    with pytest.raises(PolicyUnavailable, match="no learned checkpoint"):
-        execute_problem(domain, problem, policy="learned")
+    registry = SkillRegistry()
+    registry._loaded = True  # only the skill registered here, which has no checkpoint
+    registry.register(builtin_skill("place-onto", ""), "test")
+    with pytest.raises(PolicyUnavailable, match="place-onto has no learned checkpoint"):
+        Executor(world, DOMAIN, policy="learned", registry=registry)
 
 
 def test_atr_plan_runs_the_closed_loop_in_simulation(tmp_path):

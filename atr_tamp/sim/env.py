@@ -6,15 +6,8 @@
 runs the skill's primitive once, returns reward 1.0 on success and 0.0 otherwise
 (:func:`~atr_tamp.sim.success.check`), and always terminates.
 
-Observation (a ``Dict`` space; objects in the task vector's slot order, the table in
-slot 0):
-
-* ``points``: ``(MAX_OBJECTS, P, 3)`` float32, each object's segmented point cloud in
-  the robot's base frame; zeros for empty slots and unseen objects;
-* ``mask``: ``(MAX_OBJECTS,)`` int8, 1 where a slot holds an object;
-* ``targets``: the slot indices of the skill's targets ``(i, j)``;
-* ``scene``: the task vector (``TaskVectorLayout``, one skill context) of the perceived
-  scene, float32.
+The observation is a ``Dict`` space of :func:`~atr_tamp.sim.observation.skill_observation`'s
+``points``, ``mask``, ``targets`` and ``scene`` (see that module).
 """
 
 from __future__ import annotations
@@ -25,19 +18,16 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from atr_tamp.scene_graph import SceneGraph, TaskVectorLayout
+from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.generate import InfeasibleScene, generate_scene
-from atr_tamp.sim.perception import Camera, perceive, segmented_point_clouds
+from atr_tamp.sim.observation import LAYOUT, POINT_LIMIT, SCENE_LIMIT, skill_observation
 from atr_tamp.sim.primitives import ACTION_BOUNDS, PRIMITIVES
 from atr_tamp.sim.recording import Recorder, RecordingWorld
 from atr_tamp.sim.success import check
 from atr_tamp.sim.tasks import SkillTask, sample_task
 from atr_tamp.vocabulary import MAX_OBJECTS
 
-#: Bound on every coordinate of a point and every task-vector entry in the spaces.
-_POINT_LIMIT = 5.0
-_SCENE_LIMIT = 100.0
 #: Sampled tasks whose scene cannot be built are drawn again, at most this often.
 _MAX_DRAWS = 20
 class SkillEnv(gymnasium.Env):
@@ -67,17 +57,17 @@ class SkillEnv(gymnasium.Env):
         self.skill = skill
         self.render_mode = render_mode
         self.points_per_object = points_per_object
-        self.layout = TaskVectorLayout(max_skill_contexts=1)
+        self.layout = LAYOUT
         bounds = ACTION_BOUNDS[skill]
         self.action_space = spaces.Box(np.array(bounds.low, dtype=np.float32),
                                        np.array(bounds.high, dtype=np.float32),
                                        dtype=np.float32)
         self.observation_space = spaces.Dict({
-            "points": spaces.Box(-_POINT_LIMIT, _POINT_LIMIT,
+            "points": spaces.Box(-POINT_LIMIT, POINT_LIMIT,
                                  (MAX_OBJECTS, points_per_object, 3), np.float32),
             "mask": spaces.MultiBinary(MAX_OBJECTS),
             "targets": spaces.MultiDiscrete([MAX_OBJECTS, MAX_OBJECTS]),
-            "scene": spaces.Box(-_SCENE_LIMIT, _SCENE_LIMIT, (self.layout.length,),
+            "scene": spaces.Box(-SCENE_LIMIT, SCENE_LIMIT, (self.layout.length,),
                                 np.float32),
         })
         self.world = RecordingWorld(gui=gui)
@@ -155,19 +145,7 @@ class SkillEnv(gymnasium.Env):
     def _observation(self) -> dict[str, np.ndarray]:
         assert self.task is not None
         task = self.task
-        scene = self._scene = perceive(self.world)
-        order = self.layout.slot_order(scene)
-        clouds = segmented_point_clouds(self.world, Camera.from_context(task.env_context),
-                                        self.points_per_object, rng=self._rng)
-        points = np.zeros((MAX_OBJECTS, self.points_per_object, 3), dtype=np.float32)
-        mask = np.zeros(MAX_OBJECTS, dtype=np.int8)
-        for slot, name in enumerate(order):
-            points[slot] = np.clip(clouds[name], -_POINT_LIMIT, _POINT_LIMIT)
-            mask[slot] = 1
-        vector = self.layout.encode(scene, [(self.skill, task.i, task.j)], task.env_context)
-        return {
-            "points": points,
-            "mask": mask,
-            "targets": np.array([order.index(task.i), order.index(task.j)], dtype=np.int64),
-            "scene": np.clip(vector, -_SCENE_LIMIT, _SCENE_LIMIT).astype(np.float32),
-        }
+        observation, self._scene = skill_observation(
+            self.world, self.skill, task.i, task.j, task.env_context,
+            self.points_per_object, self._rng)
+        return observation

@@ -1,0 +1,106 @@
+"""Who picks a skill's action: the scripted heuristic or a learned checkpoint.
+
+A caller asks for one of ``POLICIES``: ``scripted`` (every skill's heuristic),
+``learned`` (every skill's trained checkpoint; a skill without one is an error) or
+``auto`` (learned where a skill ships a checkpoint, scripted elsewhere).
+:class:`SkillPolicies` holds that choice for a set of skills and maps
+``(skill, world, i, j)`` to a 6-D action. A learned policy reads the same observation it
+was trained on (:func:`~atr_tamp.sim.observation.skill_observation`) and acts with the
+mean of its Gaussian.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from atr_tamp.scene_graph import EnvironmentContext
+from atr_tamp.skill import Skill
+
+if TYPE_CHECKING:
+    from atr_tamp.policy import PointCloudPolicy
+    from atr_tamp.sim.world import World
+
+#: The policies a caller may ask for.
+POLICIES = ("scripted", "learned", "auto")
+
+
+class PolicyUnavailable(LookupError):
+    """Raised when a learned policy is asked for but a skill has no usable checkpoint."""
+
+
+def load_checkpoint(skill: Skill) -> PointCloudPolicy:
+    """Return the trained policy of ``skill``'s checkpoint.
+
+    Raises:
+        PolicyUnavailable: if the skill has no checkpoint, or it cannot be loaded for
+            this skill and package version (the message says why).
+    """
+    from atr_tamp.policy import CheckpointMismatch, load_policy
+
+    if skill.checkpoint is None:
+        raise PolicyUnavailable(f"{skill.name} has no learned checkpoint; train one with "
+                                f"atr-train or use --policy scripted (or auto)")
+    try:
+        return load_policy(skill.checkpoint, skill.name)
+    except (OSError, KeyError, CheckpointMismatch) as error:
+        raise PolicyUnavailable(f"{skill.name}: cannot load the checkpoint "
+                                f"{skill.checkpoint}: {error}") from error
+
+
+class SkillPolicies:
+    """The policy of each skill under one choice of ``POLICIES``.
+
+    Args:
+        choice: ``scripted``, ``learned`` or ``auto``.
+        skills: the skills that may be asked to act.
+        seed: seed of the generator that draws the learned policies' point clouds.
+
+    Raises:
+        ValueError: for an unknown choice.
+        PolicyUnavailable: for ``learned`` when a skill has no usable checkpoint.
+    """
+
+    def __init__(self, choice: str, skills: Iterable[Skill], seed: int = 0) -> None:
+        if choice not in POLICIES:
+            raise ValueError(f"unknown policy {choice!r}; choose one of {', '.join(POLICIES)}")
+        self.choice = choice
+        self.learned: dict[str, PointCloudPolicy] = {}
+        self.rng = np.random.default_rng(seed)
+        for skill in skills:
+            if choice == "learned":
+                self.learned[skill.name] = load_checkpoint(skill)
+            elif choice == "auto" and skill.checkpoint is not None:
+                try:
+                    self.learned[skill.name] = load_checkpoint(skill)
+                except PolicyUnavailable as error:
+                    warnings.warn(f"{error}; {skill.name} acts with its scripted policy",
+                                  stacklevel=2)
+
+    def source(self, skill: Skill) -> str:
+        """Return ``"learned"`` or ``"scripted"``: which policy picks ``skill``'s action."""
+        return "learned" if skill.name in self.learned else "scripted"
+
+    def reseed(self, seed: int) -> None:
+        """Restart the generator of the learned policies' point clouds from ``seed``."""
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, skill: Skill, world: World, i: str, j: str,
+                 env_context: EnvironmentContext | None = None) -> np.ndarray:
+        """Return the 6-D action of ``skill`` on targets ``(i, j)`` in ``world``.
+
+        ``env_context`` gives the camera a learned policy observes through (the default
+        ``EnvironmentContext()`` when None); the scripted heuristics read the world.
+        """
+        network = self.learned.get(skill.name)
+        if network is None:
+            return np.asarray(skill.scripted_policy(world, i, j), dtype=float)
+        from atr_tamp.sim.observation import skill_observation
+
+        observation, _ = skill_observation(
+            world, skill.name, i, j, env_context or EnvironmentContext(),
+            network.points_per_object, self.rng)
+        return network.act(observation, deterministic=True)

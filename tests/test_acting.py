@@ -1,0 +1,116 @@
+"""Learned policies act in closed loop and in atr-eval through their checkpoints."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import warnings
+
+import numpy as np
+import pytest
+import torch
+from conftest import REPO
+
+from atr_tamp.acting import PolicyUnavailable, SkillPolicies
+from atr_tamp.cli import eval_main
+from atr_tamp.executor import Executor, goal_atoms, initial_scene
+from atr_tamp.pddl import load_domain, make_problem
+from atr_tamp.policy import PointCloudPolicy, PolicyConfig
+from atr_tamp.scene_graph import EnvironmentContext
+from atr_tamp.sim.builtin import builtin_skill
+from atr_tamp.sim.generate import generate_scene
+from atr_tamp.sim.observation import skill_observation
+from atr_tamp.skill import SkillRegistry
+
+DOMAIN = load_domain(REPO / "domains" / "tabletop.pddl")
+PROBLEM = make_problem(
+    DOMAIN, {"table": "table", "container": "container", "sugar": "box"},
+    [("on", "container", "table"), ("on", "sugar", "table"), ("inworkspace", "container"),
+     ("inworkspace", "sugar")],
+    [("on", "sugar", "container")], name="sugar-in-container")
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    """A place-onto checkpoint whose mean differs from the bounds' middle."""
+    torch.manual_seed(0)
+    network = PointCloudPolicy("place-onto", 64, PolicyConfig(action_frame="objects"))
+    with torch.no_grad():
+        network.mean_out.bias.copy_(torch.tensor([0.1, -0.2, 0.3, 0.0, 0.1, -0.1]))
+    return network.save(tmp_path_factory.mktemp("ckpt") / "place_onto.pt")
+
+
+def _skill(checkpoint=None):
+    return dataclasses.replace(builtin_skill("place-onto", ""), checkpoint=checkpoint)
+
+
+def _scene(world, seed=0):
+    world.reset(seed=seed)
+    generate_scene(world, initial_scene(PROBLEM), world.rng)
+
+
+def test_learned_policy_acts_with_the_mean_of_its_checkpoint(world, checkpoint):
+    skill = _skill(checkpoint)
+    policies = SkillPolicies("learned", [skill], seed=4)
+    assert policies.source(skill) == "learned"
+    _scene(world)
+    action = policies(skill, world, "sugar", "container")
+
+    network = PointCloudPolicy.load(checkpoint, "place-onto")
+    observation, _ = skill_observation(world, "place-onto", "sugar", "container",
+                                       EnvironmentContext(), 64, np.random.default_rng(4))
+    np.testing.assert_allclose(action, network.act(observation, deterministic=True))
+    scripted = skill.scripted_policy(world, "sugar", "container")
+    assert np.abs(action - scripted).max() > 0.01
+
+
+def test_auto_is_learned_only_where_a_checkpoint_exists(checkpoint):
+    with_checkpoint, without = _skill(checkpoint), builtin_skill("pull-with", "")
+    policies = SkillPolicies("auto", [with_checkpoint, without])
+    assert policies.source(with_checkpoint) == "learned"
+    assert policies.source(without) == "scripted"
+    assert SkillPolicies("scripted", [with_checkpoint]).source(with_checkpoint) == "scripted"
+    with pytest.raises(PolicyUnavailable, match="pull-with has no learned checkpoint"):
+        SkillPolicies("learned", [with_checkpoint, without])
+
+
+def test_a_checkpoint_of_another_skill_is_refused_or_skipped(checkpoint):
+    wrong = dataclasses.replace(builtin_skill("pull-with", ""), checkpoint=checkpoint)
+    with pytest.raises(PolicyUnavailable, match="skill is 'place-onto', expected 'pull-with'"):
+        SkillPolicies("learned", [wrong])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        policies = SkillPolicies("auto", [wrong])
+    assert policies.source(wrong) == "scripted"
+    assert any("acts with its scripted policy" in str(w.message) for w in caught)
+
+
+def test_closed_loop_records_which_policy_acted(world, checkpoint):
+    registry = SkillRegistry()
+    registry._loaded = True  # only the skill registered here
+    registry.register(_skill(checkpoint), "test")
+    _scene(world)
+    executor = Executor(world, DOMAIN, policy="auto", registry=registry, max_skills=1)
+    execution = executor.run(goal_atoms(PROBLEM))
+    assert [step.policy for step in execution.steps] == ["learned"]
+    assert [step.action for step in execution.steps] == [("place-onto", "sugar", "container")]
+
+
+def test_atr_eval_runs_a_given_checkpoint(checkpoint, capsys):
+    code = eval_main(["--skill", "place-onto", "--policy", "learned", "--checkpoint",
+                      str(checkpoint), "--episodes", "2", "--seed", "5", "--json"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "with the learned policy" in out
+    assert json.loads(out.strip().splitlines()[-1])["policy"] == "learned"
+
+
+def test_atr_eval_refuses_a_checkpoint_it_cannot_use(checkpoint, tmp_path, capsys):
+    assert eval_main(["--skill", "pull-with", "--policy", "learned", "--checkpoint",
+                      str(checkpoint)]) == 2
+    assert "does not fit skill 'pull-with'" in capsys.readouterr().err
+    assert eval_main(["--skill", "place-onto", "--policy", "learned", "--checkpoint",
+                      str(tmp_path / "missing.pt")]) == 2
+    with pytest.raises(SystemExit) as exit_info:
+        eval_main(["--skill", "place-onto", "--checkpoint", str(checkpoint)])
+    assert exit_info.value.code == 2
