@@ -260,3 +260,25 @@ def test_fast_downward_time_out_leaves_no_process_behind():
     time.sleep(0.2)
     running = sp.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     assert "probLOGISTICS-6-0" not in running and "--internal-plan-file" not in running
+
+
+def test_applicable_groundings_match_the_full_grounding_on_random_scenes():
+    import numpy as np
+
+    from atr_tamp.grounding import applicable_groundings
+    from atr_tamp.sim import tasks
+
+    rng = np.random.default_rng(7)
+    domain = tasks._domain()
+    found = 0
+    for k in range(120):
+        skill = ("place-onto", "place-nextto", "push-under", "pull-with")[k % 4]
+        graph = tasks._random_scene(rng, skill)
+        problem = make_problem(domain, graph.objects(), graph.to_propositions(),
+                               sorted(graph.to_propositions())[:1])
+        strips = ground(domain, problem)
+        expected = sorted(op.args for op in strips.operators
+                          if op.name == skill and op.applicable(strips.init))
+        assert sorted(applicable_groundings(domain, problem, skill)) == expected
+        found += len(expected)
+    assert found > 200  # the scenes offer many applicable actions, not none

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from atr_tamp.grounding import ground
+from atr_tamp.grounding import applicable_groundings
 from atr_tamp.pddl import Domain, load_domain, make_problem
 from atr_tamp.scene_graph import EnvironmentContext, SceneGraph, from_pddl_problem
 from atr_tamp.sim.generate import UNDER_HEADROOM, InfeasibleScene, check_realisable
@@ -86,9 +86,7 @@ def applicable_actions(graph: SceneGraph, skill: str) -> list[tuple[str, str]]:
     # The goal does not matter for applicability; any atom of the scene will do.
     goal = sorted(graph.to_propositions())[:1]
     problem = make_problem(domain, graph.objects(), graph.to_propositions(), goal)
-    strips = ground(domain, problem)
-    return [(op.args[0], op.args[1]) for op in strips.operators
-            if op.name == skill and op.applicable(strips.init)]
+    return [(args[0], args[1]) for args in applicable_groundings(domain, problem, skill)]
 
 
 def applicable(graph: SceneGraph, skill: str, i: str, j: str) -> bool:
