@@ -1,0 +1,142 @@
+"""Training throughput: iterations per second, where an iteration's time goes, scoring share.
+
+    python benchmarks/training.py [--skill place-onto] [--iterations 300]
+        [--samplers atr uniform] [--config skills/training.yaml] [--seed 0]
+        [--out docs/benchmarks.md]
+
+Runs ``atr_tamp.train.train`` for each sampler with the same config, seed and budget
+(evaluations switched off, so only collection and learning are timed) and reports:
+
+* iterations per second over the whole run (wall clock);
+* the split of an iteration between the environment (reset and primitive), acting,
+  learning (policy gradient steps) and the sampler (proposing and updating);
+* within the sampler, the time of scoring proper: ``V(phi(w))`` and the k-NN diversity
+  term of the candidates (``ATRSampler.scores``), apart from drawing the candidates from
+  the prior and training ``phi`` and ``V``;
+* the same split per iteration in milliseconds.
+
+The targets (issue 5): at least 8 iterations per second on two cores, and scoring under
+5% of an iteration. Numbers go between the markers below in ``docs/benchmarks.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from contextlib import contextmanager
+from datetime import datetime, timezone
+from pathlib import Path
+
+from _markdown import write_section
+
+REPO = Path(__file__).resolve().parent.parent
+START_MARKER = "<!-- training-throughput:start -->"
+END_MARKER = "<!-- training-throughput:end -->"
+TARGET_RATE = 8.0
+TARGET_SCORING_SHARE = 0.05
+
+
+@contextmanager
+def timed(owner: type, name: str, totals: dict[str, float], key: str):
+    """Accumulate the wall time of every call of ``owner.name`` into ``totals[key]``."""
+    original = getattr(owner, name)
+
+    def wrapper(*args, **kwargs):
+        clock = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            totals[key] = totals.get(key, 0.0) + time.perf_counter() - clock
+
+    setattr(owner, name, wrapper)
+    try:
+        yield
+    finally:
+        setattr(owner, name, original)
+
+
+def measure(skill: str, sampler: str, iterations: int, config_path: Path | None,
+            seed: int) -> dict[str, float]:
+    """Train once with evaluations off; return the rate and the per-iteration split."""
+    from atr_tamp.samplers.atr import ATRSampler
+    from atr_tamp.train import TrainConfig, train
+
+    config = TrainConfig.from_yaml(config_path) if config_path else TrainConfig()
+    config.skill, config.sampler, config.seed = skill, sampler, seed
+    config.iterations = iterations
+    config.eval_every = iterations
+    config.eval_episodes = config.eval_sampled_episodes = 0
+    config.log_every = 0
+    inner: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as folder, \
+            timed(ATRSampler, "scores", inner, "scoring"):
+        clock = time.perf_counter()
+        result = train(config, folder, progress=lambda line: None)
+        wall = time.perf_counter() - clock
+    timings = dict(result.timings)
+    timings.pop("eval", None)
+    row = {"rate": iterations / wall, "wall": wall, "scoring": inner.get("scoring", 0.0)}
+    row.update(timings)
+    row["other"] = wall - sum(timings.values())
+    return row
+
+
+def report(rows: dict[str, dict[str, float]], skill: str, iterations: int,
+           config_path: Path | None, seed: int) -> str:
+    """Return the markdown section for the measured rows."""
+    parts = ("env", "act", "learn", "sampler", "scoring", "other")
+    when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    config_name = config_path.relative_to(REPO) if config_path else "the paper's defaults"
+    lines = [
+        START_MARKER,
+        "## Training throughput (`benchmarks/training.py`)",
+        "",
+        f"`{skill}`, {iterations} iterations per sampler, config `{config_name}`, seed {seed}, "
+        f"evaluations off; {platform.processor() or platform.machine()}, {when}. "
+        f"Targets: at least {TARGET_RATE:g} iterations/s on two cores, scoring under "
+        f"{TARGET_SCORING_SHARE:.0%} of an iteration. Scoring is `V(phi(w))` and the k-NN "
+        "term of the candidates, part of the sampler's time.",
+        "",
+        "| sampler | iterations/s | " + " | ".join(f"{p} ms (share)" for p in parts) + " |",
+        "|---|---|" + "---|" * len(parts),
+    ]
+    for name, row in rows.items():
+        cells = [f"{1e3 * row[p] / iterations:.1f} ({row[p] / row['wall']:.0%})" for p in parts]
+        lines.append(f"| {name} | {row['rate']:.2f} | " + " | ".join(cells) + " |")
+    lines += ["", "Per iteration, milliseconds of wall clock; shares of the whole run. "
+              "`other`: checkpoints, the replay buffer and bookkeeping.", END_MARKER]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark; print the table and write it into ``--out``."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--skill", default="place-onto")
+    parser.add_argument("--iterations", type=int, default=300)
+    parser.add_argument("--samplers", nargs="+", default=["atr", "uniform"])
+    parser.add_argument("--config", type=Path, default=REPO / "skills" / "training.yaml",
+                        help="a TrainConfig YAML; 'none' for the paper's defaults")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
+    args = parser.parse_args(argv)
+    if args.iterations < 1:
+        parser.error("--iterations must be at least 1")
+    config_path = None if str(args.config) == "none" else args.config.resolve()
+    if config_path is not None and not config_path.is_file():
+        parser.error(f"no config file {config_path}")
+    rows = {}
+    for sampler in args.samplers:
+        rows[sampler] = measure(args.skill, sampler, args.iterations, config_path, args.seed)
+        print(f"{sampler}: {rows[sampler]['rate']:.2f} iterations/s", flush=True)
+    section = report(rows, args.skill, args.iterations, config_path, args.seed)
+    print(section)
+    write_section(args.out, section, START_MARKER, END_MARKER)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
