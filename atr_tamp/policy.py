@@ -189,10 +189,14 @@ class PointCloudPolicy(nn.Module):
         points = obs["points"]  # (B, N, P, 3)
         mask = obs["mask"].to(points.dtype)  # (B, N)
         batch, slots = mask.shape
-        centroid = points.mean(dim=2, keepdim=True)  # (B, N, 1, 3)
-        local = points - centroid
-        inputs = torch.cat([local, centroid.expand_as(points)], dim=-1)  # (B, N, P, 6)
-        per_object = self.point_mlp(inputs).max(dim=2).values  # (B, N, F)
+        # The per-point MLP is most of the network's cost: run it on present objects only
+        # (empty slots are zeroed after the object MLP, so they never needed it).
+        present = mask > 0
+        clouds = points[present]  # (M, P, 3)
+        centroid = clouds.mean(dim=1, keepdim=True)  # (M, 1, 3)
+        inputs = torch.cat([clouds - centroid, centroid.expand_as(clouds)], dim=-1)
+        per_object = points.new_zeros((batch, slots, self.config.point_widths[-1]))
+        per_object[present] = self.point_mlp(inputs).max(dim=1).values  # (B, N, F)
 
         targets = obs["targets"].long()
         slot = torch.arange(slots, device=points.device)

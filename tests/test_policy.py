@@ -41,6 +41,22 @@ def test_shapes_and_bounds():
     assert _policy().log_prob(batch, torch.zeros(4, 6)).shape == (4,)
 
 
+def test_empty_slots_do_not_change_the_output():
+    from atr_tamp.policy import batch_observations
+
+    rng = np.random.default_rng(3)
+    observations = [_obs(rng) for _ in range(3)]
+    for obs in observations:
+        obs["mask"][4:] = 0
+        obs["points"][4:] = 0.0
+    batch = batch_observations(observations)
+    noisy = dict(batch, points=batch["points"].clone())
+    noisy["points"][:, 4:] = torch.randn_like(noisy["points"][:, 4:])
+    policy = _policy()
+    for clean, filled in zip(policy(batch), policy(noisy), strict=True):
+        torch.testing.assert_close(clean, filled, rtol=0, atol=0)
+
+
 def test_sampling_is_reproducible_with_a_generator():
     obs = _obs(np.random.default_rng(1))
     policy = _policy()
