@@ -1,0 +1,49 @@
+"""The checkpoints that ship in skills/ load for this package and act well."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import REPO
+
+from atr_tamp.acting import SkillPolicies
+from atr_tamp.skill import get_skill
+from atr_tamp.vocabulary import BUILTIN_SKILLS
+
+pytestmark = pytest.mark.usefixtures("torch_single_thread")
+SHIPPED = [name for name in BUILTIN_SKILLS
+           if (REPO / "skills" / f"{name.replace('-', '_')}.pt").is_file()]
+
+
+def test_shipped_checkpoints_are_the_registered_ones():
+    for name in BUILTIN_SKILLS:
+        skill = get_skill(name)
+        assert (skill.checkpoint is not None) == (name in SHIPPED), name
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_a_shipped_checkpoint_loads_and_acts_under_auto(name):
+    skill = get_skill(name)
+    policies = SkillPolicies("auto", [skill])
+    assert policies.source(skill) == "learned"
+    network = policies.learned[name]
+    assert network.skill == name
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_a_shipped_checkpoint_solves_most_generated_tasks(name):
+    from atr_tamp.sim.env import SkillEnv
+
+    skill = get_skill(name)
+    policies = SkillPolicies("learned", [skill])
+    env = SkillEnv(name)
+    try:
+        rewards = []
+        for seed in range(6):
+            _, info = env.reset(seed=3000 + seed)
+            task = info["task"]
+            policies.reseed(seed)
+            action = policies(skill, env.world, task.i, task.j, task.env_context)
+            rewards.append(env.step(action)[1])
+    finally:
+        env.close()
+    assert sum(rewards) >= 4, rewards
