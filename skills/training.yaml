@@ -2,7 +2,8 @@
 # field. Reproduce one with
 #   atr-train --skill place-onto --sampler atr --seed 0 --config skills/training.yaml \
 #             --out runs/shipped/place-onto
-# and copy runs/shipped/place-onto/policy.pt to skills/place_onto.pt.
+# and copy runs/shipped/place-onto/policy.pt to skills/place_onto.pt. The README gives
+# each shipped checkpoint's exact command (place-onto adds --scripted-warmup 1000).
 # It is the small-budget recipe of benchmarks/skill_learning_bootstrap.yaml (each
 # deviation from the paper is explained there and in docs/benchmarks.md) at 1500
 # iterations instead of the paper's 10,000, which do not fit the 2-core budget.
