@@ -11,7 +11,7 @@ import pytest
 from atr_tamp.sim.env import SkillEnv
 from atr_tamp.sim.objects import bbox_pose, create_object
 from atr_tamp.sim.control import Panda
-from atr_tamp.sim.primitives import FINGER_REACH, PRIMITIVES, push_stages
+from atr_tamp.sim.primitives import FINGER_REACH, PRIMITIVES, grasp_yaw, hand_room, push_stages
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.success import check, fallen, goal_atom
 from atr_tamp.sim.tasks import applicable, sample_task, task_from_problem
@@ -130,6 +130,22 @@ def test_failed_primitives_leave_the_hand_where_it_was_above_the_scene() -> None
             outcome = PRIMITIVES["push-under"](world, arm, "box", "rack", action)
             assert not outcome.completed and "reach" in outcome.message
             assert abs(arm.grasp_pose()[0][2] - height) < 0.01
+    finally:
+        world.close()
+
+
+def test_the_grasp_leaves_the_hand_room_where_it_lets_go() -> None:
+    # A box in the open, to be put beside the end of a rack: gripped with the hand's long
+    # side pointing at the rack, the hand would come down on its plate.
+    world = World()
+    try:
+        create_object(world, "rack", "rack", (0.22, 0.40, 0.13), (0.50, 0.0, 0.065), 0.0)
+        create_object(world, "box", "box", (0.06, 0.06, 0.07), (0.40, -0.35, 0.035), 0.0)
+        grasp, release = np.array([0.40, -0.35, 0.045]), np.array([0.60, -0.245, 0.057])
+        anywhere = grasp_yaw(world, "box", grasp)
+        beside = grasp_yaw(world, "box", grasp, release)
+        assert hand_room(world, "box", release, anywhere) == 0.0
+        assert hand_room(world, "box", release, beside) > 0.0
     finally:
         world.close()
 

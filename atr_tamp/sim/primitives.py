@@ -111,20 +111,23 @@ def object_yaw(world: World, name: str) -> float:
     return math.atan2(rotation[1, 0], rotation[0, 0])
 
 
-def grasp_yaw(world: World, name: str, point: np.ndarray | None = None) -> float:
+def grasp_yaw(world: World, name: str, point: np.ndarray | None = None,
+              release: np.ndarray | None = None) -> float:
     """Return the gripper yaw that closes the fingers across the object, clear of the rest.
 
     At yaw 0 the fingers close along the world y axis. A box is gripped across its
     narrower side, or across its wider one where that fits the open gripper too and
-    leaves the hand more room from its neighbours: the hand is much longer along its
-    closing axis than the object, and beside a rack or a tall box the narrow-side grasp
-    can bring it down on them. A hook is gripped across its handle, which runs along
-    its x axis.
+    leaves the hand more room from its neighbours, where it grips the object and where
+    it lets go of it: the hand is much longer along its closing axis than the object,
+    and beside a rack or a tall box the narrow-side grasp can bring it down on them.
+    A hook is gripped across its handle, which runs along its x axis.
 
     Args:
         world: the world.
         name: the object to grip.
         point: the grasp point, world frame; the object's centre when omitted.
+        release: where the grasp point lets go of the object after carrying it without
+            turning, world frame; None when only the grasp matters.
     """
     obj = world.objects[name]
     yaw = object_yaw(world, name)
@@ -136,12 +139,13 @@ def grasp_yaw(world: World, name: str, point: np.ndarray | None = None) -> float
         return narrow
     if point is None:
         point = bbox_pose(world, name)[0]
-    room_narrow, room_wide = (min(_hand_room(world, name, point, y), HAND_ROOM)
+    points = [point] if release is None else [point, release]
+    room_narrow, room_wide = (min(min(hand_room(world, name, p, y) for p in points), HAND_ROOM)
                               for y in (narrow, wide))
     return wide if room_wide > room_narrow else narrow
 
 
-def _hand_room(world: World, name: str, point: np.ndarray, yaw: float) -> float:
+def hand_room(world: World, name: str, point: np.ndarray, yaw: float) -> float:
     """Return the horizontal room between the gripping hand and the objects it could hit.
 
     The hand's footprint is a rectangle centred over the grasp point, ``HAND_HALF_EXTENTS``
@@ -252,7 +256,7 @@ def _place(world: World, arm: Panda, i: str, j: str, action: np.ndarray,
     run = _Run(world, arm, action, clipped)
     grasp_point = reference_point(world, i) + action[:3]
     release_point = reference_point(world, j) + action[3:]
-    error = _pick(run, i, grasp_point, grasp_yaw(world, i, grasp_point))
+    error = _pick(run, i, grasp_point, grasp_yaw(world, i, grasp_point, release_point))
     if error:
         return run.outcome(False, error)
     lift = max(grasp_point[2], release_point[2]) + APPROACH_HEIGHT

@@ -20,6 +20,8 @@ from atr_tamp.sim.primitives import (
     MIN_PUSH_HEIGHT,
     PULL_END_RADIUS,
     TABLE_REFERENCE,
+    grasp_yaw,
+    hand_room,
     object_reach,
     push_stages,
     reference_point,
@@ -34,6 +36,8 @@ GRIP_DEPTH = 0.025
 RELEASE_CLEARANCE = 0.012
 #: Gap left between objects placed next to each other, m.
 NEXTTO_GAP = 0.015
+#: Room around a spot beside an object beyond which more room does not matter, m.
+NEXTTO_ROOM = 0.06
 #: Highest the fingertips push an object, in its half depths: an object pushed higher than
 #: about 1/mu (mu = 0.36, the box's and the table's friction of 0.6 multiplied) tips over.
 TIP_RATIO = 2.2
@@ -125,7 +129,11 @@ def place_onto(world: World, i: str, j: str) -> np.ndarray:
 
 
 def place_nextto(world: World, i: str, j: str) -> np.ndarray:
-    """Grip i and release it on the table beside j, on the side with the most room.
+    """Grip i and release it on the table beside j, where the hand is lowered clear of the rest.
+
+    Of the spots beside j's sides, the one where the lowered hand touches nothing, then
+    the one with the most room (up to ``NEXTTO_ROOM``), then the one deepest in the
+    workspace.
 
     The sides are j's own (a turned object's world bounding box overstates its reach),
     and i keeps its heading while carried, so its reach toward j is that of its box.
@@ -133,11 +141,13 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     be farther from the raised plate than ``NEXTTO_DISTANCE``.
     """
     p_i = _pick_offset(world, i)
+    grasp = reference_point(world, i) + p_i
+    release_height = _release_height(world, i)
     reference = reference_point(world, j)
     _, rotation_j = bbox_pose(world, j)
     half_j = np.asarray(world.objects[j].size) / 2
     leg = world.objects[j].properties.get("leg_width") if world.objects[j].type == "rack" else None
-    best, best_room = None, -math.inf
+    best, best_room = None, (False, -math.inf, -math.inf)
     for (axis, sign), along in itertools.product(
             ((1, 1.0), (1, -1.0), (0, -1.0), (0, 1.0)), (-1.0, 1.0) if leg else (0.0,)):
         direction = sign * rotation_j[:, axis]
@@ -148,7 +158,15 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         spot = reference + offset
         if not layout.WORKSPACE.contains(spot[0], spot[1]):
             continue
-        room = _clearance(world, spot, ignore={i, j})
+        # First a spot where the hand, long along its closing axis, is not lowered onto j
+        # or another object (beside a rack's leg it came down on the plate); room beyond
+        # ``NEXTTO_ROOM`` does not matter; then the spot deepest in the workspace: at its
+        # edge the arm reaches worst, and an object released a little off the spot lands
+        # outside, where no skill picks it up again.
+        release = np.array([spot[0], spot[1], release_height])
+        yaw = grasp_yaw(world, i, grasp, release)
+        room = (hand_room(world, i, release, yaw) > 0.0,
+                min(_clearance(world, spot, ignore={i, j}), NEXTTO_ROOM), _workspace_depth(spot))
         if room > best_room:
             best, best_room = offset, room
     if best is None:
@@ -156,6 +174,14 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         best = side * (half_j[1] + object_reach(world, i, side) + NEXTTO_GAP)
     best[2] = _release_height(world, i) - reference[2]
     return np.concatenate([p_i, best])
+
+
+def _workspace_depth(point: np.ndarray) -> float:
+    """Return how far the table point lies inside the workspace's boundary, m."""
+    ws = layout.WORKSPACE
+    radius = math.hypot(point[0], point[1])
+    return min(radius - ws.min_radius, ws.max_radius - radius, point[0] - ws.min_x,
+               ws.max_abs_y - abs(point[1]))
 
 
 def push_under(world: World, i: str, j: str) -> np.ndarray:
