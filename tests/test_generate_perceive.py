@@ -16,7 +16,7 @@ from atr_tamp.sim.generate import (
     generate_scene,
     pull_lane_sides,
 )
-from atr_tamp.sim.objects import TABLE_SIZE, create_object, default_size
+from atr_tamp.sim.objects import TABLE_SIZE, bbox_pose, create_object, default_size
 from atr_tamp.sim.perception import (
     Camera,
     beyondworkspace,
@@ -277,6 +277,41 @@ def test_objects_beyond_the_workspace_keep_their_pull_lane_clear(world: World) -
     rack_centre, _ = world.pose("rack")
     behind = rack_centre * (0.80 / np.linalg.norm(rack_centre[:2]))
     assert blocks_pull_lane(world, "rack", behind, pull_lane_sides(0.15))
+
+
+def _long_axis_off_bearing(world: World, name: str) -> float:
+    """Return the angle between a rack's long axis and its bearing from the base, rad."""
+    centre, rotation = bbox_pose(world, name)
+    axis = rotation[:2, int(np.argmax(world.objects[name].size[:2]))]
+    bearing = centre[:2] / np.linalg.norm(centre[:2])
+    return float(np.arccos(min(1.0, abs(float(axis @ bearing)))))
+
+
+@pytest.mark.parametrize("size", [(0.22, 0.40, 0.13), (0.30, 0.16, 0.22)])
+def test_a_rack_in_the_workspace_faces_across_it(world: World, size: tuple) -> None:
+    # Its long sides, the widest openings between its legs, face across the workspace
+    # (the long axis points away from the robot), whichever of x and y is the longer.
+    graph = SceneGraph()
+    graph.add_object("table", "table")
+    graph.add_object("rack", "rack", size)
+    graph.add_relation("on", "rack", "table")
+    for seed in range(4):
+        generate_scene(world, graph, np.random.default_rng(seed))
+        assert _long_axis_off_bearing(world, "rack") < 0.4
+        radius = np.linalg.norm(world.pose("rack")[0][:2])
+        assert radius - max(size[:2]) / 2 > 0.2  # the near end clear of the base
+
+
+def test_a_rack_beyond_the_workspace_faces_the_robot(world: World) -> None:
+    graph = SceneGraph()
+    graph.add_object("table", "table")
+    graph.add_object("rack", "rack", (0.22, 0.40, 0.13))
+    graph.add_relation("on", "rack", "table")
+    graph.add_object("milk", "box", None, "beyondworkspace")
+    graph.add_relation("on", "milk", "rack")
+    for seed in range(3):
+        generate_scene(world, graph, np.random.default_rng(seed))
+        assert _long_axis_off_bearing(world, "rack") > np.pi / 2 - 0.4
 
 
 # ------------------------------------------------------------------- classifiers

@@ -180,8 +180,8 @@ def test_scripted_success_rate_over_30_episodes(skill: str) -> None:
     if skill != "push-under":
         assert rate >= 0.8
     else:
-        # 24/30 on these seeds; the misses are mostly containers, which fit between the
-        # legs only across the rack's long side, where no push start is within reach.
+        # 24/30 on these seeds (18/30 while racks in the workspace faced the robot); the
+        # misses are tipped objects, the pushed one or a tall box beside its path.
         assert rate >= 0.75
 
 

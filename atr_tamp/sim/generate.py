@@ -14,7 +14,8 @@ it). A request that fails raises
 
 It then runs bounded rejection sampling. One attempt places the objects one after
 another, supports before what they carry: objects standing beyond the workspace,
-racks (fixed, in or beyond the workspace as their load asks), objects under racks,
+racks (fixed, in or beyond the workspace as their load asks; in the workspace with
+their long sides facing across it, see :func:`_rack_turn`), objects under racks,
 the other objects standing on the table (next to their requested neighbours, at least
 ``NEXTTO_DISTANCE`` plus a margin away from everything else they stand beside), then
 stacked objects. An object beyond the workspace keeps its *pull lane*, the strip from
@@ -471,8 +472,11 @@ def _candidate(attempt: _Attempt, name: str) -> tuple[np.ndarray, float]:
     base = request.support[name]
     quarter = math.pi / 2
     if request.types[name] == "rack":
-        xy = _rack_point(rng, _rack_region(request, name), size)
-        yaw = math.atan2(xy[1], xy[0]) + rng.normal(0.0, 0.1)
+        region = _rack_region(request, name)
+        turn = _rack_turn(size) if region == "inworkspace" else 0.0
+        footprint = (size[1], size[0], size[2]) if turn else size
+        xy = _rack_point(rng, region, footprint)
+        yaw = math.atan2(xy[1], xy[0]) + turn + rng.normal(0.0, 0.1)
         return np.array([xy[0], xy[1], size[2] / 2]), yaw
     if name in request.under:
         rack = request.under[name]
@@ -546,8 +550,27 @@ def _rack_region(request: _Request, rack: str) -> str | None:
     return None if facts else "inworkspace"
 
 
+def _rack_turn(size: Size) -> float:
+    """Return the turn (0 or pi/2) from facing the robot at which a rack in the workspace stands.
+
+    A rack's long sides, whose openings between the legs fit the most, face across the
+    workspace (their normals at right angles to the bearing from the base), not toward
+    the robot: an object is then pushed in across the table at mid reach. Through a long
+    side facing the robot, the last, square push starts nearer the base than the arm
+    lowers the gripper to push (``primitives.PUSH_REACH``, 0.25 m): for the container of
+    ``problems/salt_in_container.pddl`` every such push the scripted policy considered
+    started 0.01-0.25 m from the base (10 scenes), and the pushed object had to cross
+    the workspace in front of the base to be lined up.
+    """
+    return math.pi / 2 if size[1] > size[0] else 0.0
+
+
 def _rack_point(rng: np.random.Generator, fact: str | None, size: Size) -> np.ndarray:
-    """Return a rack centre (x, y) in or beyond the workspace (anywhere for ``None``)."""
+    """Return a rack centre (x, y) in or beyond the workspace (anywhere for ``None``).
+
+    ``size`` is the rack's footprint as it will stand: its extent along the bearing from
+    the base first, across it second.
+    """
     if fact == "beyondworkspace":
         low, high = layout.BEYOND_RADIUS[0] + size[0] / 2, layout.BEYOND_RADIUS[1] - 0.02
         high = max(high, low)
