@@ -11,7 +11,7 @@ import pytest
 from atr_tamp.sim.env import SkillEnv
 from atr_tamp.sim.objects import bbox_pose, create_object
 from atr_tamp.sim.control import Panda
-from atr_tamp.sim.primitives import FINGER_REACH, PRIMITIVES, push_stages
+from atr_tamp.sim.primitives import FINGER_REACH, PRIMITIVES, grasp_yaw, hand_room, push_stages
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.success import check, fallen, goal_atom
 from atr_tamp.sim.tasks import applicable, sample_task, task_from_problem
@@ -134,6 +134,22 @@ def test_failed_primitives_leave_the_hand_where_it_was_above_the_scene() -> None
         world.close()
 
 
+def test_the_grasp_leaves_the_hand_room_where_it_lets_go() -> None:
+    # A box in the open, to be put beside the end of a rack: gripped with the hand's long
+    # side pointing at the rack, the hand would come down on its plate.
+    world = World()
+    try:
+        create_object(world, "rack", "rack", (0.22, 0.40, 0.13), (0.50, 0.0, 0.065), 0.0)
+        create_object(world, "box", "box", (0.06, 0.06, 0.07), (0.40, -0.35, 0.035), 0.0)
+        grasp, release = np.array([0.40, -0.35, 0.045]), np.array([0.60, -0.245, 0.057])
+        anywhere = grasp_yaw(world, "box", grasp)
+        beside = grasp_yaw(world, "box", grasp, release)
+        assert hand_room(world, "box", release, anywhere) == 0.0
+        assert hand_room(world, "box", release, beside) > 0.0
+    finally:
+        world.close()
+
+
 def test_scripted_pull_succeeds_on_some_seeded_tasks(envs) -> None:
     rewards = [run(envs["pull-with"], seed)[0] for seed in (5, 6, 7)]
     assert sum(rewards) >= 1, rewards
@@ -164,8 +180,8 @@ def test_scripted_success_rate_over_30_episodes(skill: str) -> None:
     if skill != "push-under":
         assert rate >= 0.8
     else:
-        # 24/30 on these seeds; the misses are mostly containers, which fit between the
-        # legs only across the rack's long side, where no push start is within reach.
+        # 24/30 on these seeds (18/30 while racks in the workspace faced the robot); the
+        # misses are tipped objects, the pushed one or a tall box beside its path.
         assert rate >= 0.75
 
 
