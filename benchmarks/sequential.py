@@ -1,6 +1,6 @@
 """Sequential tasks in closed loop: success rate and skills used per problem.
 
-    python benchmarks/sequential.py [--episodes N] [--seed S] [--policy scripted]
+    python benchmarks/sequential.py [--episodes N] [--seed S] [--policy scripted|learned|auto]
                                     [--out docs/benchmarks.md]
 
 Runs ``atr-eval PROBLEM... --episodes N --json`` on every sequential problem in
@@ -28,6 +28,14 @@ from atr_tamp.cli import eval_main
 
 START_MARKER = "<!-- sequential-benchmark:start -->"
 END_MARKER = "<!-- sequential-benchmark:end -->"
+
+
+def markers(policy: str) -> tuple[str, str]:
+    """Return the section markers of a policy's table (scripted keeps the original ones)."""
+    if policy == "scripted":
+        return START_MARKER, END_MARKER
+    return (f"<!-- sequential-benchmark-{policy}:start -->",
+            f"<!-- sequential-benchmark-{policy}:end -->")
 REPO = Path(__file__).resolve().parents[1]
 TARGET = 0.8
 
@@ -45,10 +53,16 @@ def run(problems: list[Path], episodes: int, seed: int, policy: str) -> dict:
 
 def section(report: dict, episodes: int, seed: int, seconds: float) -> str:
     """Return the Markdown section for a report."""
+    policy = report["policy"]
     command = f"python benchmarks/sequential.py --episodes {episodes} --seed {seed}"
+    if policy != "scripted":
+        command += f" --policy {policy}"
+    start, end = markers(policy)
+    title = "## Sequential tasks in closed loop" + (
+        "" if policy == "scripted" else f" (`--policy {policy}`)")
     lines = [
-        START_MARKER,
-        "## Sequential tasks in closed loop",
+        start,
+        title,
         "",
         f"Produced by `{command}` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC in "
         f"{seconds:.0f} s. Machine: {platform.platform()}, {os.cpu_count()} CPUs, Python "
@@ -68,7 +82,7 @@ def section(report: dict, episodes: int, seed: int, seconds: float) -> str:
                      f"{row['success_rate']:.0%} | {row['mean_skills']:.2f} | "
                      f"{row['unbuilt_episodes']} | {mark} |")
     lines += ["", "*Scene not built*: episodes whose initial state rejection sampling could not "
-              "realise for that seed (counted as failures).", "", END_MARKER, ""]
+              "realise for that seed (counted as failures).", "", end, ""]
     return "\n".join(lines)
 
 
@@ -76,7 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--policy", default="scripted")
+    parser.add_argument("--policy", choices=["scripted", "learned", "auto"], default="scripted",
+                        help="scripted (the issue's target), or the shipped checkpoints "
+                             "(auto: learned where one ships); each policy has its own table")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
     args = parser.parse_args(argv)
     problems = sorted((REPO / "problems").glob("*.pddl"))
@@ -84,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     report = run(problems, args.episodes, args.seed, args.policy)
     text = section(report, args.episodes, args.seed, time.perf_counter() - started)
     print(text)
-    write_section(args.out, text, START_MARKER, END_MARKER)
+    write_section(args.out, text, *markers(args.policy))
     print(f"wrote the sequential benchmark section of {args.out}", file=sys.stderr)
     return 0
 
