@@ -8,10 +8,18 @@ import numpy as np
 import pybullet
 import pytest
 
-from atr_tamp.sim.env import SkillEnv
-from atr_tamp.sim.objects import bbox_pose, create_object
+from atr_tamp.sim import primitives
 from atr_tamp.sim.control import Panda
-from atr_tamp.sim.primitives import FINGER_REACH, PRIMITIVES, grasp_yaw, hand_room, push_stages
+from atr_tamp.sim.env import SkillEnv
+from atr_tamp.sim.objects import bbox_pose, create_object, set_bbox_pose
+from atr_tamp.sim.primitives import (
+    FINGER_REACH,
+    PRIMITIVES,
+    grasp_yaw,
+    hand_room,
+    push_stages,
+    reference_point,
+)
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.success import check, fallen, goal_atom
 from atr_tamp.sim.tasks import applicable, sample_task, task_from_problem
@@ -113,6 +121,29 @@ def test_a_push_from_beside_the_rack_lines_the_object_up_first() -> None:
         room = float(np.linalg.norm(start[:2] - [0.45, 0.40])) - box_reach
         assert np.allclose(square[:2], [0.55, 0.30 + 0.03 + room])
         assert np.allclose(finish, end)
+    finally:
+        world.close()
+
+
+def test_a_push_that_loses_the_object_stops_before_pushing_it_in(monkeypatch) -> None:
+    world = _rack_and_box((0.45, 0.40))
+    try:
+        arm = Panda(world)
+        pushes = []
+
+        def lose_it(run, i, j, first, last, yaw):
+            pushes.append((first, last))
+            # The box slides off the fingers and ends 0.25 m aside of the opening.
+            set_bbox_pose(world, "box", np.array([0.30, 0.36, 0.04]), 0.0)
+            return ""
+
+        monkeypatch.setattr(primitives, "_push", lose_it)
+        start, end = np.array([0.40, 0.45, 0.05]), np.array([0.55, 0.23, 0.05])
+        action = np.concatenate([start - reference_point(world, "box"),
+                                 end - reference_point(world, "rack")])
+        outcome = PRIMITIVES["push-under"](world, arm, "box", "rack", action)
+        assert not outcome.completed and "beside the opening" in outcome.message
+        assert len(pushes) == 1  # lined up only; not pushed into the leg
     finally:
         world.close()
 

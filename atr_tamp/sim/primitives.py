@@ -351,6 +351,21 @@ def push_stages(world: World, i: str, j: str, start: np.ndarray, end: np.ndarray
             _square_push(lined, inward, object_reach(world, i, -inward) + room, end)]
 
 
+def _beside_opening(world: World, i: str, rack: str, inward: np.ndarray) -> float:
+    """Return how far i's centre, pushed in along ``inward``, passes beside the legs, m.
+
+    That is its distance, across the push, beyond the inner face of the nearer leg of
+    the rack side it faces; zero or less when its centre passes between the legs (its
+    sides may still brush one: lined up a little off, the push often gets it in).
+    """
+    centre, rotation = bbox_pose(world, rack)
+    lateral = np.array([-inward[1], inward[0]])
+    half = float(np.abs(rotation[:2, :2].T @ lateral) @ np.asarray(world.objects[rack].size[:2])
+                 ) / 2
+    opening = half - world.objects[rack].properties["leg_width"]
+    return abs(float((reference_point(world, i)[:2] - centre[:2]) @ lateral)) - opening
+
+
 def within_reach(point: np.ndarray) -> bool:
     """Return whether the arm can lower the gripper to ``point`` on the table for a push."""
     return PUSH_REACH[0] <= math.hypot(point[0], point[1]) <= PUSH_REACH[1]
@@ -392,7 +407,9 @@ def push_under(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> 
     The pushes are those of ``push_stages``: i lined up with the end first when the push
     would enter the rack steeply. The hand leads with its thin side, the last push square
     to the rack's side: its front then gets as close to the plate's edge as the hand can,
-    which takes i, ahead of the fingers, farthest under the plate.
+    which takes i, ahead of the fingers, farthest under the plate. When the lining-up
+    push leaves i's centre beside the opening between the side's legs, the skill fails
+    there, without the last push: the next try plans from where i is.
     """
     action, clipped = ACTION_BOUNDS["push-under"].clip(action)
     run = _Run(world, arm, action, clipped)
@@ -411,6 +428,13 @@ def push_under(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> 
     room = float(np.linalg.norm(action[:2])) - object_reach(world, i, -stages[0][2])
     for stage, (first, last, lead) in enumerate(stages):
         if stage:
+            # A long lining-up push can lose i off the fingers (it slid 0.2 m aside);
+            # pushed in from there, i would hit a leg or the rack's side, topple what it
+            # carries, and leave the next try a worse scene than the first push did.
+            beside = _beside_opening(world, i, j, lead)
+            if beside > 0.0:
+                return run.outcome(False, f"{i} ended {beside:.3f} m beside the opening "
+                                          f"of {j} it was lined up for")
             # Aim the last push from where the first one really left i.
             first, last, lead = _square_push(reference_point(world, i), lead,
                                              object_reach(world, i, -lead) + room, end)
