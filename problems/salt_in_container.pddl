@@ -6,8 +6,8 @@
 ;; Sizes: the rack is taller than the default (0.13 m) so that the container with the
 ;; salt standing in it (0.112 m) passes under its plate, and the container is smaller
 ;; than the default (0.20 x 0.25 m) so that it passes between the rack's legs from any
-;; side: the default one fits only through the long sides, and from most places the
-;; arm cannot reach the start of that push.
+;; side: the default one fits only through the long sides (which the generator turns
+;; across the workspace, see atr_tamp/sim/generate.py).
 ;; size rack 0.22 0.40 0.18
 ;; size container 0.16 0.16 0.11
 (define (problem salt-in-container)
