@@ -84,6 +84,11 @@ class PolicyConfig:
     that serves every pose of the objects one constant: measured on 20 feasible pull-with
     tasks, the scripted actions' mean succeeds on 0.85 as a constant in these frames and
     on none in the world frame. A deviation from the paper; heights stay as they are."""
+    components: int = 1
+    """Gaussians in the action head: 1 is the paper's single Gaussian; more make it a
+    mixture whose weights the head also predicts. A deviation for skills whose successful
+    actions form separate clusters: place-nextto's scripted actions put i on whichever
+    side of j has room, and a single Gaussian fitted to them lets go on j itself."""
     initial_std: float = 0.01
     """Standard deviation of the untrained policy in every action dimension, metres.
 
@@ -173,19 +178,29 @@ class PointCloudPolicy(nn.Module):
         self.scene_mlp = _mlp((self.scene_length, cfg.scene_width)) if cfg.scene_width else None
         head_in = 3 * cfg.object_width + cfg.scene_width
         self.head = _mlp((head_in, *cfg.head_widths))
-        self.mean_out = nn.Linear(cfg.head_widths[-1], ACTION_DIM)
-        self.log_std_out = nn.Linear(cfg.head_widths[-1], ACTION_DIM)
+        if cfg.components < 1:
+            raise ValueError(f"components must be at least 1, got {cfg.components}")
+        k = cfg.components
+        self.mean_out = nn.Linear(cfg.head_widths[-1], ACTION_DIM * k)
+        self.log_std_out = nn.Linear(cfg.head_widths[-1], ACTION_DIM * k)
+        self.logit_out = nn.Linear(cfg.head_widths[-1], k) if k > 1 else None
         with torch.no_grad():
             self.mean_out.weight.mul_(0.1)
             self.mean_out.bias.zero_()
+            if k > 1:
+                # Distinct starting means, or the components would stay one and the same.
+                spread = torch.randn(k, ACTION_DIM, generator=torch.Generator().manual_seed(k))
+                self.mean_out.bias.copy_((0.2 * spread).flatten())
+                self.logit_out.weight.mul_(0.1)
+                self.logit_out.bias.zero_()
             self.log_std_out.weight.mul_(0.1)
             self.log_std_out.bias.copy_((cfg.initial_std / self.action_half).log().clamp(
-                cfg.min_log_std, cfg.max_log_std))
+                cfg.min_log_std, cfg.max_log_std).repeat(k))
 
     # -- the network -------------------------------------------------------------------
 
-    def forward(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
-        """Return the mean and log-std ``(B, 6)`` of the Gaussian in normalised units."""
+    def mixture(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Return the log weights ``(B, K)``, means and log-stds ``(B, K, 6)``, normalised units."""
         points = obs["points"]  # (B, N, P, 3)
         mask = obs["mask"].to(points.dtype)  # (B, N)
         batch, slots = mask.shape
@@ -212,10 +227,20 @@ class PointCloudPolicy(nn.Module):
         if self.scene_mlp is not None:
             parts.append(self.scene_mlp(obs["scene"] / SCENE_SCALE))
         hidden = self.head(torch.cat(parts, dim=-1))
-        mean = torch.tanh(self.mean_out(hidden))
-        log_std = self.log_std_out(hidden).clamp(self.config.min_log_std,
-                                                 self.config.max_log_std)
-        return mean, log_std
+        k = self.config.components
+        mean = torch.tanh(self.mean_out(hidden)).view(batch, k, ACTION_DIM)
+        log_std = self.log_std_out(hidden).clamp(
+            self.config.min_log_std, self.config.max_log_std).view(batch, k, ACTION_DIM)
+        log_weights = (torch.log_softmax(self.logit_out(hidden), dim=-1)
+                       if self.logit_out is not None else mean.new_zeros((batch, 1)))
+        return log_weights, mean, log_std
+
+    def forward(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """Return the mean and log-std ``(B, 6)`` of the most probable Gaussian, normalised."""
+        log_weights, mean, log_std = self.mixture(obs)
+        rows = torch.arange(mean.shape[0], device=mean.device)
+        best = log_weights.argmax(dim=-1)
+        return mean[rows, best], log_std[rows, best]
 
     def _normalise(self, actions: torch.Tensor) -> torch.Tensor:
         return (actions - self.action_mid) / self.action_half
@@ -263,22 +288,33 @@ class PointCloudPolicy(nn.Module):
 
     def log_prob(self, obs: ObservationBatch, actions: torch.Tensor) -> torch.Tensor:
         """Return ``log pi(a | s)`` ``(B,)`` of actions ``(B, 6)`` in the skill's units."""
-        mean, log_std = self(obs)
+        log_weights, mean, log_std = self.mixture(obs)
         # Into the objects' frames (a rotation: the density needs no Jacobian for it).
         local = self._rotate(actions.to(mean.dtype), self.frames(obs), -1.0)
-        units = self._normalise(local)
+        units = self._normalise(local)[:, None, :]  # (B, 1, 6) against (B, K, 6)
         z = (units - mean) / log_std.exp()
         per_dim = -0.5 * z.pow(2) - log_std - 0.5 * math.log(2 * math.pi)
+        per_component = log_weights + per_dim.sum(dim=-1)
         # The Jacobian of a = mid + half * u turns the density into action units.
-        return per_dim.sum(dim=-1) - self.action_half.log().sum()
+        return torch.logsumexp(per_component, dim=-1) - self.action_half.log().sum()
 
     @torch.no_grad()
     def act_batch(self, obs: ObservationBatch, deterministic: bool = False,
                   generator: torch.Generator | None = None) -> torch.Tensor:
-        """Return actions ``(B, 6)`` inside the bounds: the mean, or a clipped sample."""
-        mean, log_std = self(obs)
-        units = mean
-        if not deterministic:
+        """Return actions ``(B, 6)`` inside the bounds: a mean, or a clipped sample.
+
+        The mean is the most probable component's; a sample comes from a component drawn
+        by its weight.
+        """
+        if deterministic:
+            units, _ = self(obs)
+        else:
+            log_weights, means, log_stds = self.mixture(obs)
+            rows = torch.arange(means.shape[0], device=means.device)
+            pick = (torch.multinomial(log_weights.exp(), 1, generator=generator)[:, 0]
+                    if log_weights.shape[1] > 1 else log_weights.new_zeros(
+                        means.shape[0], dtype=torch.long))
+            mean, log_std = means[rows, pick], log_stds[rows, pick]
             noise = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
             units = (mean + log_std.exp() * noise).clamp(-1.0, 1.0)
         actions = self._rotate(self._denormalise(units), self.frames(obs), 1.0)

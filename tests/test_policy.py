@@ -152,3 +152,47 @@ def test_object_frames_follow_the_targets_and_rotate_the_action():
 def test_unknown_action_frame_is_refused():
     with pytest.raises(ValueError, match="action_frame"):
         PointCloudPolicy("pull-with", 16, PolicyConfig(action_frame="hook"))
+
+
+def test_a_mixture_keeps_two_clusters_of_actions_apart():
+    from atr_tamp.policy import batch_observations
+
+    rng = np.random.default_rng(5)
+    obs = batch_observations([_obs(rng)] * 64)
+    bounds = ACTION_BOUNDS["place-nextto"]
+    middle = (np.asarray(bounds.low) + np.asarray(bounds.high)) / 2
+    # Half the successes put p_j 0.2 m to one side of j, half 0.2 m to the other.
+    actions = np.tile(middle, (64, 1))
+    actions[:, 3] = np.where(np.arange(64) % 2 == 0, 0.2, -0.2)
+    actions = torch.as_tensor(actions, dtype=torch.float32)
+    picks = {}
+    for components in (1, 2):
+        torch.manual_seed(0)
+        policy = PointCloudPolicy("place-nextto", 16, PolicyConfig(
+            point_widths=(16, 32), object_width=32, scene_width=16, head_widths=(64,),
+            components=components))
+        optimizer = torch.optim.Adam(policy.parameters(), lr=3e-3)
+        for _ in range(300):
+            loss = -policy.log_prob(obs, actions).mean()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+        picks[components] = policy.act({k: v[0].numpy() for k, v in obs.items()},
+                                       deterministic=True)[3]
+    assert abs(picks[1]) < 0.05  # one Gaussian lets go between the clusters
+    assert abs(abs(picks[2]) - 0.2) < 0.03  # the mixture's mean is one of them
+
+
+def test_mixture_checkpoints_round_trip(tmp_path):
+    rng = np.random.default_rng(6)
+    torch.manual_seed(0)
+    policy = PointCloudPolicy("place-nextto", 16, PolicyConfig(
+        point_widths=(16, 32), object_width=32, scene_width=16, head_widths=(64,),
+        components=3))
+    loaded = load_policy(policy.save(tmp_path / "mixture.pt"), "place-nextto")
+    assert loaded.config.components == 3
+    obs = _obs(rng)
+    np.testing.assert_allclose(loaded.act(obs, deterministic=True),
+                               policy.act(obs, deterministic=True))
+    with pytest.raises(ValueError, match="components must be at least 1"):
+        PointCloudPolicy("place-nextto", 16, PolicyConfig(components=0))
