@@ -236,10 +236,17 @@ class PointCloudPolicy(nn.Module):
         return log_weights, mean, log_std
 
     def forward(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
-        """Return the mean and log-std ``(B, 6)`` of the most probable Gaussian, normalised."""
+        """Return the mean and log-std ``(B, 6)`` of the peak component, normalised units.
+
+        The peak component is the one whose density is highest at its own mean
+        (weight over the product of its standard deviations): a broad component that
+        spans every cluster of actions can carry the most weight while its mean, between
+        the clusters, succeeds nowhere (measured on place-nextto: 0.9 of the weight, 1 of
+        20 tasks by weight, 3 of 20 by peak).
+        """
         log_weights, mean, log_std = self.mixture(obs)
         rows = torch.arange(mean.shape[0], device=mean.device)
-        best = log_weights.argmax(dim=-1)
+        best = (log_weights - log_std.sum(dim=-1)).argmax(dim=-1)
         return mean[rows, best], log_std[rows, best]
 
     def _normalise(self, actions: torch.Tensor) -> torch.Tensor:
@@ -303,8 +310,8 @@ class PointCloudPolicy(nn.Module):
                   generator: torch.Generator | None = None) -> torch.Tensor:
         """Return actions ``(B, 6)`` inside the bounds: a mean, or a clipped sample.
 
-        The mean is the most probable component's; a sample comes from a component drawn
-        by its weight.
+        The mean is the peak component's (see :meth:`forward`); a sample comes from a
+        component drawn by its weight.
         """
         if deterministic:
             units, _ = self(obs)
