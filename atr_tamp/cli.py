@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from atr_tamp import fast_downward
+from atr_tamp.acting import POLICIES
 from atr_tamp.pddl import (
     Domain,
     PDDLError,
@@ -56,7 +57,7 @@ def _plan_parser() -> argparse.ArgumentParser:
     parser.add_argument("--gui", action="store_true", help="show PyBullet's GUI")
     parser.add_argument("--record", type=Path, default=None, metavar="RUN.gif",
                         help="write the simulated rollout as an animated GIF")
-    parser.add_argument("--policy", choices=["scripted", "learned", "auto"], default="auto",
+    parser.add_argument("--policy", choices=POLICIES, default="auto",
                         help="skill policies: scripted heuristics, learned checkpoints, or "
                              "auto (learned where a checkpoint exists; the default)")
     return parser
@@ -212,7 +213,7 @@ def _eval_parser() -> argparse.ArgumentParser:
                         help="sequential PDDL problems to evaluate in closed loop")
     parser.add_argument("--skill", choices=list(PRIMITIVES),
                         help="the skill to evaluate on single-step tasks")
-    parser.add_argument("--policy", choices=["scripted", "learned", "auto"],
+    parser.add_argument("--policy", choices=POLICIES,
                         default="scripted", help="scripted: the heuristic oracle (default); "
                         "learned: trained checkpoints; auto: learned where one exists")
     parser.add_argument("--checkpoint", type=Path, default=None, metavar="FILE",
