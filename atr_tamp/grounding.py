@@ -159,14 +159,13 @@ class _Grounder:
         self.domain = domain
         self.problem = problem
         self.init = frozenset(problem.init)
+        # Static predicates are those no action changes, so they need every action's effects.
+        effects = {name: _effects(action.effect) for name, action in domain.actions.items()}
         self.actions = {
-            name: (action, _formula(action.precondition), _effects(action.effect))
+            name: (action, _formula(action.precondition), effects[name])
             for name, action in domain.actions.items() if only in (None, name)
         }
-        # Static predicates are those no action changes, so they need every action.
-        effects = (self.actions.values() if only is None else
-                   [(None, None, _effects(a.effect)) for a in domain.actions.values()])
-        changed = {leaf[3] for _, _, leaves in effects for leaf in leaves}
+        changed = {leaf[3] for leaves in effects.values() for leaf in leaves}
         self.static = frozenset(domain.predicates) - changed
         self._objects_by_type: dict[str | None, list[str]] = {}
         self._memo: dict[tuple, tuple] = {}
