@@ -23,10 +23,11 @@ from pathlib import Path
 
 from _markdown import write_section
 
+from atr_tamp.vocabulary import BUILTIN_SKILLS
+
 REPO = Path(__file__).resolve().parent.parent
 START_MARKER = "<!-- shipped-skills:start -->"
 END_MARKER = "<!-- shipped-skills:end -->"
-SKILLS = ("place-onto", "place-nextto", "push-under", "pull-with")
 BAR = 0.7
 PROBLEM_SEED, SAMPLED_SEED = 1000, 2000
 _EVAL = "import sys; from atr_tamp.cli import eval_main; sys.exit(eval_main(sys.argv[1:]))"
@@ -87,7 +88,7 @@ def report(rows: list[dict], episodes: int) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Evaluate every skill; print the table and write it into ``--out``."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--skills", nargs="+", choices=SKILLS, default=list(SKILLS))
+    parser.add_argument("--skills", nargs="+", choices=BUILTIN_SKILLS, default=list(BUILTIN_SKILLS))
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--checkpoint-dir", type=Path, default=REPO / "skills")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
