@@ -173,6 +173,9 @@ class Panda:
         self._upper = upper
         self._ranges = [hi - lo for lo, hi in zip(lower, upper, strict=True)]
         self._arm_slots = [self._dof_joints.index(joint) for joint in ARM_JOINTS]
+        self._lower_array, self._upper_array = np.asarray(lower), np.asarray(upper)
+        self._arm_speed_limits = np.asarray(self._arm_speeds)
+        self._arm_gains = [self.config.position_gain] * len(ARM_JOINTS)
         self._couple_fingers()
 
     def _couple_fingers(self) -> None:
@@ -345,7 +348,7 @@ class Panda:
             progress = _progress(elapsed / duration, fraction)
             reference = self._along(points, lengths, progress * total)
             solution = self._inverse_kinematics(reference, start_yaw + progress * turn)
-            targets = np.array([solution[slot] for slot in self._arm_slots])
+            targets = solution[self._arm_slots]
             self._command_arm(targets, (targets - previous) / self._dt)
             previous = targets
             self.world.step(self._ticks)
@@ -432,7 +435,7 @@ class Panda:
     def _joint_positions_all(self) -> list[float]:
         return [state[0] for state in self._joint_states(self._dof_joints)]
 
-    def _inverse_kinematics(self, position: np.ndarray, yaw: float) -> list[float]:
+    def _inverse_kinematics(self, position: np.ndarray, yaw: float) -> np.ndarray:
         """Return joint positions (all movable joints) putting the grasp point at the pose.
 
         The solver starts from the arm's current state. Passing it the previous solution
@@ -448,19 +451,22 @@ class Panda:
             restPoses=rest,
             maxNumIterations=self.config.ik_iterations, residualThreshold=1e-4,
             physicsClientId=self._client)
-        return [min(max(q, lo), hi)
-                for q, lo, hi in zip(solution, self._lower, self._upper, strict=True)]
+        # Two ufuncs: np.clip's dispatch costs several times more on seven numbers.
+        return np.minimum(np.maximum(solution, self._lower_array), self._upper_array)
 
     def _command_arm(self, targets: Vector, velocities: Vector) -> None:
-        """Send joint position targets, with the reference's joint velocities as feed-forward."""
-        for joint, target, velocity, force, speed in zip(
-                ARM_JOINTS, targets, velocities, self._arm_forces, self._arm_speeds, strict=True):
-            pybullet.setJointMotorControl2(self._robot, joint, pybullet.POSITION_CONTROL,
-                                           targetPosition=float(target),
-                                           targetVelocity=min(max(float(velocity), -speed), speed),
-                                           force=force, maxVelocity=speed,
-                                           positionGain=self.config.position_gain,
-                                           physicsClientId=self._client)
+        """Send joint position targets, with the reference's joint velocities as feed-forward.
+
+        One array call for the seven joints: per-joint calls cost a quarter of a control
+        tick. The feed-forward velocity is clipped to each joint's velocity limit.
+        """
+        pybullet.setJointMotorControlArray(
+            self._robot, ARM_JOINTS, pybullet.POSITION_CONTROL,
+            targetPositions=[float(target) for target in targets],
+            targetVelocities=np.minimum(np.maximum(velocities, -self._arm_speed_limits),
+                                        self._arm_speed_limits).tolist(),
+            forces=self._arm_forces, positionGains=self._arm_gains,
+            physicsClientId=self._client)
 
     # -- gripper -------------------------------------------------------------------------
     def open_gripper(self, max_seconds: float | None = None) -> float:
