@@ -8,10 +8,11 @@ import numpy as np
 import pybullet
 import pytest
 
-from atr_tamp.sim import primitives
+from atr_tamp.sim import primitives, scripted
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.env import SkillEnv
 from atr_tamp.sim.objects import bbox_pose, create_object, set_bbox_pose
+from atr_tamp.sim.perception import under
 from atr_tamp.sim.primitives import (
     FINGER_REACH,
     PRIMITIVES,
@@ -144,6 +145,50 @@ def test_a_push_that_loses_the_object_stops_before_pushing_it_in(monkeypatch) ->
         outcome = PRIMITIVES["push-under"](world, arm, "box", "rack", action)
         assert not outcome.completed and "beside the opening" in outcome.message
         assert len(pushes) == 1  # lined up only; not pushed into the leg
+    finally:
+        world.close()
+
+
+def test_a_push_that_leaves_the_object_short_of_the_plate_finishes_it_under() -> None:
+    # The box's centre 1 cm outside the rack's -x edge (x = 0.44), its front under the plate.
+    world = _rack_and_box((0.43, 0.0))
+    try:
+        run = primitives._Run(world, Panda(world), np.zeros(6), False)
+        run.arm.close_gripper()  # as push-under pushes
+        # The pushes' end: the hand's front (the plate, 0.11-0.13 m high, meets it above
+        # the fingers) 2 mm short of the plate's edge.
+        end = np.array([0.44 - scripted._hand_reach(0.06, 0.08) - 0.002, 0.0, 0.05])
+        assert not under(world, "box", "rack")
+        assert primitives._finish_under(run, "box", "rack", end) == ""
+        assert under(world, "box", "rack")
+        assert bbox_pose(world, "box")[0][0] > 0.44 + 0.005
+    finally:
+        world.close()
+
+
+def test_no_finishing_push_for_an_object_beside_the_opening_or_already_under() -> None:
+    # Beside the -x side's opening (legs 2 cm wide at y = +-0.2), and under the plate.
+    for box_xy in ((0.43, 0.19), (0.50, 0.0)):
+        world = _rack_and_box(box_xy)
+        try:
+            run = primitives._Run(world, Panda(world), np.zeros(6), False)
+            steps = world.steps
+            assert primitives._finish_under(run, "box", "rack",
+                                            np.array([0.42, box_xy[1], 0.05])) == ""
+            assert world.steps == steps  # the arm did not move
+        finally:
+            world.close()
+
+
+def test_a_push_whose_path_crosses_another_object_is_not_clear() -> None:
+    world = _rack_and_box((0.30, 0.05))
+    try:
+        stages = push_stages(world, "box", "rack", np.array([0.24, 0.05, 0.05]),
+                             np.array([0.41, 0.05, 0.05]))
+        assert scripted._path_clear(world, "box", "rack", stages)
+        # A can beside the box, within the hand's width of the push: it would be swept.
+        create_object(world, "can", "can", (0.05, 0.05, 0.10), (0.36, 0.13, 0.05), 0.0)
+        assert not scripted._path_clear(world, "box", "rack", stages)
     finally:
         world.close()
 

@@ -70,7 +70,12 @@ PUSH_RETREAT = 0.03
 SQUARE_ANGLE = math.radians(12.0)
 #: Least share of a lining-up push that goes along the rack's side, toward the line.
 LINE_UP_SLANT = 0.3
-
+#: How far inside the plate's footprint i's centre must be for no finishing push, m.
+FINISH_MARGIN = 0.01
+#: Room between the fingers and i where a finishing push starts, m.
+FINISH_START_GAP = 0.02
+#: Least horizontal room around the hand where it is lowered for a finishing push, m.
+FINISH_LOWERING_CLEARANCE = 0.04
 
 #: Action bounds per skill: (p_i xyz, p_j xyz), metres.
 ACTION_BOUNDS: dict[str, ActionBounds] = {
@@ -441,8 +446,51 @@ def push_under(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> 
         error = _push(run, i, j, first, last, _heading(lead))
         if error:
             return run.outcome(False, error)
+    error = _finish_under(run, i, j, end)
+    if error:
+        return run.outcome(False, error)
     # The gripper stays closed: the next grasp opens it first.
     return run.outcome(True)
+
+
+def _finish_under(run: _Run, i: str, j: str, end: np.ndarray) -> str:
+    """Push i the rest of the way under rack j when the pushes left its centre outside.
+
+    A long or slanted push lets i slide along the fingers, and its centre can end a few
+    centimetres short of the plate's edge (measured: 1-5 cm on 5 of 18 failed episodes).
+    When i's centre is then in front of the opening between a side's legs, one more push,
+    square to that side, from just behind i to the depth of ``end`` (where the hand's front
+    meets the plate), takes it in. Return an error, or '' when i is under, was not in front
+    of an opening, or the finishing push arrived.
+    """
+    world = run.world
+    centre = reference_point(world, i)
+    rack_centre, rotation = bbox_pose(world, j)
+    half = np.asarray(world.objects[j].size[:2]) / 2
+    local = rotation[:2, :2].T @ (centre[:2] - rack_centre[:2])
+    if np.all(np.abs(local) <= half - FINISH_MARGIN):
+        return ""
+    inward, _ = _entry_side(world, j, centre)
+    if _beside_opening(world, i, j, inward) > 0.0:
+        return ""
+    start, finish, _ = _square_push(
+        centre, inward, object_reach(world, i, -inward) + FINGER_REACH + FINISH_START_GAP, end)
+    travel = float((finish[:2] - start[:2]) @ inward)
+    if (travel <= FINISH_START_GAP or not (within_reach(start) and within_reach(finish))
+            or _nearest_other(world, start, {i, j}) < FINISH_LOWERING_CLEARANCE):
+        return ""
+    return _push(run, i, j, start, finish, _heading(inward))
+
+
+def _nearest_other(world: World, point: np.ndarray, ignore: set[str]) -> float:
+    """Return the horizontal distance from ``point`` to the nearest box of another object."""
+    nearest = math.inf
+    for name in world.objects:
+        if name not in ignore:
+            low, high = world.aabb(name)
+            gap = np.maximum(np.maximum(low[:2] - point[:2], point[:2] - high[:2]), 0.0)
+            nearest = min(nearest, float(np.linalg.norm(gap)))
+    return nearest
 
 
 def pull_with(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> Outcome:

@@ -14,7 +14,7 @@ import numpy as np
 import pybullet
 
 from atr_tamp.sim import layout
-from atr_tamp.sim.objects import bbox_pose
+from atr_tamp.sim.objects import bbox_pose, footprint_excess
 from atr_tamp.sim.primitives import (
     FINGER_REACH,
     MIN_PUSH_HEIGHT,
@@ -192,8 +192,9 @@ def push_under(world: World, i: str, j: str) -> np.ndarray:
     goes as high as keeps i upright: the hand is narrowest just above the fingers, so the
     lower on it the plate meets it, the farther i gets under. Of the sides and the points
     in front of them that i can be lined up on first (see ``primitives.push_stages``), the
-    push takes one the arm can reach in the fewest pushes, then the squarest (a slanted
-    push slides i along the fingers), then the shortest.
+    push takes one the arm can reach whose path is clear of the other objects, then the
+    one in the fewest pushes, then the squarest (a slanted push slides i along the
+    fingers), then the shortest.
     """
     height = _push_height(world, i, j)
     plate_top = world.aabb(j)[1][2]
@@ -207,9 +208,10 @@ def push_under(world: World, i: str, j: str) -> np.ndarray:
                 first, last, inward = stages[-1]
                 skew = _skew(last - first, inward)
                 length = sum(float(np.linalg.norm(b - a)) for a, b, _ in stages)
-                pushes.append((len(stages), skew, length, start, end))
+                blocked = not _path_clear(world, i, j, stages)
+                pushes.append((blocked, len(stages), skew, length, start, end))
     if pushes:
-        start, end = min(pushes, key=lambda push: push[:3])[3:]
+        start, end = min(pushes, key=lambda push: push[:4])[4:]
     else:
         start, end = (np.array([*point, height]) for point in _toward_centre(world, i, j))
     return np.concatenate([start - reference_point(world, i), end - reference_point(world, j)])
@@ -243,18 +245,37 @@ def _feasible(world: World, i: str, rack: str,
     (first, last, _), (square_start, _, inward) = stages
     centre = bbox_pose(world, i)[0]
     lined = square_start[:2] + inward * float(np.linalg.norm(first[:2] - centre[:2]))
-    return (_plate_distance(world, rack, first, last) >= HAND_HALF_WIDTH
-            and _plate_distance(world, rack, centre, lined)
+    return (_footprint_distance(world, rack, first, last) >= HAND_HALF_WIDTH
+            and _footprint_distance(world, rack, centre, lined)
             >= min(world.objects[i].size[:2]) / 2 + STAGING_STANDOFFS[0])
 
 
-def _plate_distance(world: World, rack: str, a: np.ndarray, b: np.ndarray) -> float:
-    """Return the least horizontal distance from the segment a-b to the rack's footprint."""
-    centre, rotation = bbox_pose(world, rack)
-    half = np.asarray(world.objects[rack].size[:2]) / 2
-    points = np.linspace(np.asarray(a[:2]), np.asarray(b[:2]), 25) - centre[:2]
-    local = np.abs(points @ rotation[:2, :2])
-    return float(np.min(np.linalg.norm(np.maximum(local - half, 0.0), axis=1)))
+def _footprint_distance(world: World, name: str, a: np.ndarray, b: np.ndarray) -> float:
+    """Return the least horizontal distance from the segment a-b to an object's footprint."""
+    points = np.linspace(np.asarray(a[:2]), np.asarray(b[:2]), 25)
+    excess = footprint_excess(world, name, points)
+    return float(np.min(np.linalg.norm(np.maximum(excess, 0.0), axis=1)))
+
+
+def _path_clear(world: World, i: str, rack: str,
+                stages: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> bool:
+    """Return whether the pushes ``stages`` sweep the hand and i past every other object.
+
+    Each push sweeps a corridor from where the hand is lowered to where i ends ahead of
+    the fingers, as wide as the wider of the hand and i. What stands in it is shoved
+    along and tipped (measured: 7 of 15 failed episodes tipped an object, most of them
+    one that was not i). Objects on the rack's plate are above the sweep.
+    """
+    top = world.aabb(i)[1][2]
+    others = [name for name in world.objects
+              if name not in (i, rack, "table") and world.aabb(name)[0][2] < top]
+    for first, last, lead in stages:
+        lateral = np.array([-lead[1], lead[0]])
+        width = max(object_reach(world, i, lateral), HAND_HALF_WIDTH)
+        ahead = last[:2] + lead * (FINGER_REACH + 2 * object_reach(world, i, lead))
+        if any(_footprint_distance(world, name, first, ahead) < width for name in others):
+            return False
+    return True
 
 
 def _pushes(world: World, i: str, rack: str, side: tuple[int, float], hand: float,
