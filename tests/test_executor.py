@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from conftest import REPO
 
-from atr_tamp.executor import Executor, execute_problem, goal_atoms, goal_holds, initial_scene
-from atr_tamp.pddl import load, load_domain, make_problem
+from atr_tamp.executor import Executor, goal_atoms, goal_holds, initial_scene
+from atr_tamp.pddl import load_domain, make_problem
 from atr_tamp.sim.generate import generate_scene
 from atr_tamp.sim.perception import perceive
 
