@@ -50,6 +50,7 @@ import numpy as np
 import torch
 import yaml
 
+from atr_tamp.collect import CollectorProcess, Episode, Job, policy_weights, run_episode
 from atr_tamp.files import atomic_write
 from atr_tamp.policy import (
     PointCloudPolicy,
@@ -129,6 +130,13 @@ class TrainConfig:
     """Folder of single-step problems to evaluate on; None means problems/single_step/<skill>."""
     log_every: int = 10
     """Print a progress line every this many iterations (0 prints none)."""
+    collect_workers: int = 0
+    """Worker processes that collect episodes beside learning: 0 collects in the training
+    process, one step after the other, as the paper's loop does; 1 collects the next
+    episode in a second process while this one learns from the last (two cores). The
+    acting policy and the sampler's proposals then lag one iteration behind the
+    learning, so a run's result depends on this setting (and not on anything else: the
+    worker's episodes are as seeded as the loop's)."""
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     """Layer widths of the point-cloud policy."""
 
@@ -160,6 +168,8 @@ class TrainConfig:
         if self.updates_per_success is not None and self.updates_per_success <= 0:
             raise ValueError(f"updates_per_success must be positive or null, got "
                              f"{self.updates_per_success}")
+        if self.collect_workers not in (0, 1):
+            raise ValueError(f"collect_workers must be 0 or 1, got {self.collect_workers}")
         for name in ("checkpoint_every", "replay_capacity"):
             value = getattr(self, name)
             if value is not None and value < 1:
@@ -391,7 +401,9 @@ class TrainResult:
     infeasible: int
     """Proposed tasks whose scene could not be built."""
     timings: dict[str, float]
-    """Seconds spent this session in env (reset+step), policy acting, learning, sampler."""
+    """Seconds spent this session in env (reset+step), policy acting, learning, sampler,
+    evaluation, and waiting for the collector process (with ``collect_workers``; env and
+    acting then run in the worker, overlapping the rest)."""
     out_dir: Path
     """Where the files are."""
 
@@ -475,9 +487,6 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     from atr_tamp.samplers import make_sampler
     from atr_tamp.scene_graph import TaskVectorLayout
     from atr_tamp.sim.env import SkillEnv
-    from atr_tamp.sim.generate import InfeasibleScene
-    from atr_tamp.sim.primitives import ACTION_BOUNDS
-    from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 
     config.validate()
     out = Path(out_dir)
@@ -503,8 +512,6 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         policy = PointCloudPolicy(config.skill, config.points_per_object, config.policy)
     optimizer = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
     replay = ReplayBuffer(config.points_per_object, layout.length, config.replay_capacity)
-    bounds = ACTION_BOUNDS[config.skill]
-    scripted = SCRIPTED_POLICIES[config.skill]
 
     start, curve = 0, []
     train_successes = infeasible = step_errors = updates = 0
@@ -558,7 +565,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
 
     env = SkillEnv(config.skill, points_per_object=config.points_per_object)
     problems = _problem_tasks(config)
-    timings = {"env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0, "eval": 0.0}
+    timings = {"env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0, "eval": 0.0,
+               "wait": 0.0}
     checkpoint_every = config.checkpoint_every or config.eval_every
     began = time.perf_counter()
     # The curve's seconds count the whole run, across resumptions (up to its last row).
@@ -579,71 +587,92 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         say(f"[{config.skill}/{config.sampler}] eval at {iteration}: problems "
             f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}")
 
+    def absorb(iteration: int, task: Any, episode: Episode) -> None:
+        """Store an episode, learn from the successes, and update the sampler."""
+        nonlocal train_successes, infeasible, step_errors, updates, loss, recent
+        timings["env"] += episode.env_seconds
+        timings["act"] += episode.act_seconds
+        if episode.obs is None:
+            infeasible += 1
+        else:
+            if episode.error:
+                step_errors += 1
+                if step_errors <= 3:
+                    say(f"[{config.skill}] iteration {iteration}: {episode.error}")
+            replay.add(episode.obs, episode.action, episode.reward, task.to_vector(layout))
+            train_successes += int(episode.reward > 0.5)
+
+        clock = time.perf_counter()
+        wins = replay.successes()
+        if len(wins) >= config.learning_starts:
+            for _ in range(_allowed_steps(config, len(wins), updates)):
+                picks = wins[loop_rng.integers(len(wins), size=config.batch_size)]
+                batch_obs, actions = replay.batch(picks)
+                objective = -policy.log_prob(batch_obs, actions).mean()
+                optimizer.zero_grad()
+                objective.backward()
+                optimizer.step()
+                loss = float(objective.detach())
+                updates += 1
+        timings["learn"] += time.perf_counter() - clock
+
+        clock = time.perf_counter()
+        sampler.update([(task, episode.reward)])
+        timings["sampler"] += time.perf_counter() - clock
+        recent = (recent + [episode.reward])[-100:]
+
+    collector = (CollectorProcess(config.skill, config.points_per_object, config.policy)
+                 if config.collect_workers else None)
+    threads = torch.get_num_threads()
+    if collector is not None:
+        torch.set_num_threads(1)  # the worker has the other core
+
+    def prepare(iteration: int) -> tuple[Any, Job]:
+        """Propose the iteration's task and draw its episode's seeds."""
+        clock = time.perf_counter()
+        task = sampler.propose(1)[0]
+        timings["sampler"] += time.perf_counter() - clock
+        env_seed = int(loop_rng.integers(2**31))
+        warm = (iteration <= config.scripted_warmup_iterations
+                and loop_rng.random() < config.scripted_fraction)
+        job = Job(task.to_skill_task(), env_seed, warm)
+        if collector is not None:
+            job.action_seed = int(loop_rng.integers(2**31))
+        return task, job
+
+    # With a worker: the next iteration's task, proposed while the worker collects, and
+    # the episode collected while the last one is learned from.
+    prepared: tuple[Any, Job] | None = None
+    pending: tuple[int, Any, Episode] | None = None
+    sent_updates = -1
     try:
         if start == 0:
             # The untrained policy's rates: where the learning curve starts from.
             evaluate(0)
         for iteration in range(start + 1, config.iterations + 1):
-            clock = time.perf_counter()
-            task = sampler.propose(1)[0]
-            timings["sampler"] += time.perf_counter() - clock
-
-            clock = time.perf_counter()
-            env_seed = int(loop_rng.integers(2**31))
-            warm = (iteration <= config.scripted_warmup_iterations
-                    and loop_rng.random() < config.scripted_fraction)
-            try:
-                obs, _ = env.reset(seed=env_seed, options={"task": task.to_skill_task()})
-            except InfeasibleScene:
-                obs = None
-            timings["env"] += time.perf_counter() - clock
-            reward = 0.0
-            if obs is None:
-                infeasible += 1
+            task, job = prepared if prepared is not None else prepare(iteration)
+            prepared = None
+            last = iteration == config.iterations
+            boundary = (iteration % config.eval_every == 0 or last
+                        or iteration % checkpoint_every == 0)
+            if collector is None:
+                absorb(iteration, task, run_episode(env, policy, job, action_gen))
             else:
+                collector.submit(job, policy_weights(policy) if updates != sent_updates
+                                 else None)
+                sent_updates = updates
+                if pending is not None:
+                    absorb(*pending)
+                if not boundary:
+                    prepared = prepare(iteration + 1)
                 clock = time.perf_counter()
-                action = None
-                if warm:
-                    try:
-                        action = bounds.clip(scripted(env.world, env.task.i, env.task.j))[0]
-                    except (KeyError, ValueError):
-                        pass  # the heuristic has no answer (i is the table): the policy acts
-                if action is None:
-                    action = policy.act(obs, generator=action_gen)
-                timings["act"] += time.perf_counter() - clock
-                clock = time.perf_counter()
-                try:
-                    _, reward, *_ = env.step(action)
-                except (KeyError, ValueError) as error:
-                    # A primitive that cannot act on the targets at all (a prior task
-                    # asking to pick up the table) is a failed episode, not a crash.
-                    step_errors += 1
-                    reward = 0.0
-                    if step_errors <= 3:
-                        say(f"[{config.skill}] iteration {iteration}: the primitive failed "
-                            f"on ({env.task.i}, {env.task.j}): {type(error).__name__}: {error}")
-                timings["env"] += time.perf_counter() - clock
-                replay.add(obs, action, reward, task.to_vector(layout))
-                train_successes += int(reward > 0.5)
-
-            clock = time.perf_counter()
-            wins = replay.successes()
-            if len(wins) >= config.learning_starts:
-                for _ in range(_allowed_steps(config, len(wins), updates)):
-                    picks = wins[loop_rng.integers(len(wins), size=config.batch_size)]
-                    batch_obs, actions = replay.batch(picks)
-                    objective = -policy.log_prob(batch_obs, actions).mean()
-                    optimizer.zero_grad()
-                    objective.backward()
-                    optimizer.step()
-                    loss = float(objective.detach())
-                    updates += 1
-            timings["learn"] += time.perf_counter() - clock
-
-            clock = time.perf_counter()
-            sampler.update([(task, reward)])
-            timings["sampler"] += time.perf_counter() - clock
-            recent = (recent + [reward])[-100:]
+                pending = (iteration, task, collector.result())
+                timings["wait"] += time.perf_counter() - clock
+                if boundary:
+                    # Nothing is in flight at an evaluation or a checkpoint, so that a
+                    # resumed run goes on exactly as this one does.
+                    absorb(*pending)
+                    pending = None
 
             if config.log_every and iteration % config.log_every == 0:
                 rate = (iteration - start) / max(time.perf_counter() - began, 1e-9)
@@ -652,12 +681,14 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                     f"{train_successes} successes, {infeasible} infeasible | "
                     f"nll {loss:.2f} | {rate:.2f} it/s")
 
-            last = iteration == config.iterations
             if iteration % config.eval_every == 0 or last:
                 evaluate(iteration)
             if iteration % checkpoint_every == 0 or last:
                 save_checkpoint(iteration)
     finally:
+        if collector is not None:
+            collector.close()
+            torch.set_num_threads(threads)
         env.close()
     result = TrainResult(max(config.iterations, start), curve, train_successes, infeasible,
                          timings, out)

@@ -44,6 +44,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--scripted-warmup", type=int, default=None, metavar="N",
                         help="let the scripted heuristic act in a fraction of the first N "
                              "iterations (data bootstrap; default 0, as in the paper)")
+    parser.add_argument("--collect-workers", type=int, default=None, metavar="N",
+                        help="0: collect episodes in the training process (default); 1: "
+                             "collect the next one in a second process while learning")
     parser.add_argument("--resume", action="store_true",
                         help="continue the run in --out from its checkpoint")
     parser.add_argument("--quiet", action="store_true", help="print no progress lines")
@@ -56,7 +59,7 @@ _FLAGS = {"skill": "skill", "sampler": "sampler", "iterations": "iterations", "s
           "eval_every": "eval_every", "eval_episodes": "eval_episodes",
           "eval_sampled_episodes": "eval_sampled_episodes",
           "points_per_object": "points_per_object", "scripted_warmup":
-          "scripted_warmup_iterations"}
+          "scripted_warmup_iterations", "collect_workers": "collect_workers"}
 
 
 def train_main(argv: Sequence[str] | None = None) -> int:

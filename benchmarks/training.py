@@ -1,11 +1,13 @@
 """Training throughput: iterations per second, where an iteration's time goes, scoring share.
 
     python benchmarks/training.py [--skill place-onto] [--iterations 300]
-        [--samplers atr uniform] [--config skills/training.yaml] [--seed 0]
-        [--out docs/benchmarks.md]
+        [--samplers atr uniform] [--workers 0 1] [--config skills/training.yaml]
+        [--seed 0] [--out docs/benchmarks.md]
 
 Runs ``atr_tamp.train.train`` for each sampler with the same config, seed and budget
-(evaluations switched off, so only collection and learning are timed) and reports:
+(evaluations switched off, so only collection and learning are timed), once collecting
+in the training process and once in a collector process beside it
+(``collect_workers``), and reports:
 
 * iterations per second over the whole run (wall clock);
 * the split of an iteration between the environment (reset and primitive), acting,
@@ -60,8 +62,12 @@ def timed(owner: type, name: str, totals: dict[str, float], key: str):
 
 
 def measure(skill: str, sampler: str, iterations: int, config_path: Path | None,
-            seed: int) -> dict[str, float]:
-    """Train once with evaluations off; return the rate and the per-iteration split."""
+            seed: int, workers: int = 0) -> dict[str, float]:
+    """Train once with evaluations off; return the rate and the per-iteration split.
+
+    With a collector process (``workers`` 1) the environment and acting run there,
+    beside the rest; ``wait`` is the training process's time waiting for its episodes.
+    """
     from atr_tamp.samplers.atr import ATRSampler
     from atr_tamp.train import TrainConfig, train
 
@@ -71,6 +77,7 @@ def measure(skill: str, sampler: str, iterations: int, config_path: Path | None,
     config.eval_every = iterations
     config.eval_episodes = config.eval_sampled_episodes = 0
     config.log_every = 0
+    config.collect_workers = workers
     inner: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as folder, \
             timed(ATRSampler, "scores", inner, "scoring"):
@@ -81,14 +88,16 @@ def measure(skill: str, sampler: str, iterations: int, config_path: Path | None,
     timings.pop("eval", None)
     row = {"rate": iterations / wall, "wall": wall, "scoring": inner.get("scoring", 0.0)}
     row.update(timings)
-    row["other"] = wall - sum(timings.values())
+    # The training process's own time: the worker's env and acting overlap with it.
+    own = ("learn", "sampler", "wait") + (("env", "act") if not workers else ())
+    row["other"] = wall - sum(timings[key] for key in own)
     return row
 
 
 def report(rows: dict[str, dict[str, float]], skill: str, iterations: int,
            config_path: Path | None, seed: int) -> str:
     """Return the markdown section for the measured rows."""
-    parts = ("env", "act", "learn", "sampler", "scoring", "other")
+    parts = ("env", "act", "learn", "sampler", "scoring", "wait", "other")
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     config_name = config_path.relative_to(REPO) if config_path else "the paper's defaults"
     lines = [
@@ -101,14 +110,21 @@ def report(rows: dict[str, dict[str, float]], skill: str, iterations: int,
         f"{TARGET_SCORING_SHARE:.0%} of an iteration. Scoring is `V(phi(w))` and the k-NN "
         "term of the candidates, part of the sampler's time.",
         "",
-        "| sampler | iterations/s | " + " | ".join(f"{p} ms (share)" for p in parts) + " |",
-        "|---|---|" + "---|" * len(parts),
+        "| sampler | collection | iterations/s | "
+        + " | ".join(f"{p} ms (share)" for p in parts) + " |",
+        "|---|---|---|" + "---|" * len(parts),
     ]
-    for name, row in rows.items():
+    for (name, workers), row in rows.items():
         cells = [f"{1e3 * row[p] / iterations:.1f} ({row[p] / row['wall']:.0%})" for p in parts]
-        lines.append(f"| {name} | {row['rate']:.2f} | " + " | ".join(cells) + " |")
-    lines += ["", "Per iteration, milliseconds of wall clock; shares of the whole run. "
-              "`other`: checkpoints, the replay buffer and bookkeeping.", END_MARKER]
+        collection = "in process" if not workers else "1 worker process"
+        lines.append(f"| {name} | {collection} | {row['rate']:.2f} | " + " | ".join(cells)
+                     + " |")
+    lines += ["", "Per iteration, milliseconds of wall clock; shares of the whole run. With "
+              "a worker process (`collect_workers: 1`) the environment and acting run in "
+              "it, beside learning and the sampler, so the shares add up to more than "
+              "100%; `wait` is the training process's time waiting for an episode. "
+              "`other`: checkpoints, the replay buffer and bookkeeping (the training "
+              "process's time outside the named parts).", END_MARKER]
     return "\n".join(lines) + "\n"
 
 
@@ -121,6 +137,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--config", type=Path, default=REPO / "skills" / "training.yaml",
                         help="a TrainConfig YAML; 'none' for the paper's defaults")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, nargs="+", default=[0, 1], choices=(0, 1),
+                        help="collection modes to measure: 0 in process, 1 worker process")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
     args = parser.parse_args(argv)
     if args.iterations < 1:
@@ -129,9 +147,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if config_path is not None and not config_path.is_file():
         parser.error(f"no config file {config_path}")
     rows = {}
+    # Interleaved, so that a change in the machine's load touches every mode alike.
     for sampler in args.samplers:
-        rows[sampler] = measure(args.skill, sampler, args.iterations, config_path, args.seed)
-        print(f"{sampler}: {rows[sampler]['rate']:.2f} iterations/s", flush=True)
+        for workers in args.workers:
+            rows[sampler, workers] = row = measure(args.skill, sampler, args.iterations,
+                                                   config_path, args.seed, workers)
+            print(f"{sampler}, {workers} workers: {row['rate']:.2f} iterations/s", flush=True)
     section = report(rows, args.skill, args.iterations, config_path, args.seed)
     print(section)
     write_section(args.out, section, START_MARKER, END_MARKER)

@@ -1,5 +1,6 @@
 import json
 
+import numpy as np
 import pytest
 import torch
 
@@ -143,3 +144,55 @@ def test_bootstrap_recipe_raises_the_place_onto_success_rate(tmp_path):
     assert end["problem_success"] + end["sampled_success"] > (
         start["problem_success"] + start["sampled_success"])
     assert end["sampled_success"] >= start["sampled_success"]
+
+
+def test_a_collector_process_collects_the_episode_this_process_would(tmp_path):
+    from atr_tamp.collect import CollectorProcess, Job, policy_weights, run_episode
+    from atr_tamp.policy import PointCloudPolicy, PolicyConfig
+    from atr_tamp.sim.env import SkillEnv
+    from atr_tamp.sim.tasks import sample_task
+
+    torch.manual_seed(0)
+    policy = PointCloudPolicy("place-onto", 16, PolicyConfig())
+    rng = np.random.default_rng(5)
+    jobs = [Job(sample_task("place-onto", rng), env_seed=11 + k, warm=k == 0, action_seed=7 + k)
+            for k in range(2)]
+    env = SkillEnv("place-onto", points_per_object=16)
+    try:
+        here = [run_episode(env, policy, job, torch.Generator().manual_seed(job.action_seed))
+                for job in jobs]
+    finally:
+        env.close()
+    with CollectorProcess("place-onto", 16, PolicyConfig()) as collector:
+        there = []
+        for k, job in enumerate(jobs):
+            collector.submit(job, policy_weights(policy) if k == 0 else None)
+            there.append(collector.result())
+    for a, b in zip(here, there, strict=True):
+        assert a.reward == b.reward and a.error == b.error
+        np.testing.assert_array_equal(a.action, b.action)
+        for key in ("points", "mask", "targets", "scene"):
+            np.testing.assert_array_equal(a.obs[key], b.obs[key])
+    # The warm-up job acted with the heuristic, the other with the policy's noise.
+    assert not np.array_equal(here[0].action, here[1].action)
+
+
+def test_resume_with_a_collector_process_gives_the_same_policy(tmp_path):
+    # Seed 6 is one whose six tiny iterations include a success with a collector (its
+    # tasks differ from those of the same seed without one: the lag changes proposals).
+    run = {**LEARNING, "seed": 6, "collect_workers": 1}
+    straight = train(_tiny(**run), tmp_path / "straight")
+    assert straight.train_successes > 0 and straight.timings["wait"] > 0
+    train(_tiny(iterations=3, **run), tmp_path / "split")
+    train(_tiny(**run), tmp_path / "split", resume=True)
+    a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)
+    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)
+    assert a["updates"] > 0
+    for key, value in a["policy"].items():
+        torch.testing.assert_close(value, b["policy"][key], rtol=0, atol=0)
+    assert (a["replay"]["action"] == b["replay"]["action"]).all()
+
+
+def test_collect_workers_is_0_or_1():
+    with pytest.raises(ValueError, match="collect_workers"):
+        _tiny(collect_workers=2).validate()
