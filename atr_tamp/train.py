@@ -41,7 +41,7 @@ import json
 import random
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -201,6 +201,38 @@ class TrainConfig:
             raise ValueError(f"{path}: a training config is a mapping of field names")
         return cls.from_dict(data, str(path))
 
+    def with_settings(self, settings: Sequence[str]) -> TrainConfig:
+        """Return a copy with ``KEY=VALUE`` settings applied (``policy.components=4``).
+
+        A dotted key reaches into a nested config; the value is read as YAML (``null``,
+        ``true``, ``3e-4``, ``[64, 128]``).
+
+        Raises:
+            ValueError: naming the setting that is malformed or names an unknown field.
+        """
+        data = self.to_dict()
+        for setting in settings:
+            key, equals, text = setting.partition("=")
+            if not equals or not key.strip():
+                raise ValueError(f"setting {setting!r} is not KEY=VALUE")
+            try:
+                value = yaml.safe_load(text)
+            except yaml.YAMLError as error:
+                raise ValueError(f"setting {setting!r}: the value is not YAML: "
+                                 f"{error}") from error
+            *parents, name = key.strip().split(".")
+            target = data
+            for parent in parents:
+                if not isinstance(target.get(parent), dict):
+                    raise ValueError(f"setting {setting!r}: {parent!r} is not a nested "
+                                     f"config of TrainConfig")
+                target = target[parent]
+            if name not in target:
+                raise ValueError(f"setting {setting!r}: unknown field {name!r}; known: "
+                                 f"{', '.join(target)}")
+            target[name] = value
+        return TrainConfig.from_dict(data, "--set")
+
     def write_yaml(self, path: str | Path) -> Path:
         """Write the config as YAML, atomically."""
         return _atomic_write_text(path, yaml.safe_dump(self.to_dict(), sort_keys=False))
@@ -229,6 +261,12 @@ def _from_dict(cls: type, data: dict[str, Any], origin: str) -> Any:
             value = _from_dict(type(default), value, f"{origin}: {name}")
         elif isinstance(default, tuple):
             value = tuple(value)
+        elif isinstance(value, str) and str(fields[name].type).startswith("float"):
+            # YAML 1.1 reads 1e-4 (no dot) as a string.
+            try:
+                value = float(value)
+            except ValueError as error:
+                raise ValueError(f"{origin}: {name} must be a number, got {value!r}") from error
         values[name] = value
     return cls(**values)
 

@@ -44,6 +44,11 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--scripted-warmup", type=int, default=None, metavar="N",
                         help="let the scripted heuristic act in a fraction of the first N "
                              "iterations (data bootstrap; default 0, as in the paper)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        dest="settings",
+                        help="set any TrainConfig field, after --config and before the "
+                             "flags above (repeatable; dotted keys for nested fields, "
+                             "e.g. --set policy.components=4 --set learning_rate=1e-4)")
     parser.add_argument("--collect-workers", type=int, default=None, metavar="N",
                         help="0: collect episodes in the training process (default); 1: "
                              "collect the next one in a second process while learning")
@@ -76,6 +81,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
             config = TrainConfig.from_yaml(args.out / CONFIG_FILE)
         else:
             config = TrainConfig()
+        config = config.with_settings(args.settings)
         for flag, name in _FLAGS.items():
             value = getattr(args, flag)
             if value is not None:

@@ -196,3 +196,30 @@ def test_resume_with_a_collector_process_gives_the_same_policy(tmp_path):
 def test_collect_workers_is_0_or_1():
     with pytest.raises(ValueError, match="collect_workers"):
         _tiny(collect_workers=2).validate()
+
+
+def test_settings_override_the_config_and_name_what_is_wrong():
+    config = TrainConfig(iterations=5).with_settings(
+        ["policy.components=4", "learning_rate=1e-4", "updates_per_success=null",
+         "policy.head_widths=[32, 16]"])
+    assert config.iterations == 5 and config.learning_rate == 1e-4
+    assert config.policy.components == 4 and config.policy.head_widths == (32, 16)
+    assert config.updates_per_success is None
+    # YAML 1.1 reads 1e-4 as a string; a float field takes it as the number.
+    assert TrainConfig.from_dict({"learning_rate": "1e-4"}).learning_rate == 1e-4
+    with pytest.raises(ValueError, match="learning_rate must be a number"):
+        TrainConfig.from_dict({"learning_rate": "fast"})
+    for bad, message in (("iterations", "KEY=VALUE"), ("policy.compnents=2", "compnents"),
+                         ("seed.x=1", "not a nested"), ("learning_rat=1", "learning_rat")):
+        with pytest.raises(ValueError, match=message):
+            TrainConfig().with_settings([bad])
+
+
+def test_cli_set_reaches_the_saved_config(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert train_main(["--iterations", "1", "--out", str(out), "--quiet", *TINY,
+                       "--set", "policy.components=2", "--set", "sampler_batch=8"]) == 0
+    saved = TrainConfig.from_yaml(out / "config.yaml")
+    assert saved.policy.components == 2 and saved.sampler_batch == 8
+    assert train_main(["--out", str(out), "--set", "nope=1"]) == 2
+    assert "nope" in capsys.readouterr().err
