@@ -51,7 +51,7 @@ ACTION_DIM = 6
 #: Task-vector entries are divided by this before they enter the network.
 SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
-ACTION_FRAMES = ("world", "objects")
+ACTION_FRAMES = ("world", "objects", "targets")
 #: Format of the checkpoint dictionary; bump when its keys change.
 CHECKPOINT_FORMAT = 1
 
@@ -83,7 +83,10 @@ class PolicyConfig:
     toward its denser end (a hook's head). Predicting in these frames makes an action
     that serves every pose of the objects one constant: measured on 20 feasible pull-with
     tasks, the scripted actions' mean succeeds on 0.85 as a constant in these frames and
-    on none in the world frame. A deviation from the paper; heights stay as they are."""
+    on none in the world frame. ``"targets"``: p_i's x axis points from target i to
+    target j, p_j's from j to i (cloud centroids); measured on 30 feasible push-under
+    tasks, the scripted actions' mean succeeds on 0.50 as a constant in these frames, on
+    0.03 in the world frame. A deviation from the paper; heights stay as they are."""
     components: int = 1
     """Gaussians in the action head: 1 is the paper's single Gaussian; more make it a
     mixture whose weights the head also predicts. A deviation for skills whose successful
@@ -258,9 +261,11 @@ class PointCloudPolicy(nn.Module):
     def frames(self, obs: ObservationBatch) -> torch.Tensor | None:
         """Return the yaw ``(B, 2)`` of p_i's and p_j's frames, or None in the world frame.
 
-        p_i's x axis points from the robot base to target i's cloud centroid; p_j's runs
-        along the principal horizontal axis of j's cloud, signed toward the end that
-        holds more points (beyond the middle of its extent). Empty clouds give yaw 0.
+        ``"objects"``: p_i's x axis points from the robot base to target i's cloud
+        centroid; p_j's runs along the principal horizontal axis of j's cloud, signed
+        toward the end that holds more points (beyond the middle of its extent). Empty
+        clouds give yaw 0. ``"targets"``: p_i's x axis points from i's centroid to j's,
+        p_j's the opposite way.
         """
         if self.config.action_frame == "world":
             return None
@@ -269,6 +274,10 @@ class PointCloudPolicy(nn.Module):
         rows = torch.arange(points.shape[0], device=points.device)
         cloud_i, cloud_j = points[rows, targets[:, 0]], points[rows, targets[:, 1]]
         centre_i = cloud_i[..., :2].mean(dim=1)
+        if self.config.action_frame == "targets":
+            between = cloud_j[..., :2].mean(dim=1) - centre_i
+            toward_j = torch.atan2(between[:, 1], between[:, 0])
+            return torch.stack([toward_j, toward_j + math.pi], dim=1)
         bearing = torch.atan2(centre_i[:, 1], centre_i[:, 0])
         flat = cloud_j[..., :2] - cloud_j[..., :2].mean(dim=1, keepdim=True)
         sxx, syy = flat[..., 0].pow(2).mean(1), flat[..., 1].pow(2).mean(1)

@@ -149,6 +149,30 @@ def test_object_frames_follow_the_targets_and_rotate_the_action():
     assert near > far
 
 
+def test_target_frames_point_from_each_target_to_the_other():
+    from atr_tamp.policy import batch_observations
+
+    torch.manual_seed(0)
+    policy = PointCloudPolicy("push-under", 16, PolicyConfig(
+        point_widths=(8,), object_width=8, scene_width=0, head_widths=(8,),
+        action_frame="targets"))
+    obs = _posed_obs(0.0, 0.0)  # i at (0.5, 0), j's centroid at (0.4 + ~0.02, 0)
+    obs["points"][1] = [0.45, 0.25, 0.05]
+    centre_j = obs["points"][2][:, :2].mean(axis=0)
+    toward_j = np.arctan2(centre_j[1] - 0.25, centre_j[0] - 0.45)
+    yaw = policy.frames(batch_observations([obs]))[0].numpy()
+    np.testing.assert_allclose(yaw, [toward_j, toward_j + np.pi], atol=1e-5)
+    # A constant "behind i, in front of j" action points along the line between them.
+    with torch.no_grad():
+        policy.mean_out.weight.zero_()
+        policy.mean_out.bias.copy_(torch.tensor([-0.3, 0.0, 0.0, 0.4, 0.0, 0.0]))
+    action = policy.act(obs, deterministic=True)
+    line = np.array([np.cos(toward_j), np.sin(toward_j)])
+    assert action[:2] @ line < 0 and action[3:5] @ line < 0  # p_i behind i, p_j toward i
+    across = np.array([-line[1], line[0]])
+    assert abs(action[:2] @ across) < 1e-5 and abs(action[3:5] @ across) < 1e-5
+
+
 def test_unknown_action_frame_is_refused():
     with pytest.raises(ValueError, match="action_frame"):
         PointCloudPolicy("pull-with", 16, PolicyConfig(action_frame="hook"))
