@@ -256,8 +256,9 @@ def test_scripted_success_rate_over_30_episodes(skill: str) -> None:
     if skill != "push-under":
         assert rate >= 0.8
     else:
-        # 24/30 on these seeds (18/30 while racks in the workspace faced the robot); the
-        # misses are tipped objects, the pushed one or a tall box beside its path.
+        # 23/30 on these seeds (18/30 while racks in the workspace faced the robot); the
+        # misses are tipped objects, the pushed one or one in its path that no push
+        # avoids. On 290 episodes of five other samples: 0.84.
         assert rate >= 0.75
 
 
