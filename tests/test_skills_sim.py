@@ -23,7 +23,7 @@ from atr_tamp.sim.primitives import (
 )
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.success import check, fallen, goal_atom
-from atr_tamp.sim.tasks import applicable, sample_task, task_from_problem
+from atr_tamp.sim.tasks import applicable, fits_under, sample_task, task_from_problem
 from atr_tamp.sim.world import World
 from atr_tamp.vocabulary import BUILTIN_SKILLS
 
@@ -55,6 +55,16 @@ def test_sampled_tasks_are_symbolically_applicable(skill: str) -> None:
         assert applicable(task.scene, skill, task.i, task.j)
         assert 3 <= len(task.scene.objects()) <= 6
         assert not task.scene.has(*task.goal)
+
+
+def test_every_single_step_push_under_problem_fits_under_its_rack(repo) -> None:
+    # A problem no push can solve (a load taller than the gap under the plate) would cap
+    # every policy's evaluation on it.
+    paths = sorted((repo / "problems/single_step/push-under").glob("*.pddl"))
+    assert paths
+    for path in paths:
+        task = task_from_problem(path)
+        assert fits_under(task.scene, task.i, task.j), path.name
 
 
 def test_problem_file_gives_its_targets(repo) -> None:
