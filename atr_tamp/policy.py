@@ -17,9 +17,9 @@ It reads the observation of :class:`~atr_tamp.sim.env.SkillEnv` (``points``,
 The Gaussian lives in normalised action units ``u in [-1, 1]`` (``a = mid + half * u``
 with the skill's :data:`~atr_tamp.sim.primitives.ACTION_BOUNDS`): the mean is squashed
 into the bounds with ``tanh`` and the log standard deviation is clamped to
-``[min_log_std, max_log_std]``. With ``PolicyConfig.action_frame = "objects"`` the
-Gaussian is over offsets in the targets' own horizontal frames (see
-:meth:`PointCloudPolicy.frames`), rotated into the skill's world-axis offsets to act.
+``[min_log_std, max_log_std]``. With ``PolicyConfig.action_frame = "objects"`` or
+``"beside"`` the Gaussian is over offsets in frames of the targets' clouds (see
+:meth:`PointCloudPolicy.transforms`), mapped into the skill's world-axis offsets to act.
 Sampled actions are clipped into the bounds. Following
 the paper, the policy is trained by maximising the log-likelihood of successful
 ``(s, a)`` pairs (:meth:`PointCloudPolicy.log_prob`).
@@ -51,7 +51,9 @@ ACTION_DIM = 6
 #: Task-vector entries are divided by this before they enter the network.
 SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
-ACTION_FRAMES = ("world", "objects")
+ACTION_FRAMES = ("world", "objects", "beside")
+#: Headings tried when fitting the smallest rectangle around a cloud's footprint.
+RECTANGLE_HEADINGS = 36
 #: Format of the checkpoint dictionary; bump when its keys change.
 CHECKPOINT_FORMAT = 1
 
@@ -83,7 +85,11 @@ class PolicyConfig:
     toward its denser end (a hook's head). Predicting in these frames makes an action
     that serves every pose of the objects one constant: measured on 20 feasible pull-with
     tasks, the scripted actions' mean succeeds on 0.85 as a constant in these frames and
-    on none in the world frame. A deviation from the paper; heights stay as they are."""
+    on none in the world frame. ``"beside"`` (for place-nextto) keeps p_i's frame and
+    puts p_j's on the side of j that faces i, its origin where i's footprint touches j's
+    (see :meth:`PointCloudPolicy.transforms`), so that releasing i beside j is one
+    constant whatever the objects' sizes and poses. A deviation from the paper; heights
+    stay as they are."""
     components: int = 1
     """Gaussians in the action head: 1 is the paper's single Gaussian; more make it a
     mixture whose weights the head also predicts. A deviation for skills whose successful
@@ -256,48 +262,82 @@ class PointCloudPolicy(nn.Module):
         return self.action_mid + self.action_half * units
 
     def frames(self, obs: ObservationBatch) -> torch.Tensor | None:
-        """Return the yaw ``(B, 2)`` of p_i's and p_j's frames, or None in the world frame.
+        """Return the yaw ``(B, 2)`` of p_i's and p_j's x axes, or None in the world frame.
 
-        p_i's x axis points from the robot base to target i's cloud centroid; p_j's runs
-        along the principal horizontal axis of j's cloud, signed toward the end that
-        holds more points (beyond the middle of its extent). Empty clouds give yaw 0.
+        p_i's x axis points from the robot base to target i's cloud centroid. In the
+        ``"objects"`` frame p_j's runs along the principal horizontal axis of j's cloud,
+        signed toward the end that holds more points (beyond the middle of its extent);
+        in ``"beside"``, along the normal of j's side that faces i (see
+        :meth:`transforms`). Empty clouds give yaw 0.
         """
         if self.config.action_frame == "world":
             return None
+        matrices, _ = self.transforms(obs)
+        return torch.atan2(matrices[:, :, 1, 0], matrices[:, :, 0, 0])
+
+    def transforms(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """Return how the Gaussian's horizontal offsets map to world offsets.
+
+        For part ``k`` (0 is p_i, 1 is p_j) the world offset ``(x, y)`` is
+        ``matrices[:, k] @ local + shifts[:, k]``; ``matrices (B, 2, 2, 2)`` are
+        orthonormal and ``shifts (B, 2, 2)`` in metres, zero but for ``"beside"``'s p_j.
+
+        In the ``"beside"`` frame, p_j's axes come from the smallest rectangle around the
+        horizontal footprint of j's cloud (its top face spans the footprint): x is the
+        normal of the rectangle's side that points most nearly toward i's cloud centroid,
+        y lies along that side, signed toward i (so the frame may be a reflection: beside
+        a rack, the leg nearer i is then on +y). The origin moves out along x by the
+        half extents of j's and i's clouds along x, where i's footprint, carried without
+        turning, touches j's: a release offset in this frame is the gap between the two.
+        """
+        if self.config.action_frame == "world":
+            eye = torch.eye(2, dtype=obs["points"].dtype, device=obs["points"].device)
+            batch = obs["points"].shape[0]
+            return (eye.expand(batch, 2, 2, 2).clone(),
+                    obs["points"].new_zeros((batch, 2, 2)))
         points = obs["points"]
         targets = obs["targets"].long()
         rows = torch.arange(points.shape[0], device=points.device)
         cloud_i, cloud_j = points[rows, targets[:, 0]], points[rows, targets[:, 1]]
         centre_i = cloud_i[..., :2].mean(dim=1)
         bearing = torch.atan2(centre_i[:, 1], centre_i[:, 0])
-        flat = cloud_j[..., :2] - cloud_j[..., :2].mean(dim=1, keepdim=True)
-        sxx, syy = flat[..., 0].pow(2).mean(1), flat[..., 1].pow(2).mean(1)
-        sxy = (flat[..., 0] * flat[..., 1]).mean(1)
-        axis = 0.5 * torch.atan2(2 * sxy, sxx - syy)
-        along = flat[..., 0] * axis.cos()[:, None] + flat[..., 1] * axis.sin()[:, None]
-        middle = (along.max(dim=1).values + along.min(dim=1).values) / 2
-        # The centroid (0 here) lies beyond the middle on the denser side.
-        axis = torch.where(middle > 0, axis + math.pi, axis)
-        return torch.stack([bearing, axis], dim=1)
+        first = _rotation(bearing)
+        shifts = points.new_zeros((points.shape[0], 2, 2))
+        if self.config.action_frame == "objects":
+            second = _rotation(_principal_axis(cloud_j[..., :2]))
+        else:
+            second, shifts[:, 1] = _beside(cloud_i[..., :2], cloud_j[..., :2])
+        return torch.stack([first, second], dim=1), shifts
 
-    @staticmethod
-    def _rotate(actions: torch.Tensor, yaw: torch.Tensor | None, sign: float) -> torch.Tensor:
-        """Rotate the (x, y) of p_i and p_j by ``sign * yaw`` ``(B, 2)``."""
-        if yaw is None:
-            return actions
-        cos, sin = (sign * yaw).cos(), (sign * yaw).sin()
-        out = actions.clone()
+    def _to_world(self, local: torch.Tensor, obs: ObservationBatch) -> torch.Tensor:
+        """Map offsets ``(B, 6)`` in the frames to world-axis offsets."""
+        if self.config.action_frame == "world":
+            return local
+        matrices, shifts = self.transforms(obs)
+        out = local.clone()
         for part in (0, 1):
-            x, y = actions[:, 3 * part], actions[:, 3 * part + 1]
-            out[:, 3 * part] = cos[:, part] * x - sin[:, part] * y
-            out[:, 3 * part + 1] = sin[:, part] * x + cos[:, part] * y
+            xy = local[:, 3 * part:3 * part + 2]
+            out[:, 3 * part:3 * part + 2] = (
+                (matrices[:, part] @ xy[..., None])[..., 0] + shifts[:, part])
+        return out
+
+    def _to_local(self, world: torch.Tensor, obs: ObservationBatch) -> torch.Tensor:
+        """Map world-axis offsets ``(B, 6)`` into the frames (the inverse of ``_to_world``)."""
+        if self.config.action_frame == "world":
+            return world
+        matrices, shifts = self.transforms(obs)
+        out = world.clone()
+        for part in (0, 1):
+            xy = world[:, 3 * part:3 * part + 2] - shifts[:, part]
+            out[:, 3 * part:3 * part + 2] = (
+                matrices[:, part].transpose(1, 2) @ xy[..., None])[..., 0]
         return out
 
     def log_prob(self, obs: ObservationBatch, actions: torch.Tensor) -> torch.Tensor:
         """Return ``log pi(a | s)`` ``(B,)`` of actions ``(B, 6)`` in the skill's units."""
         log_weights, mean, log_std = self.mixture(obs)
-        # Into the objects' frames (a rotation: the density needs no Jacobian for it).
-        local = self._rotate(actions.to(mean.dtype), self.frames(obs), -1.0)
+        # Into the objects' frames (a rigid map: the density needs no Jacobian for it).
+        local = self._to_local(actions.to(mean.dtype), obs)
         units = self._normalise(local)[:, None, :]  # (B, 1, 6) against (B, K, 6)
         z = (units - mean) / log_std.exp()
         per_dim = -0.5 * z.pow(2) - log_std - 0.5 * math.log(2 * math.pi)
@@ -324,7 +364,7 @@ class PointCloudPolicy(nn.Module):
             mean, log_std = means[rows, pick], log_stds[rows, pick]
             noise = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
             units = (mean + log_std.exp() * noise).clamp(-1.0, 1.0)
-        actions = self._rotate(self._denormalise(units), self.frames(obs), 1.0)
+        actions = self._to_world(self._denormalise(units), obs)
         return torch.minimum(torch.maximum(actions, self.action_mid - self.action_half),
                              self.action_mid + self.action_half)
 
@@ -370,6 +410,56 @@ class PointCloudPolicy(nn.Module):
         """Load a checkpoint for ``skill``; see :func:`load_policy`."""
         return load_policy(path, skill, points_per_object=points_per_object,
                            check_version=check_version)
+
+
+def _rotation(yaw: torch.Tensor) -> torch.Tensor:
+    """Return the rotations ``(B, 2, 2)`` by ``yaw (B,)``."""
+    cos, sin = yaw.cos(), yaw.sin()
+    return torch.stack([torch.stack([cos, -sin], -1), torch.stack([sin, cos], -1)], -2)
+
+
+def _principal_axis(flat: torch.Tensor) -> torch.Tensor:
+    """Return the yaw ``(B,)`` of clouds' ``(B, P, 2)`` principal axis, toward the denser end."""
+    flat = flat - flat.mean(dim=1, keepdim=True)
+    sxx, syy = flat[..., 0].pow(2).mean(1), flat[..., 1].pow(2).mean(1)
+    sxy = (flat[..., 0] * flat[..., 1]).mean(1)
+    axis = 0.5 * torch.atan2(2 * sxy, sxx - syy)
+    along = flat[..., 0] * axis.cos()[:, None] + flat[..., 1] * axis.sin()[:, None]
+    middle = (along.max(dim=1).values + along.min(dim=1).values) / 2
+    # The centroid (0 here) lies beyond the middle on the denser side.
+    return torch.where(middle > 0, axis + math.pi, axis)
+
+
+def _beside(flat_i: torch.Tensor, flat_j: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Return p_j's ``"beside"`` axes ``(B, 2, 2)`` and origin ``(B, 2)`` from the footprints.
+
+    See ``PointCloudPolicy.transforms``; ``flat_i`` and ``flat_j`` are the clouds' (x, y).
+    """
+    headings = torch.arange(RECTANGLE_HEADINGS, dtype=flat_j.dtype,
+                            device=flat_j.device) * (math.pi / 2 / RECTANGLE_HEADINGS)
+    axes = torch.stack([headings.cos(), headings.sin()], dim=-1)  # (H, 2)
+    normals = torch.stack([-axes[:, 1], axes[:, 0]], dim=-1)
+    along = flat_j @ axes.T  # (B, P, H)
+    across = flat_j @ normals.T
+    spans = ((along.max(1).values - along.min(1).values)
+             * (across.max(1).values - across.min(1).values))  # (B, H)
+    best = spans.argmin(dim=1)
+    rows = torch.arange(flat_j.shape[0], device=flat_j.device)
+    centre = ((along.max(1).values + along.min(1).values)[rows, best, None] * axes[best]
+              + (across.max(1).values + across.min(1).values)[rows, best, None]
+              * normals[best]) / 2
+    toward = flat_i.mean(dim=1) - centre  # (B, 2)
+    # The four side normals of the rectangle; x is the one most nearly toward i.
+    sides = torch.stack([axes[best], normals[best], -axes[best], -normals[best]], dim=1)
+    x = sides[rows, (sides @ toward[..., None])[..., 0].argmax(dim=1)]  # (B, 2)
+    y = torch.stack([-x[:, 1], x[:, 0]], dim=-1)
+    y = torch.where(((y * toward).sum(-1) < 0)[:, None], -y, y)
+    # i is carried without turning, so its reach toward j is its cloud's half extent
+    # along x now, as j's is.
+    along_i, along_j = (flat_i * x[:, None, :]).sum(-1), (flat_j * x[:, None, :]).sum(-1)
+    halves = ((along_j.max(1).values - along_j.min(1).values) / 2
+              + (along_i.max(1).values - along_i.min(1).values) / 2)
+    return torch.stack([x, y], dim=-1), halves[:, None] * x
 
 
 def atomic_torch_save(obj: Any, path: str | Path) -> Path:

@@ -149,6 +149,81 @@ def test_object_frames_follow_the_targets_and_rotate_the_action():
     assert near > far
 
 
+def _beside_obs(yaw, toward, points=64):
+    """Return j, a 0.20 x 0.08 footprint turned by ``yaw``, and i, a 0.06 square at ``toward``."""
+    rng = np.random.default_rng(0)
+    obs = _obs(rng, points)
+    grid = rng.uniform(-1.0, 1.0, (points, 2)) * [0.10, 0.04]
+    grid[:4] = [[0.10, 0.04], [-0.10, 0.04], [0.10, -0.04], [-0.10, -0.04]]  # the corners
+    cos, sin = np.cos(yaw), np.sin(yaw)
+    turned = grid @ np.array([[cos, sin], [-sin, cos]])
+    obs["points"][2] = np.column_stack([0.45 + turned[:, 0], 0.1 + turned[:, 1],
+                                        np.full(points, 0.06)])
+    square = rng.uniform(-0.03, 0.03, (points, 2))
+    square[:2] = [[0.03, 0.03], [-0.03, -0.03]]
+    obs["points"][1] = np.column_stack([toward[0] + square[:, 0], toward[1] + square[:, 1],
+                                        np.full(points, 0.04)])
+    return obs
+
+
+def test_beside_frame_puts_a_constant_gap_on_the_side_of_j_that_faces_i():
+    from atr_tamp.policy import batch_observations
+
+    torch.manual_seed(0)
+    policy = PointCloudPolicy("place-nextto", 64, PolicyConfig(
+        point_widths=(8,), object_width=8, scene_width=0, head_widths=(8,),
+        action_frame="beside"))
+    with torch.no_grad():  # a constant: 2 cm of gap, 5 cm along the side, toward i
+        policy.mean_out.weight.zero_()
+        policy.mean_out.bias.copy_(policy._normalise(
+            torch.tensor([0.0, 0.0, 0.02, 0.02, 0.05, 0.08])).atanh())
+    for yaw in (0.0, 0.4, -1.1):
+        cos, sin = np.cos(yaw), np.sin(yaw)
+        long_axis, short_axis = np.array([cos, sin]), np.array([-sin, cos])
+        # i beyond j's short side (along its long axis), a little to that side's left.
+        for normal, half_j, lateral in ((long_axis, 0.10, short_axis),
+                                        (-short_axis, 0.04, long_axis)):
+            where = np.array([0.45, 0.1]) + 0.25 * normal + 0.02 * lateral
+            obs = _beside_obs(yaw, where)
+            batch = batch_observations([obs])
+            matrices, shifts = policy.transforms(batch)
+            np.testing.assert_allclose(matrices[0, 1, :, 0], normal, atol=0.03)
+            # Along the side toward i; i's half extent along the normal is at most 3 cm
+            # (the square turned by at most 45 degrees: 0.03 * sqrt 2).
+            assert float(matrices[0, 1, :, 1] @ torch.tensor(lateral, dtype=torch.float32)) > 0.99
+            reach_i = 0.03 * (abs(normal[0]) + abs(normal[1]))
+            np.testing.assert_allclose(shifts[0, 1].numpy(), (half_j + reach_i) * normal,
+                                       atol=4e-3)
+            action = policy.act(obs, deterministic=True)
+            expected = (half_j + reach_i + 0.02) * normal + 0.05 * lateral
+            np.testing.assert_allclose(action[3:5], expected, atol=5e-3)
+            assert abs(action[5] - 0.08) < 1e-5 and abs(action[2] - 0.02) < 1e-5
+            # The frame is a rigid map: into it and back gives the action again, and
+            # log_prob scores the action the policy takes above one on the far side.
+            local = policy._to_local(torch.tensor(action[None], dtype=torch.float32), batch)
+            torch.testing.assert_close(policy._to_world(local, batch)[0],
+                                       torch.tensor(action, dtype=torch.float32),
+                                       atol=1e-6, rtol=0)
+            far = action.copy()
+            far[3:5] = -far[3:5]
+            assert policy.log_prob(batch, torch.tensor(action[None], dtype=torch.float32)) > \
+                policy.log_prob(batch, torch.tensor(far[None], dtype=torch.float32))
+
+
+def test_object_frame_maps_are_the_rotations_of_their_yaws():
+    from atr_tamp.policy import batch_observations
+
+    policy = PointCloudPolicy("pull-with", 16, PolicyConfig(action_frame="objects"))
+    batch = batch_observations([_posed_obs(0.3, -0.5), _posed_obs(-0.7, 2.0)])
+    matrices, shifts = policy.transforms(batch)
+    yaw = policy.frames(batch)
+    rotations = torch.stack([torch.stack([yaw.cos(), -yaw.sin()], -1),
+                             torch.stack([yaw.sin(), yaw.cos()], -1)], -2)
+    torch.testing.assert_close(matrices, rotations)
+    assert not shifts.any()
+    assert PolicyConfig().action_frame == "world"  # old checkpoints' default stays
+
+
 def test_unknown_action_frame_is_refused():
     with pytest.raises(ValueError, match="action_frame"):
         PointCloudPolicy("pull-with", 16, PolicyConfig(action_frame="hook"))
