@@ -38,6 +38,8 @@ RELEASE_CLEARANCE = 0.012
 NEXTTO_GAP = 0.015
 #: Room around a spot beside an object beyond which more room does not matter, m.
 NEXTTO_ROOM = 0.06
+#: Depth of a spot beside an object in the workspace beyond which more does not matter, m.
+NEXTTO_DEPTH = 0.05
 #: Highest the fingertips push an object, in its half depths: an object pushed higher than
 #: about 1/mu (mu = 0.36, the box's and the table's friction of 0.6 multiplied) tips over.
 TIP_RATIO = 2.2
@@ -133,7 +135,9 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
 
     Of the spots beside j's sides, the one where the lowered hand touches nothing, then
     the one with the most room (up to ``NEXTTO_ROOM``), then the one deepest in the
-    workspace.
+    workspace (up to ``NEXTTO_DEPTH``), then the one on the side of j that faces i
+    (beside a rack, by the leg nearer i): the side a learned policy's ``"beside"`` frame
+    puts i on, so that the successes it learns from are mostly one constant there.
 
     The sides are j's own (a turned object's world bounding box overstates its reach),
     and i keeps its heading while carried, so its reach toward j is that of its box.
@@ -147,7 +151,9 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     _, rotation_j = bbox_pose(world, j)
     half_j = np.asarray(world.objects[j].size) / 2
     leg = world.objects[j].properties.get("leg_width") if world.objects[j].type == "rack" else None
-    best, best_room = None, (False, -math.inf, -math.inf)
+    toward = reference_point(world, i)[:2] - reference[:2]
+    toward = toward / max(float(np.linalg.norm(toward)), 1e-9)
+    best, best_room = None, (False, -math.inf, -math.inf, -math.inf, -math.inf)
     for (axis, sign), along in itertools.product(
             ((1, 1.0), (1, -1.0), (0, -1.0), (0, 1.0)), (-1.0, 1.0) if leg else (0.0,)):
         direction = sign * rotation_j[:, axis]
@@ -162,11 +168,16 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         # or another object (beside a rack's leg it came down on the plate); room beyond
         # ``NEXTTO_ROOM`` does not matter; then the spot deepest in the workspace: at its
         # edge the arm reaches worst, and an object released a little off the spot lands
-        # outside, where no skill picks it up again.
+        # outside, where no skill picks it up again. Deeper than ``NEXTTO_DEPTH`` that
+        # does not matter either (it made the pick of a side arbitrary), and the side
+        # facing i wins: measured on 100 generated tasks, that side (by the leg nearer i
+        # beside a rack) then takes 0.71 of the successes, at the same success rate.
         release = np.array([spot[0], spot[1], release_height])
         yaw = grasp_yaw(world, i, grasp, release)
         room = (hand_room(world, i, release, yaw) > 0.0,
-                min(_clearance(world, spot, ignore={i, j}), NEXTTO_ROOM), _workspace_depth(spot))
+                min(_clearance(world, spot, ignore={i, j}), NEXTTO_ROOM),
+                min(_workspace_depth(spot), NEXTTO_DEPTH), float(direction[:2] @ toward),
+                along * float(rotation_j[:2, 1 - axis] @ toward) if leg else 0.0)
         if room > best_room:
             best, best_room = offset, room
     if best is None:
