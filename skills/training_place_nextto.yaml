@@ -1,18 +1,27 @@
-# skills/training.yaml's recipe with a mixture of four Gaussians in the policy's action
-# head, for place-nextto: its successful actions put i on one of four sides of j, and a
-# single Gaussian fitted to them lets go on j itself (docs/benchmarks.md).
+# The recipe of the shipped place-nextto checkpoint (skills/place_nextto.pt); every field
+# is a TrainConfig field. Reproduce it with
 #   atr-train --skill place-nextto --sampler atr --seed 0 \
 #             --config skills/training_place_nextto.yaml --out runs/shipped/place-nextto
+# and copy runs/shipped/place-nextto/policy.pt to skills/place_nextto.pt.
+# skills/training.yaml's recipe with three changes (docs/benchmarks.md measures each):
+# - action_frame "beside": p_j on the side of j that faces i, its origin where i's
+#   footprint touches j's, so that releasing i beside j is one constant (a gap of about
+#   1.5 cm) whatever the objects' sizes and poses; in the "objects" frame the successes
+#   lie in four clusters whose offsets grow with the sizes, and no head fitted them;
+# - a mixture of four Gaussians: the scripted warm-up's successes on other sides (0.29 of
+#   them on 100 generated tasks, mostly where the side facing i leaves the hand no room)
+#   can take their own components instead of pulling one Gaussian's mean off that side;
+# - 2500 iterations, 1000 of them with the scripted warm-up (as for place-onto).
 sampler: atr
-iterations: 1500
+iterations: 2500
 eval_every: 500
 eval_episodes: 20
 eval_sampled_episodes: 20
 typed_targets: true
 p_generator: 0.5
 updates_per_success: 2
-scripted_warmup_iterations: 300
+scripted_warmup_iterations: 1000
 scripted_fraction: 0.5
 policy:
-  action_frame: objects
+  action_frame: beside
   components: 4
