@@ -10,7 +10,8 @@
 #   lie in four clusters whose offsets grow with the sizes, and no head fitted them;
 # - a mixture of four Gaussians: the scripted warm-up's successes on other sides (0.29 of
 #   them on 100 generated tasks, mostly where the side facing i leaves the hand no room)
-#   can take their own components instead of pulling one Gaussian's mean off that side;
+#   take their own components instead of pulling one Gaussian's mean off that side (the
+#   same run with one Gaussian: 0.06 / 0.42 on 50 + 50 episodes, against 0.92 / 0.74);
 # - 2500 iterations, 1000 of them with the scripted warm-up (as for place-onto).
 sampler: atr
 iterations: 2500
