@@ -51,7 +51,7 @@ ACTION_DIM = 6
 #: Task-vector entries are divided by this before they enter the network.
 SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
-ACTION_FRAMES = ("world", "objects", "beside", "targets")
+ACTION_FRAMES = ("world", "objects", "beside", "targets", "push")
 #: Headings tried when fitting the smallest rectangle around a cloud's footprint.
 RECTANGLE_HEADINGS = 36
 #: Format of the checkpoint dictionary; bump when its keys change.
@@ -91,8 +91,11 @@ class PolicyConfig:
     constant whatever the objects' sizes and poses. ``"targets"`` (for push-under): p_i's
     x axis points from target i to target j, p_j's from j to i (cloud centroids);
     measured on 30 feasible push-under tasks, the scripted actions' mean succeeds on 0.50
-    as a constant in these frames, on 0.03 in the world frame. A deviation from the
-    paper; heights stay as they are."""
+    as a constant in these frames, on 0.03 in the world frame. ``"push"``: the
+    ``"targets"`` axes with p_i's origin on i's back face (half its cloud's extent
+    behind its middle, away from j), so that where a push starts behind i does not
+    depend on i's size (a container is four times as deep as a box); as a constant,
+    0.60 of the same 30 tasks. A deviation from the paper; heights stay as they are."""
     components: int = 1
     """Gaussians in the action head: 1 is the paper's single Gaussian; more make it a
     mixture whose weights the head also predicts. A deviation for skills whose successful
@@ -284,7 +287,8 @@ class PointCloudPolicy(nn.Module):
 
         For part ``k`` (0 is p_i, 1 is p_j) the world offset ``(x, y)`` is
         ``matrices[:, k] @ local + shifts[:, k]``; ``matrices (B, 2, 2, 2)`` are
-        orthonormal and ``shifts (B, 2, 2)`` in metres, zero but for ``"beside"``'s p_j.
+        orthonormal and ``shifts (B, 2, 2)`` in metres, zero but for ``"beside"``'s p_j
+        and ``"push"``'s p_i.
 
         In the ``"beside"`` frame, p_j's axes come from the smallest rectangle around the
         horizontal footprint of j's cloud (its top face spans the footprint): x is the
@@ -305,9 +309,14 @@ class PointCloudPolicy(nn.Module):
         cloud_i, cloud_j = points[rows, targets[:, 0]], points[rows, targets[:, 1]]
         centre_i = cloud_i[..., :2].mean(dim=1)
         shifts = points.new_zeros((points.shape[0], 2, 2))
-        if self.config.action_frame == "targets":
+        if self.config.action_frame in ("targets", "push"):
             between = cloud_j[..., :2].mean(dim=1) - centre_i
             toward_j = torch.atan2(between[:, 1], between[:, 0])
+            if self.config.action_frame == "push":
+                axis = torch.stack([toward_j.cos(), toward_j.sin()], dim=-1)
+                along = (cloud_i[..., :2] * axis[:, None, :]).sum(-1)
+                half = (along.max(1).values - along.min(1).values) / 2
+                shifts[:, 0] = -half[:, None] * axis
             return (torch.stack([_rotation(toward_j), _rotation(toward_j + math.pi)], dim=1),
                     shifts)
         bearing = torch.atan2(centre_i[:, 1], centre_i[:, 0])

@@ -174,6 +174,30 @@ def test_target_frames_point_from_each_target_to_the_other():
     assert abs(action[:2] @ across) < 1e-5 and abs(action[3:5] @ across) < 1e-5
 
 
+def test_the_push_frame_starts_behind_i_whatever_its_depth():
+    from atr_tamp.policy import batch_observations
+
+    policy = PointCloudPolicy("push-under", 16, PolicyConfig(
+        point_widths=(8,), object_width=8, scene_width=0, head_widths=(8,),
+        action_frame="push"))
+    with torch.no_grad():
+        policy.mean_out.weight.zero_()
+        policy.mean_out.bias.zero_()  # one constant mean in the frames
+    starts = []
+    for depth in (0.05, 0.20):
+        obs = _posed_obs(0.0, 0.0)  # j near (0.4, 0)
+        # i: a square footprint of side ``depth`` centred at (0.6, 0), so j lies along -x.
+        grid = np.linspace(-depth / 2, depth / 2, 4)
+        obs["points"][1] = [[0.6 + a, b, 0.05] for a in grid for b in grid]
+        action = policy.act(obs, deterministic=True)
+        # p_i (x) lies behind i's back face (+x side) by the same amount for both depths.
+        starts.append(action[0] - depth / 2)
+        np.testing.assert_allclose(action[1], 0.0, atol=1e-5)
+        frames = policy.frames(batch_observations([obs]))[0]
+        assert abs(abs(float(frames[0])) - np.pi) < 0.1  # p_i's x axis points to -x, at j
+    np.testing.assert_allclose(starts[0], starts[1], atol=1e-5)
+
+
 def _beside_obs(yaw, toward, points=64):
     """Return j, a 0.20 x 0.08 footprint turned by ``yaw``, and i, a 0.06 square at ``toward``."""
     rng = np.random.default_rng(0)
