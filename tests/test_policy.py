@@ -112,6 +112,14 @@ def test_checkpoint_mismatch_names_the_field(tmp_path):
         load_policy(path, "place-onto")
 
 
+def _framed_policy(skill, points, frame):
+    """Return a tiny seeded policy that predicts in ``frame``."""
+    torch.manual_seed(0)
+    return PointCloudPolicy(skill, points, PolicyConfig(
+        point_widths=(8,), object_width=8, scene_width=0, head_widths=(8,),
+        action_frame=frame))
+
+
 def _posed_obs(bearing, axis, points=16):
     """Target i at ``bearing`` from the base; j a bar along ``axis``, denser at its +end."""
     obs = _obs(np.random.default_rng(0), points)
@@ -125,10 +133,7 @@ def _posed_obs(bearing, axis, points=16):
 def test_object_frames_follow_the_targets_and_rotate_the_action():
     from atr_tamp.policy import batch_observations
 
-    torch.manual_seed(0)
-    policy = PointCloudPolicy("pull-with", 16, PolicyConfig(
-        point_widths=(8,), object_width=8, scene_width=0, head_widths=(8,),
-        action_frame="objects"))
+    policy = _framed_policy("pull-with", 16, "objects")
     for bearing, axis in ((0.3, -0.5), (-0.7, 2.0), (1.2, -2.9)):
         yaw = policy.frames(batch_observations([_posed_obs(bearing, axis)]))[0]
         difference = (yaw - torch.tensor([bearing, axis]) + np.pi) % (2 * np.pi) - np.pi
@@ -152,10 +157,7 @@ def test_object_frames_follow_the_targets_and_rotate_the_action():
 def test_target_frames_point_from_each_target_to_the_other():
     from atr_tamp.policy import batch_observations
 
-    torch.manual_seed(0)
-    policy = PointCloudPolicy("push-under", 16, PolicyConfig(
-        point_widths=(8,), object_width=8, scene_width=0, head_widths=(8,),
-        action_frame="targets"))
+    policy = _framed_policy("push-under", 16, "targets")
     obs = _posed_obs(0.0, 0.0)  # i at (0.5, 0), j's centroid at (0.4 + ~0.02, 0)
     obs["points"][1] = [0.45, 0.25, 0.05]
     centre_j = obs["points"][2][:, :2].mean(axis=0)
@@ -177,9 +179,7 @@ def test_target_frames_point_from_each_target_to_the_other():
 def test_the_push_frame_starts_behind_i_whatever_its_depth():
     from atr_tamp.policy import batch_observations
 
-    policy = PointCloudPolicy("push-under", 16, PolicyConfig(
-        point_widths=(8,), object_width=8, scene_width=0, head_widths=(8,),
-        action_frame="push"))
+    policy = _framed_policy("push-under", 16, "push")
     with torch.no_grad():
         policy.mean_out.weight.zero_()
         policy.mean_out.bias.zero_()  # one constant mean in the frames
@@ -218,10 +218,7 @@ def _beside_obs(yaw, toward, points=64):
 def test_beside_frame_puts_a_constant_gap_on_the_side_of_j_that_faces_i():
     from atr_tamp.policy import batch_observations
 
-    torch.manual_seed(0)
-    policy = PointCloudPolicy("place-nextto", 64, PolicyConfig(
-        point_widths=(8,), object_width=8, scene_width=0, head_widths=(8,),
-        action_frame="beside"))
+    policy = _framed_policy("place-nextto", 64, "beside")
     with torch.no_grad():  # a constant: 2 cm of gap, 5 cm along the side, toward i
         policy.mean_out.weight.zero_()
         policy.mean_out.bias.copy_(policy._normalise(
