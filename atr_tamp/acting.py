@@ -46,7 +46,9 @@ def load_checkpoint(skill: Skill) -> PointCloudPolicy:
                                 f"atr-train or use --policy scripted (or auto)")
     try:
         return load_policy(skill.checkpoint, skill.name)
-    except (OSError, KeyError, CheckpointMismatch) as error:
+    except (OSError, KeyError, TypeError, ValueError, CheckpointMismatch) as error:
+        # ValueError and TypeError: a config this version does not know (an action frame
+        # or a field of a newer one) is as unusable as a mismatched one.
         raise PolicyUnavailable(f"{skill.name}: cannot load the checkpoint "
                                 f"{skill.checkpoint}: {error}") from error
 

@@ -85,6 +85,19 @@ def test_a_checkpoint_of_another_skill_is_refused_or_skipped(checkpoint):
     assert any("acts with its scripted policy" in str(w.message) for w in caught)
 
 
+def test_a_checkpoint_with_a_config_this_version_lacks_is_skipped_under_auto(checkpoint,
+                                                                             tmp_path):
+    data = torch.load(checkpoint, weights_only=True)
+    data["config"]["action_frame"] = "from-the-future"
+    torch.save(data, tmp_path / "future.pt")
+    future = _skill(tmp_path / "future.pt")
+    with pytest.raises(PolicyUnavailable, match="from-the-future"):
+        SkillPolicies("learned", [future])
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
+        assert SkillPolicies("auto", [future]).source(future) == "scripted"
+
+
 def test_closed_loop_records_which_policy_acted(world, checkpoint):
     registry = SkillRegistry()
     registry._loaded = True  # only the skill registered here
