@@ -477,19 +477,21 @@ def _finish_under(run: _Run, i: str, j: str, end: np.ndarray) -> str:
         centre, inward, object_reach(world, i, -inward) + FINGER_REACH + FINISH_START_GAP, end)
     travel = float((finish[:2] - start[:2]) @ inward)
     if (travel <= FINISH_START_GAP or not (within_reach(start) and within_reach(finish))
-            or _nearest_other(world, start, {i, j}) < FINISH_LOWERING_CLEARANCE):
+            or clearance(world, start, {i, j}) < FINISH_LOWERING_CLEARANCE):
         return ""
     return _push(run, i, j, start, finish, _heading(inward))
 
 
-def _nearest_other(world: World, point: np.ndarray, ignore: set[str]) -> float:
-    """Return the horizontal distance from ``point`` to the nearest box of another object."""
+def clearance(world: World, point: np.ndarray, ignore: set[str]) -> float:
+    """Return the horizontal distance from ``point`` to the nearest other object's box."""
     nearest = math.inf
     for name in world.objects:
-        if name not in ignore:
-            low, high = world.aabb(name)
-            gap = np.maximum(np.maximum(low[:2] - point[:2], point[:2] - high[:2]), 0.0)
-            nearest = min(nearest, float(np.linalg.norm(gap)))
+        if name in ignore:
+            continue
+        low, high = world.aabb(name)
+        dx = max(low[0] - point[0], 0.0, point[0] - high[0])
+        dy = max(low[1] - point[1], 0.0, point[1] - high[1])
+        nearest = min(nearest, math.hypot(dx, dy))
     return nearest
 
 

@@ -20,6 +20,7 @@ from atr_tamp.sim.primitives import (
     MIN_PUSH_HEIGHT,
     PULL_END_RADIUS,
     TABLE_REFERENCE,
+    clearance,
     grasp_yaw,
     hand_room,
     object_reach,
@@ -175,7 +176,7 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         release = np.array([spot[0], spot[1], release_height])
         yaw = grasp_yaw(world, i, grasp, release)
         room = (hand_room(world, i, release, yaw) > 0.0,
-                min(_clearance(world, spot, ignore={i, j}), NEXTTO_ROOM),
+                min(clearance(world, spot, ignore={i, j}), NEXTTO_ROOM),
                 min(_workspace_depth(spot), NEXTTO_DEPTH), float(direction[:2] @ toward),
                 along * float(rotation_j[:2, 1 - axis] @ toward) if leg else 0.0)
         if room > best_room:
@@ -245,7 +246,7 @@ def _feasible(world: World, i: str, rack: str,
     """
     if not all(within_reach(point) for first, last, _ in stages for point in (first, last)):
         return False
-    if any(_clearance(world, first, ignore={i, rack}) < LOWERING_CLEARANCE
+    if any(clearance(world, first, ignore={i, rack}) < LOWERING_CLEARANCE
            for first, _, _ in stages):
         return False
     if len(stages) == 1:
@@ -279,7 +280,7 @@ def _path_clear(world: World, i: str, rack: str,
     """
     top = world.aabb(i)[1][2]
     others = [name for name in world.objects
-              if name not in (i, rack, "table") and world.aabb(name)[0][2] < top]
+              if name not in (i, rack) and world.aabb(name)[0][2] < top]
     for first, last, lead in stages:
         lateral = np.array([-lead[1], lead[0]])
         width = max(object_reach(world, i, lateral), HAND_HALF_WIDTH)
@@ -414,7 +415,7 @@ def pull_with(world: World, i: str, j: str) -> np.ndarray:
         radii = (float(np.linalg.norm(grip[:2])), face_radius - from_face,
                  PULL_END_RADIUS - from_face)
         short = sum(max(HOOK_NEAR_RADIUS - r, r - HOOK_REACH_RADIUS, 0.0) for r in radii)
-        return short + max(HOOK_GRIP_ROOM - _clearance(world, grip, ignore={j}), 0.0)
+        return short + max(HOOK_GRIP_ROOM - clearance(world, grip, ignore={j}), 0.0)
 
     nearest = max(HOOK_GRIP_MIN, 2 * reach + HOOK_GRIP_CLEARANCE)
     farthest = max(handle - thickness - HOOK_GRIP_END, nearest)
@@ -427,19 +428,6 @@ def pull_with(world: World, i: str, j: str) -> np.ndarray:
     return np.concatenate([p_i, grip - reference_point(world, j)])
 
 
-def _clearance(world: World, point: np.ndarray, ignore: set[str]) -> float:
-    """Return the horizontal distance from ``point`` to the nearest other object's box."""
-    nearest = math.inf
-    for name in world.objects:
-        if name in ignore:
-            continue
-        low, high = world.aabb(name)
-        dx = max(low[0] - point[0], 0.0, point[0] - high[0])
-        dy = max(low[1] - point[1], 0.0, point[1] - high[1])
-        nearest = min(nearest, math.hypot(dx, dy))
-    return nearest
-
-
 def _free_table_spot(world: World, held: str) -> np.ndarray:
     """Return a point in the workspace far from every other object."""
     best, best_room = TABLE_REFERENCE[:2], -math.inf
@@ -449,7 +437,7 @@ def _free_table_spot(world: World, held: str) -> np.ndarray:
             spot = np.array([radius * math.cos(angle), radius * math.sin(angle), 0.0])
             if not layout.WORKSPACE.contains(spot[0], spot[1]):
                 continue
-            room = _clearance(world, spot, ignore={held})
+            room = clearance(world, spot, ignore={held})
             if room > best_room:
                 best, best_room = spot[:2], room
     return best
