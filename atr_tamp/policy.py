@@ -51,7 +51,7 @@ ACTION_DIM = 6
 #: Task-vector entries are divided by this before they enter the network.
 SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
-ACTION_FRAMES = ("world", "objects", "beside", "targets", "push")
+ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push")
 #: Headings tried when fitting the smallest rectangle around a cloud's footprint.
 RECTANGLE_HEADINGS = 36
 #: Format of the checkpoint dictionary; bump when its keys change.
@@ -88,7 +88,12 @@ class PolicyConfig:
     on none in the world frame. ``"beside"`` (for place-nextto) keeps p_i's frame and
     puts p_j's on the side of j that faces i, its origin where i's footprint touches j's
     (see :meth:`PointCloudPolicy.transforms`), so that releasing i beside j is one
-    constant whatever the objects' sizes and poses. ``"targets"`` (for push-under): p_i's
+    constant whatever the objects' sizes and poses. ``"corner"`` moves that origin along
+    j's side to its end nearer i, where i's side lines up with it: beside a rack, i then
+    stands by a leg, clear of the opening a later push-under goes through (measured in the
+    closed loop: unstack_and_store reaches its goal on 18 of 20 seeds with the
+    ``"beside"`` checkpoint's actions moved there, on 12 as they are). ``"targets"`` (for
+    push-under): p_i's
     x axis points from target i to target j, p_j's from j to i (cloud centroids);
     measured on 30 feasible push-under tasks, the scripted actions' mean succeeds on 0.50
     as a constant in these frames, on 0.03 in the world frame. ``"push"``: the
@@ -287,8 +292,8 @@ class PointCloudPolicy(nn.Module):
 
         For part ``k`` (0 is p_i, 1 is p_j) the world offset ``(x, y)`` is
         ``matrices[:, k] @ local + shifts[:, k]``; ``matrices (B, 2, 2, 2)`` are
-        orthonormal and ``shifts (B, 2, 2)`` in metres, zero but for ``"beside"``'s p_j
-        and ``"push"``'s p_i.
+        orthonormal and ``shifts (B, 2, 2)`` in metres, zero but for ``"beside"``'s and
+        ``"corner"``'s p_j and ``"push"``'s p_i.
 
         In the ``"beside"`` frame, p_j's axes come from the smallest rectangle around the
         horizontal footprint of j's cloud (its top face spans the footprint): x is the
@@ -297,6 +302,8 @@ class PointCloudPolicy(nn.Module):
         a rack, the leg nearer i is then on +y). The origin moves out along x by the
         half extents of j's and i's clouds along x, where i's footprint, carried without
         turning, touches j's: a release offset in this frame is the gap between the two.
+        ``"corner"`` has the same axes; its origin moves on along y to the end of j's side
+        less i's half extent along y, so that i's footprint ends where j's does.
         """
         if self.config.action_frame == "world":
             eye = torch.eye(2, dtype=obs["points"].dtype, device=obs["points"].device)
@@ -324,7 +331,8 @@ class PointCloudPolicy(nn.Module):
         if self.config.action_frame == "objects":
             second = _rotation(_principal_axis(cloud_j[..., :2]))
         else:
-            second, shifts[:, 1] = _beside(cloud_i[..., :2], cloud_j[..., :2])
+            second, shifts[:, 1] = _beside(cloud_i[..., :2], cloud_j[..., :2],
+                                           corner=self.config.action_frame == "corner")
         return torch.stack([first, second], dim=1), shifts
 
     def _to_world(self, local: torch.Tensor, obs: ObservationBatch) -> torch.Tensor:
@@ -448,10 +456,12 @@ def _principal_axis(flat: torch.Tensor) -> torch.Tensor:
     return torch.where(middle > 0, axis + math.pi, axis)
 
 
-def _beside(flat_i: torch.Tensor, flat_j: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def _beside(flat_i: torch.Tensor, flat_j: torch.Tensor, corner: bool = False
+            ) -> tuple[torch.Tensor, torch.Tensor]:
     """Return p_j's ``"beside"`` axes ``(B, 2, 2)`` and origin ``(B, 2)`` from the footprints.
 
     See ``PointCloudPolicy.transforms``; ``flat_i`` and ``flat_j`` are the clouds' (x, y).
+    With ``corner`` the origin is ``"corner"``'s, at the end of the side nearer i.
     """
     headings = torch.arange(RECTANGLE_HEADINGS, dtype=flat_j.dtype,
                             device=flat_j.device) * (math.pi / 2 / RECTANGLE_HEADINGS)
@@ -474,10 +484,16 @@ def _beside(flat_i: torch.Tensor, flat_j: torch.Tensor) -> tuple[torch.Tensor, t
     y = torch.where(((y * toward).sum(-1) < 0)[:, None], -y, y)
     # i is carried without turning, so its reach toward j is its cloud's half extent
     # along x now, as j's is.
-    along_i, along_j = (flat_i * x[:, None, :]).sum(-1), (flat_j * x[:, None, :]).sum(-1)
-    halves = ((along_j.max(1).values - along_j.min(1).values) / 2
-              + (along_i.max(1).values - along_i.min(1).values) / 2)
-    return torch.stack([x, y], dim=-1), halves[:, None] * x
+    origin = (_half_extent(flat_j, x) + _half_extent(flat_i, x))[:, None] * x
+    if corner:
+        origin = origin + (_half_extent(flat_j, y) - _half_extent(flat_i, y))[:, None] * y
+    return torch.stack([x, y], dim=-1), origin
+
+
+def _half_extent(flat: torch.Tensor, axis: torch.Tensor) -> torch.Tensor:
+    """Return half the extent ``(B,)`` of clouds ``(B, P, 2)`` along unit axes ``(B, 2)``."""
+    along = (flat * axis[:, None, :]).sum(-1)
+    return (along.max(1).values - along.min(1).values) / 2
 
 
 def atomic_torch_save(obj: Any, path: str | Path) -> Path:

@@ -256,6 +256,27 @@ def test_beside_frame_puts_a_constant_gap_on_the_side_of_j_that_faces_i():
                 policy.log_prob(batch, torch.tensor(far[None], dtype=torch.float32))
 
 
+def test_corner_frame_puts_i_at_the_end_of_the_side_of_j_nearer_i():
+    from atr_tamp.policy import batch_observations
+
+    beside, corner = (_framed_policy("place-nextto", 64, frame) for frame in ("beside", "corner"))
+    for yaw in (0.0, 0.4, -1.1):
+        lateral = np.array([-np.sin(yaw), np.cos(yaw)])  # j's short axis
+        normal = np.array([np.cos(yaw), np.sin(yaw)])  # j's long axis: its 0.08 side
+        for side in (1.0, -1.0):
+            # i beyond j's short side, a little off its middle toward +-lateral.
+            batch = batch_observations([_beside_obs(
+                yaw, np.array([0.45, 0.1]) + 0.25 * normal + side * 0.02 * lateral)])
+            (axes, origin), (corner_axes, corner_origin) = (
+                policy.transforms(batch) for policy in (beside, corner))
+            torch.testing.assert_close(corner_axes, axes)
+            # On along the side toward i by j's half extent (4 cm) less i's (3 cm or,
+            # turned, up to 3 * sqrt 2): i's footprint then ends where j's does.
+            moved = (corner_origin[0, 1] - origin[0, 1]).numpy()
+            np.testing.assert_allclose(moved @ normal, 0.0, atol=1e-3)
+            assert -0.003 < float(moved @ lateral) * side < 0.012
+
+
 def test_object_frame_maps_are_the_rotations_of_their_yaws():
     from atr_tamp.policy import batch_observations
 

@@ -236,20 +236,23 @@ def test_the_grasp_leaves_the_hand_room_where_it_lets_go() -> None:
         world.close()
 
 
-def test_scripted_place_nextto_picks_the_side_of_j_that_faces_i() -> None:
-    # Every side of the box in the open has room: i goes on the one it stands beyond.
+def test_scripted_place_nextto_picks_the_end_of_the_side_of_j_nearer_i() -> None:
+    # Every side of the box in the open has room: i goes on the one it stands beyond, at
+    # that side's end nearer i, its footprint ending where j's does.
     from atr_tamp.sim.scripted import NEXTTO_GAP, place_nextto
 
-    for where, side in (((0.45, -0.25), (0.0, -1.0)), ((0.62, 0.05), (1.0, 0.0)),
-                        ((0.40, 0.22), (0.0, 1.0))):
+    for where, side, along in (((0.45, -0.25), (0.0, -1.0), (-1.0, 0.0)),
+                               ((0.62, 0.05), (1.0, 0.0), (0.0, 1.0)),
+                               ((0.40, 0.22), (0.0, 1.0), (-1.0, 0.0))):
         world = World()
         try:
             create_object(world, "j", "box", (0.08, 0.12, 0.08), (0.48, 0.0, 0.04), 0.0)
             create_object(world, "i", "box", (0.05, 0.05, 0.07), (*where, 0.035), 0.0)
             p_j = place_nextto(world, "i", "j")[3:5]
-            half_j = 0.04 if side[0] else 0.06
-            np.testing.assert_allclose(p_j, np.array(side) * (half_j + 0.025 + NEXTTO_GAP),
-                                       atol=1e-6)
+            half_j, half_along = (0.04, 0.06) if side[0] else (0.06, 0.04)
+            np.testing.assert_allclose(
+                p_j, np.array(side) * (half_j + 0.025 + NEXTTO_GAP)
+                + np.array(along) * (half_along - 0.025), atol=1e-6)
         finally:
             world.close()
 

@@ -134,16 +134,17 @@ def place_onto(world: World, i: str, j: str) -> np.ndarray:
 def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     """Grip i and release it on the table beside j, where the hand is lowered clear of the rest.
 
-    Of the spots beside j's sides, the one where the lowered hand touches nothing, then
-    the one with the most room (up to ``NEXTTO_ROOM``), then the one deepest in the
-    workspace (up to ``NEXTTO_DEPTH``), then the one on the side of j that faces i
-    (beside a rack, by the leg nearer i): the side a learned policy's ``"beside"`` frame
-    puts i on, so that the successes it learns from are mostly one constant there.
+    The spots are at the ends of j's sides, i's footprint ending where j's does: beside a
+    rack, i then stands by a leg, clear of the opening that a push under the rack goes
+    through (beside the middle of a side, the learned place-nextto blocked the push of
+    unstack_and_store). Of them, the one where the lowered hand touches nothing, then the
+    one with the most room (up to ``NEXTTO_ROOM``), then the one deepest in the workspace
+    (up to ``NEXTTO_DEPTH``), then the one on the side of j that faces i, at its end
+    nearer i: where a learned policy's ``"corner"`` frame puts i, so that the successes
+    it learns from are mostly one constant there.
 
     The sides are j's own (a turned object's world bounding box overstates its reach),
     and i keeps its heading while carried, so its reach toward j is that of its box.
-    Beside a rack, i goes next to one of its legs: beside the middle of a side it would
-    be farther from the raised plate than ``NEXTTO_DISTANCE``.
     """
     p_i = _pick_offset(world, i)
     grasp = reference_point(world, i) + p_i
@@ -151,17 +152,16 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     reference = reference_point(world, j)
     _, rotation_j = bbox_pose(world, j)
     half_j = np.asarray(world.objects[j].size) / 2
-    leg = world.objects[j].properties.get("leg_width") if world.objects[j].type == "rack" else None
     toward = reference_point(world, i)[:2] - reference[:2]
     toward = toward / max(float(np.linalg.norm(toward)), 1e-9)
     best, best_room = None, (False, -math.inf, -math.inf, -math.inf, -math.inf)
     for (axis, sign), along in itertools.product(
-            ((1, 1.0), (1, -1.0), (0, -1.0), (0, 1.0)), (-1.0, 1.0) if leg else (0.0,)):
+            ((1, 1.0), (1, -1.0), (0, -1.0), (0, 1.0)), (-1.0, 1.0)):
         direction = sign * rotation_j[:, axis]
         offset = direction * (half_j[axis] + object_reach(world, i, direction) + NEXTTO_GAP)
-        if leg:
-            side = rotation_j[:, 1 - axis]
-            offset = offset + along * side * (half_j[1 - axis] - leg / 2)
+        side = rotation_j[:, 1 - axis]
+        # At the end of the side; i longer than the side is centred on it.
+        offset = offset + along * side * max(half_j[1 - axis] - object_reach(world, i, side), 0.0)
         spot = reference + offset
         if not layout.WORKSPACE.contains(spot[0], spot[1]):
             continue
@@ -178,7 +178,7 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         room = (hand_room(world, i, release, yaw) > 0.0,
                 min(clearance(world, spot, ignore={i, j}), NEXTTO_ROOM),
                 min(_workspace_depth(spot), NEXTTO_DEPTH), float(direction[:2] @ toward),
-                along * float(rotation_j[:2, 1 - axis] @ toward) if leg else 0.0)
+                along * float(side[:2] @ toward))
         if room > best_room:
             best, best_room = offset, room
     if best is None:
