@@ -134,14 +134,16 @@ def place_onto(world: World, i: str, j: str) -> np.ndarray:
 def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     """Grip i and release it on the table beside j, where the hand is lowered clear of the rest.
 
-    The spots are at the ends of j's sides, i's footprint ending where j's does: beside a
-    rack, i then stands by a leg, clear of the opening that a push under the rack goes
-    through (beside the middle of a side, the learned place-nextto blocked the push of
-    unstack_and_store). Of them, the one where the lowered hand touches nothing, then the
-    one with the most room (up to ``NEXTTO_ROOM``), then the one deepest in the workspace
-    (up to ``NEXTTO_DEPTH``), then the one on the side of j that faces i, at its end
-    nearer i: where a learned policy's ``"corner"`` frame puts i, so that the successes
-    it learns from are mostly one constant there.
+    The spots are at the ends of j's sides, i's footprint ending where j's does, and
+    beside a rack i's centre in front of a leg: clear of the opening that a push under the
+    rack goes through (beside the middle of a side, the learned place-nextto blocked the
+    push of unstack_and_store; with i flush with the rack's end instead of on its leg, the
+    scripted closed loop reached that goal on 81 of 100 seeds, on the leg 91). Of them,
+    the one where the lowered hand touches nothing, then the one with the most room (up to
+    ``NEXTTO_ROOM``), then the one deepest in the workspace (up to ``NEXTTO_DEPTH``), then
+    the one on the side of j that faces i, at its end nearer i: near where a learned
+    policy's ``"corner"`` frame puts i, so that the successes it learns from are mostly
+    one constant there.
 
     The sides are j's own (a turned object's world bounding box overstates its reach),
     and i keeps its heading while carried, so its reach toward j is that of its box.
@@ -160,8 +162,10 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         direction = sign * rotation_j[:, axis]
         offset = direction * (half_j[axis] + object_reach(world, i, direction) + NEXTTO_GAP)
         side = rotation_j[:, 1 - axis]
-        # At the end of the side; i longer than the side is centred on it.
-        offset = offset + along * side * max(half_j[1 - axis] - object_reach(world, i, side), 0.0)
+        # At the end of the side (a rack's: on its leg); i longer than it is centred on it.
+        inset = (world.objects[j].properties["leg_width"] / 2 if world.objects[j].type == "rack"
+                 else object_reach(world, i, side))
+        offset = offset + along * side * max(half_j[1 - axis] - inset, 0.0)
         spot = reference + offset
         if not layout.WORKSPACE.contains(spot[0], spot[1]):
             continue
@@ -171,8 +175,9 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         # edge the arm reaches worst, and an object released a little off the spot lands
         # outside, where no skill picks it up again. Deeper than ``NEXTTO_DEPTH`` that
         # does not matter either (it made the pick of a side arbitrary), and the side
-        # facing i wins: measured on 100 generated tasks, that side (by the leg nearer i
-        # beside a rack) then takes 0.71 of the successes, at the same success rate.
+        # facing i wins: measured on 100 generated tasks (the spots then by the middle of
+        # a side, by the leg nearer i beside a rack), that side took 0.71 of the
+        # successes, at the same success rate.
         release = np.array([spot[0], spot[1], release_height])
         yaw = grasp_yaw(world, i, grasp, release)
         room = (hand_room(world, i, release, yaw) > 0.0,
