@@ -17,8 +17,8 @@ It reads the observation of :class:`~atr_tamp.sim.env.SkillEnv` (``points``,
 The Gaussian lives in normalised action units ``u in [-1, 1]`` (``a = mid + half * u``
 with the skill's :data:`~atr_tamp.sim.primitives.ACTION_BOUNDS`): the mean is squashed
 into the bounds with ``tanh`` and the log standard deviation is clamped to
-``[min_log_std, max_log_std]``. With any ``PolicyConfig.action_frame`` but ``"world"``
-the Gaussian is over offsets in frames of the targets' clouds (see
+``[min_log_std, max_log_std]``. With ``PolicyConfig.action_frame = "objects"`` or
+``"beside"`` the Gaussian is over offsets in frames of the targets' clouds (see
 :meth:`PointCloudPolicy.transforms`), mapped into the skill's world-axis offsets to act.
 Sampled actions are clipped into the bounds. Following
 the paper, the policy is trained by maximising the log-likelihood of successful
@@ -106,13 +106,6 @@ class PolicyConfig:
     mixture whose weights the head also predicts. A deviation for skills whose successful
     actions form separate clusters: place-nextto's scripted actions put i on whichever
     side of j has room, and a single Gaussian fitted to them lets go on j itself."""
-    frame_inputs: bool = False
-    """Give the network the clouds in p_i's action frame (origin at i's cloud centroid)
-    rather than in the robot base's, each object's world centroid beside them. The action
-    is predicted in frames of the targets, so what it depends on (where j lies across the
-    line from i to j, how the rack is turned to it) is then read off the input directly
-    instead of through every turn of the scene. False is the paper's input; it has no
-    effect in the ``"world"`` frame."""
     initial_std: float = 0.01
     """Standard deviation of the untrained policy in every action dimension, metres.
 
@@ -185,7 +178,6 @@ class PointCloudPolicy(nn.Module):
                              if scene_length is None else int(scene_length))
         self.config = PolicyConfig() if config is None else config
         cfg = self.config
-        self._framed_inputs = cfg.frame_inputs and cfg.action_frame != "world"
         if cfg.action_frame not in ACTION_FRAMES:
             raise ValueError(f"unknown action_frame {cfg.action_frame!r}; known: "
                              f"{', '.join(ACTION_FRAMES)}")
@@ -197,7 +189,7 @@ class PointCloudPolicy(nn.Module):
         self.register_buffer("action_mid", (low + high) / 2)
         self.register_buffer("action_half", (high - low) / 2)
 
-        self.point_mlp = _mlp((9 if self._framed_inputs else 6, *cfg.point_widths))
+        self.point_mlp = _mlp((6, *cfg.point_widths))
         feature = cfg.point_widths[-1]
         self.object_mlp = _mlp((feature + 3, cfg.object_width))
         self.scene_mlp = _mlp((self.scene_length, cfg.scene_width)) if cfg.scene_width else None
@@ -234,13 +226,7 @@ class PointCloudPolicy(nn.Module):
         present = mask > 0
         clouds = points[present]  # (M, P, 3)
         centroid = clouds.mean(dim=1, keepdim=True)  # (M, 1, 3)
-        if self._framed_inputs:
-            framed = self._in_frame_of_i(points, obs)[present]
-            framed_centroid = framed.mean(dim=1, keepdim=True)
-            inputs = torch.cat([framed - framed_centroid, framed_centroid.expand_as(clouds),
-                                centroid.expand_as(clouds)], dim=-1)
-        else:
-            inputs = torch.cat([clouds - centroid, centroid.expand_as(clouds)], dim=-1)
+        inputs = torch.cat([clouds - centroid, centroid.expand_as(clouds)], dim=-1)
         per_object = points.new_zeros((batch, slots, self.config.point_widths[-1]))
         per_object[present] = self.point_mlp(inputs).max(dim=1).values  # (B, N, F)
 
@@ -265,16 +251,6 @@ class PointCloudPolicy(nn.Module):
         log_weights = (torch.log_softmax(self.logit_out(hidden), dim=-1)
                        if self.logit_out is not None else mean.new_zeros((batch, 1)))
         return log_weights, mean, log_std
-
-    def _in_frame_of_i(self, points: torch.Tensor, obs: ObservationBatch) -> torch.Tensor:
-        """Return ``points (B, N, P, 3)`` in p_i's frame: about i's centroid, turned by its axes."""
-        matrices, _ = self.transforms(obs)
-        rows = torch.arange(points.shape[0], device=points.device)
-        centre = points[rows, obs["targets"].long()[:, 0], :, :2].mean(dim=1)  # (B, 2)
-        # The matrices' columns are the frame's axes in the world: local = M^T (x - centre).
-        local = torch.einsum("bnpk,bkl->bnpl", points[..., :2] - centre[:, None, None, :],
-                             matrices[:, 0])
-        return torch.cat([local, points[..., 2:]], dim=-1)
 
     def forward(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
         """Return the mean and log-std ``(B, 6)`` of the peak component, normalised units.

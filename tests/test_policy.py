@@ -277,30 +277,6 @@ def test_corner_frame_puts_i_at_the_end_of_the_side_of_j_nearer_i():
             assert -0.003 < float(moved @ lateral) * side < 0.012
 
 
-def test_framed_inputs_do_not_change_when_the_scene_turns_and_moves():
-    from atr_tamp.policy import batch_observations
-
-    torch.manual_seed(0)
-    policy = PointCloudPolicy("push-under", 16, PolicyConfig(
-        point_widths=(8,), object_width=8, scene_width=0, head_widths=(8,),
-        action_frame="push", frame_inputs=True))
-    obs = _obs(np.random.default_rng(0))
-    moved = {key: value.copy() for key, value in obs.items()}
-    yaw, shift = 0.7, np.array([0.1, -0.2])
-    turn = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
-    moved["points"][..., :2] = obs["points"][..., :2] @ turn.T + shift
-    batches = [batch_observations([o]) for o in (obs, moved)]
-    framed = [policy._in_frame_of_i(b["points"], b) for b in batches]
-    torch.testing.assert_close(framed[0][:, :3], framed[1][:, :3], atol=1e-5, rtol=0)
-    # i's centroid is the origin, j's centroid on the +x axis.
-    np.testing.assert_allclose(framed[0][0, 1, :, :2].mean(0).numpy(), 0.0, atol=1e-6)
-    assert float(framed[0][0, 2, :, 1].mean()) == pytest.approx(0.0, abs=1e-5)
-    assert float(framed[0][0, 2, :, 0].mean()) > 0.0
-    # The network sees them: its input has the world centroid beside the framed cloud.
-    assert policy.point_mlp[0].in_features == 9
-    assert policy.act(obs, deterministic=True).shape == (6,)
-
-
 def test_object_frame_maps_are_the_rotations_of_their_yaws():
     from atr_tamp.policy import batch_observations
 
