@@ -47,3 +47,22 @@ def test_a_shipped_checkpoint_solves_most_generated_tasks(name):
     finally:
         env.close()
     assert sum(rewards) >= 4, rewards
+
+
+@pytest.mark.skipif("place-nextto" not in SHIPPED, reason="no place-nextto checkpoint ships")
+def test_the_shipped_place_nextto_leaves_the_opening_of_the_rack_to_the_next_push():
+    # unstack_and_store at seed 2: the cream comes off the sugar to go beside the rack, and
+    # the sugar is pushed under the rack next, through the side that faces the cream.
+    # Released by the middle of that side (the "beside" frame's checkpoint), the cream was
+    # pushed under with the sugar, and no plan reached the goal from there.
+    from atr_tamp.executor import execute_problem
+    from atr_tamp.pddl import load
+    from atr_tamp.scene_graph import from_pddl_problem
+
+    path = REPO / "problems" / "unstack_and_store.pddl"
+    domain, problem = load(REPO / "domains" / "tabletop.pddl", path)
+    sizes = from_pddl_problem(path.read_text(), str(path)).start.sizes()
+    execution, _ = execute_problem(domain, problem, sizes=sizes, seed=2, policy="auto")
+    assert execution.success, execution.reason
+    assert [step.policy for step in execution.steps
+            if step.action[0] == "place-nextto"] == ["learned"]
