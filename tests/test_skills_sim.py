@@ -102,6 +102,20 @@ def _rack_and_box(box_xy: tuple[float, float]) -> World:
     return world
 
 
+def test_a_carried_object_passes_above_what_stands_in_its_way() -> None:
+    # The box (0.08 high, gripped 2 cm below its top) carried across the rack at y = 0.
+    world = _rack_and_box((0.55, -0.35))
+    try:
+        grasp, release = np.array([0.55, -0.35, 0.06]), np.array([0.55, 0.35, 0.06])
+        height = primitives._carry_height(world, "box", grasp, release)
+        assert height == pytest.approx(0.13 + primitives.CARRY_CLEARANCE + 0.06, abs=2e-3)
+        # Carried beside the rack instead, only the table is below it.
+        assert primitives._carry_height(world, "box", grasp, np.array([0.30, -0.35, 0.06])) \
+            == pytest.approx(primitives.CARRY_CLEARANCE + 0.06, abs=2e-3)
+    finally:
+        world.close()
+
+
 def test_a_push_from_in_front_of_the_rack_goes_straight_in() -> None:
     world = _rack_and_box((0.30, 0.05))
     try:

@@ -191,6 +191,13 @@ def footprint_excess(world: World, name: str, points: np.ndarray) -> np.ndarray:
     return np.abs(local) - np.asarray(world.objects[name].size[:2]) / 2
 
 
+def footprint_distance(world: World, name: str, a: np.ndarray, b: np.ndarray) -> float:
+    """Return the least horizontal distance from the segment a-b to an object's footprint."""
+    points = np.linspace(np.asarray(a[:2]), np.asarray(b[:2]), 25)
+    excess = footprint_excess(world, name, points)
+    return float(np.min(np.linalg.norm(np.maximum(excess, 0.0), axis=1)))
+
+
 def set_bbox_pose(world: World, name: str, center: Sequence[float], yaw: float) -> None:
     """Move an object, at rest, so that its bounding box is upright at ``center`` with ``yaw``."""
     obj = world.objects[name]

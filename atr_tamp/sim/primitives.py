@@ -29,7 +29,7 @@ import numpy as np
 import pybullet
 
 from atr_tamp.sim.control import Panda
-from atr_tamp.sim.objects import bbox_pose, footprint_excess
+from atr_tamp.sim.objects import bbox_pose, footprint_distance, footprint_excess
 from atr_tamp.sim.world import HAND_HALF_EXTENTS, World
 from atr_tamp.skill import ActionBounds
 from atr_tamp.vocabulary import MOVABLE_TYPES
@@ -40,6 +40,8 @@ TABLE_REFERENCE = np.array([0.45, 0.0, 0.0])
 APPROACH_HEIGHT = 0.10
 #: How far the hand lifts off after a push, or after a failed primitive, m.
 CLEAR_HEIGHT = 0.05
+#: Height the carried object's bottom keeps above the top of any object it passes over, m.
+CARRY_CLEARANCE = 0.03
 #: Distance from the base at which a pull ends with the head's inner face, m: what the
 #: head drags in then lies in the workspace, and the gripper still above the table.
 PULL_END_RADIUS = 0.60
@@ -236,6 +238,23 @@ def _above(point: np.ndarray, height: float = APPROACH_HEIGHT) -> np.ndarray:
     return point + np.array([0.0, 0.0, height])
 
 
+def _carry_height(world: World, held: str, grasp: np.ndarray, release: np.ndarray) -> float:
+    """Return the grasp point's height at which a carried object clears what it passes over.
+
+    ``held``, carried from ``grasp`` to ``release`` in a straight line, passes
+    ``CARRY_CLEARANCE`` above every object whose footprint comes within its reach. Carried
+    at the arm's safe height, a tall box gripped near its top swept a yogurt off the rack
+    it passed over (measured in examples/goal_scene_graph.py).
+    """
+    low, high = world.aabb(held)
+    hangs = grasp[2] - low[2]  # how far the held object reaches below the grasp point
+    reach = float(np.max(high[:2] - low[:2])) / 2
+    tops = [world.aabb(name)[1][2] for name in world.objects
+            if name != held
+            and footprint_distance(world, name, grasp, release) < reach + CARRY_CLEARANCE]
+    return max(tops, default=0.0) + CARRY_CLEARANCE + hangs
+
+
 def _pick(run: _Run, name: str, point: np.ndarray, yaw: float, symmetric: bool = True) -> str:
     """Grasp object ``name`` with the grasp point at ``point``; return an error or ''.
 
@@ -264,7 +283,8 @@ def _place(world: World, arm: Panda, i: str, j: str, action: np.ndarray,
     error = _pick(run, i, grasp_point, grasp_yaw(world, i, grasp_point, release_point))
     if error:
         return run.outcome(False, error)
-    lift = max(grasp_point[2], release_point[2]) + APPROACH_HEIGHT
+    lift = max(max(grasp_point[2], release_point[2]) + APPROACH_HEIGHT,
+               _carry_height(world, i, grasp_point, release_point))
     if not arm.move_linear(np.array([*grasp_point[:2], lift])):
         return run.outcome(False, f"could not lift {i}")
     # Carry i without turning it: where it lands beside or on j is then its box there.

@@ -14,7 +14,7 @@ import numpy as np
 import pybullet
 
 from atr_tamp.sim import layout
-from atr_tamp.sim.objects import bbox_pose, footprint_excess
+from atr_tamp.sim.objects import bbox_pose, footprint_distance
 from atr_tamp.sim.primitives import (
     FINGER_REACH,
     MIN_PUSH_HEIGHT,
@@ -262,16 +262,9 @@ def _feasible(world: World, i: str, rack: str,
     (first, last, _), (square_start, _, inward) = stages
     centre = bbox_pose(world, i)[0]
     lined = square_start[:2] + inward * float(np.linalg.norm(first[:2] - centre[:2]))
-    return (_footprint_distance(world, rack, first, last) >= HAND_HALF_WIDTH
-            and _footprint_distance(world, rack, centre, lined)
+    return (footprint_distance(world, rack, first, last) >= HAND_HALF_WIDTH
+            and footprint_distance(world, rack, centre, lined)
             >= min(world.objects[i].size[:2]) / 2 + STAGING_STANDOFFS[0])
-
-
-def _footprint_distance(world: World, name: str, a: np.ndarray, b: np.ndarray) -> float:
-    """Return the least horizontal distance from the segment a-b to an object's footprint."""
-    points = np.linspace(np.asarray(a[:2]), np.asarray(b[:2]), 25)
-    excess = footprint_excess(world, name, points)
-    return float(np.min(np.linalg.norm(np.maximum(excess, 0.0), axis=1)))
 
 
 def _path_clear(world: World, i: str, rack: str,
@@ -290,7 +283,7 @@ def _path_clear(world: World, i: str, rack: str,
         lateral = np.array([-lead[1], lead[0]])
         width = max(object_reach(world, i, lateral), HAND_HALF_WIDTH)
         ahead = last[:2] + lead * (FINGER_REACH + 2 * object_reach(world, i, lead))
-        if any(_footprint_distance(world, name, first, ahead) < width for name in others):
+        if any(footprint_distance(world, name, first, ahead) < width for name in others):
             return False
     return True
 
