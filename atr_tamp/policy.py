@@ -17,8 +17,8 @@ It reads the observation of :class:`~atr_tamp.sim.env.SkillEnv` (``points``,
 The Gaussian lives in normalised action units ``u in [-1, 1]`` (``a = mid + half * u``
 with the skill's :data:`~atr_tamp.sim.primitives.ACTION_BOUNDS`): the mean is squashed
 into the bounds with ``tanh`` and the log standard deviation is clamped to
-``[min_log_std, max_log_std]``. With ``PolicyConfig.action_frame = "objects"`` or
-``"beside"`` the Gaussian is over offsets in frames of the targets' clouds (see
+``[min_log_std, max_log_std]``. With any ``PolicyConfig.action_frame`` but ``"world"``
+the Gaussian is over offsets in frames of the targets' clouds (see
 :meth:`PointCloudPolicy.transforms`), mapped into the skill's world-axis offsets to act.
 Sampled actions are clipped into the bounds. Following
 the paper, the policy is trained by maximising the log-likelihood of successful
