@@ -54,15 +54,31 @@ def test_the_shipped_place_nextto_leaves_the_opening_of_the_rack_to_the_next_pus
     # unstack_and_store at seed 2: the cream comes off the sugar to go beside the rack, and
     # the sugar is pushed under the rack next, through the side that faces the cream.
     # Released by the middle of that side (the "beside" frame's checkpoint), the cream was
-    # pushed under with the sugar, and no plan reached the goal from there.
-    from atr_tamp.executor import execute_problem
+    # pushed under with the sugar, and no plan reached the goal from there. The learned
+    # place-nextto acts; the other skills act with their scripted heuristics, so that
+    # only place-nextto is under test.
+    from atr_tamp.executor import Executor, execute_problem
     from atr_tamp.pddl import load
     from atr_tamp.scene_graph import from_pddl_problem
+    from atr_tamp.sim.recording import RecordingWorld
 
     path = REPO / "problems" / "unstack_and_store.pddl"
     domain, problem = load(REPO / "domains" / "tabletop.pddl", path)
     sizes = from_pddl_problem(path.read_text(), str(path)).start.sizes()
-    execution, _ = execute_problem(domain, problem, sizes=sizes, seed=2, policy="auto")
+    executor = Executor(RecordingWorld(seed=2), domain, policy="auto")
+    learned = executor.policies
+
+    def act(skill, world, i, j):
+        if skill.name == "place-nextto":
+            return learned(skill, world, i, j)
+        return skill.scripted_policy(world, i, j)
+
+    executor.policy = act
+    try:
+        assert learned.source(get_skill("place-nextto")) == "learned"
+        execution, _ = execute_problem(domain, problem, sizes=sizes, seed=2,
+                                       executor=executor)
+    finally:
+        executor.world.close()
     assert execution.success, execution.reason
-    assert [step.policy for step in execution.steps
-            if step.action[0] == "place-nextto"] == ["learned"]
+    assert "place-nextto" in [step.action[0] for step in execution.steps]
