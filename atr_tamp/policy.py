@@ -93,10 +93,9 @@ class PolicyConfig:
     stands by a leg, clear of the opening a later push-under goes through (measured in the
     closed loop: unstack_and_store reaches its goal on 18 of 20 seeds with the
     ``"beside"`` checkpoint's actions moved there, on 12 as they are). ``"targets"`` (for
-    push-under): p_i's
-    x axis points from target i to target j, p_j's from j to i (cloud centroids);
-    measured on 30 feasible push-under tasks, the scripted actions' mean succeeds on 0.50
-    as a constant in these frames, on 0.03 in the world frame. ``"push"``: the
+    push-under): p_i's x axis points from target i to target j, p_j's from j to i (cloud
+    centroids); measured on 30 feasible push-under tasks, the scripted actions' mean
+    succeeds on 0.50 as a constant in these frames, on 0.03 in the world frame. ``"push"``: the
     ``"targets"`` axes with p_i's origin on i's back face (half its cloud's extent
     behind its middle, away from j), so that where a push starts behind i does not
     depend on i's size (a container is four times as deep as a box); as a constant,
@@ -321,9 +320,7 @@ class PointCloudPolicy(nn.Module):
             toward_j = torch.atan2(between[:, 1], between[:, 0])
             if self.config.action_frame == "push":
                 axis = torch.stack([toward_j.cos(), toward_j.sin()], dim=-1)
-                along = (cloud_i[..., :2] * axis[:, None, :]).sum(-1)
-                half = (along.max(1).values - along.min(1).values) / 2
-                shifts[:, 0] = -half[:, None] * axis
+                shifts[:, 0] = -_half_extent(cloud_i[..., :2], axis)[:, None] * axis
             return (torch.stack([_rotation(toward_j), _rotation(toward_j + math.pi)], dim=1),
                     shifts)
         bearing = torch.atan2(centre_i[:, 1], centre_i[:, 0])

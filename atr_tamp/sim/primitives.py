@@ -485,10 +485,7 @@ def _finish_under(run: _Run, i: str, j: str, end: np.ndarray) -> str:
     """
     world = run.world
     centre = reference_point(world, i)
-    rack_centre, rotation = bbox_pose(world, j)
-    half = np.asarray(world.objects[j].size[:2]) / 2
-    local = rotation[:2, :2].T @ (centre[:2] - rack_centre[:2])
-    if np.all(np.abs(local) <= half - FINISH_MARGIN):
+    if np.all(footprint_excess(world, j, centre) <= -FINISH_MARGIN):
         return ""
     inward, _ = _entry_side(world, j, centre)
     if _beside_opening(world, i, j, inward) > 0.0:

@@ -154,6 +154,7 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     reference = reference_point(world, j)
     _, rotation_j = bbox_pose(world, j)
     half_j = np.asarray(world.objects[j].size) / 2
+    leg = world.objects[j].properties["leg_width"] if world.objects[j].type == "rack" else None
     toward = reference_point(world, i)[:2] - reference[:2]
     toward = toward / max(float(np.linalg.norm(toward)), 1e-9)
     best, best_room = None, (False, -math.inf, -math.inf, -math.inf, -math.inf)
@@ -163,8 +164,7 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         offset = direction * (half_j[axis] + object_reach(world, i, direction) + NEXTTO_GAP)
         side = rotation_j[:, 1 - axis]
         # At the end of the side (a rack's: on its leg); i longer than it is centred on it.
-        inset = (world.objects[j].properties["leg_width"] / 2 if world.objects[j].type == "rack"
-                 else object_reach(world, i, side))
+        inset = leg / 2 if leg is not None else object_reach(world, i, side)
         offset = offset + along * side * max(half_j[1 - axis] - inset, 0.0)
         spot = reference + offset
         if not layout.WORKSPACE.contains(spot[0], spot[1]):
