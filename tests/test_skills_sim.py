@@ -190,6 +190,24 @@ def test_a_push_that_leaves_the_object_short_of_the_plate_finishes_it_under() ->
         world.close()
 
 
+def test_an_object_left_half_under_the_plate_is_pushed_straight_in() -> None:
+    # The box's centre 1.5 cm outside the rack's -x edge (x = 0.44) and 10 cm off its
+    # middle: its front is under the plate, as a push that fell short leaves it.
+    world = _rack_and_box((0.425, 0.10))
+    try:
+        action = scripted.push_under(world, "box", "rack")
+        start = reference_point(world, "box") + action[:3]
+        end = reference_point(world, "rack") + action[3:]
+        # Straight in along +x from behind the box; not slanted toward the rack's middle.
+        assert start[0] < 0.425 - 0.03 and abs(start[1] - 0.10) < 1e-6
+        assert abs(end[1] - 0.10) < 1e-6 and end[0] < 0.44
+        outcome = PRIMITIVES["push-under"](world, Panda(world), "box", "rack", action)
+        assert outcome.completed, outcome.message
+        assert under(world, "box", "rack")
+    finally:
+        world.close()
+
+
 def test_no_finishing_push_for_an_object_beside_the_opening_or_already_under() -> None:
     # Beside the -x side's opening (legs 2 cm wide at y = +-0.2), and under the plate.
     for box_xy in ((0.43, 0.19), (0.50, 0.0)):

@@ -298,7 +298,8 @@ def _pushes(world: World, i: str, rack: str, side: tuple[int, float], hand: floa
     The others line i up first, for the middle of the opening (a lining-up push leaves i
     off its line by a few centimetres), at ``STAGING_STANDOFFS`` out from the side or
     where it stands now. There are none when i is not in front of the side or does not
-    fit between its legs.
+    fit between its legs. When i's front is under the plate already (a push left it
+    short), there is only the first: lining i up would drag it along the plate's edge.
     """
     axis, sign = side
     centre, rotation = bbox_pose(world, rack)
@@ -310,13 +311,19 @@ def _pushes(world: World, i: str, rack: str, side: tuple[int, float], hand: floa
     leg = world.objects[rack].properties["leg_width"]
     room = size[1 - axis] / 2 - leg - object_reach(world, i, lateral) - LEG_CLEARANCE
     edge = depth + object_reach(world, i, outward)
-    if room < 0 or out <= edge:
+    # i's front can reach in under the plate only between the legs.
+    reaches_in = out <= edge and abs(across) <= room
+    if room < 0 or out <= depth or (out <= edge and not reaches_in):
         return []
     middle = centre[:2] + outward * (depth + hand + PUSH_END_GAP)
     ahead = middle + lateral * float(np.clip(across, -room, room))
-    targets = [(ahead, ahead), (middle, middle + outward * (out - depth - hand - PUSH_END_GAP))]
-    targets += [(middle, middle + outward * (edge + standoff - depth - hand - PUSH_END_GAP))
-                for standoff in STAGING_STANDOFFS]
+    # (where the grasp point ends, what i is aimed at); from under the plate's edge, i
+    # is aimed straight in (its centre may already be beyond where the grasp point ends).
+    targets = [(ahead, position - outward if reaches_in else ahead)]
+    if not reaches_in:
+        targets.append((middle, middle + outward * (out - depth - hand - PUSH_END_GAP)))
+        targets += [(middle, middle + outward * (edge + standoff - depth - hand - PUSH_END_GAP))
+                    for standoff in STAGING_STANDOFFS]
     # Lowered behind a tall object, the hand above the fingers, which reaches farther
     # ahead, must clear it too.
     hand_ahead = _hand_reach(-FINGERTIP_DEPTH, world.aabb(i)[1][2] - height)
