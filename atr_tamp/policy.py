@@ -51,7 +51,7 @@ ACTION_DIM = 6
 #: Task-vector entries are divided by this before they enter the network.
 SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
-ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push", "side")
+ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push")
 #: Headings tried when fitting the smallest rectangle around a cloud's footprint.
 RECTANGLE_HEADINGS = 36
 #: Format of the checkpoint dictionary; bump when its keys change.
@@ -99,14 +99,7 @@ class PolicyConfig:
     ``"targets"`` axes with p_i's origin on i's back face (half its cloud's extent
     behind its middle, away from j), so that where a push starts behind i does not
     depend on i's size (a container is four times as deep as a box); as a constant,
-    0.60 of the same 30 tasks. ``"side"`` (for push-under): p_j's axes are the
-    ``"beside"`` ones, on the side of j's footprint that faces i, and its origin is on
-    that side, across from i's centre (no farther along it than keeps i's footprint
-    within the side's ends); p_i's x axis points the other way, into j, its origin on
-    i's back face. A push square into the side that ends with the hand at the plate's
-    edge is then one constant whatever the rack's size, turn and i's place in front of
-    it (the ``"push"`` frame measures the end from the rack's middle, so its depth
-    changes with the rack's size). A deviation from the paper; heights stay as they are."""
+    0.60 of the same 30 tasks. A deviation from the paper; heights stay as they are."""
     components: int = 1
     """Gaussians in the action head: 1 is the paper's single Gaussian; more make it a
     mixture whose weights the head also predicts. A deviation for skills whose successful
@@ -322,12 +315,6 @@ class PointCloudPolicy(nn.Module):
         cloud_i, cloud_j = points[rows, targets[:, 0]], points[rows, targets[:, 1]]
         centre_i = cloud_i[..., :2].mean(dim=1)
         shifts = points.new_zeros((points.shape[0], 2, 2))
-        if self.config.action_frame == "side":
-            axes, shifts[:, 1] = _facing_side(cloud_i[..., :2], cloud_j[..., :2])
-            x = axes[..., 0]
-            shifts[:, 0] = _half_extent(cloud_i[..., :2], x)[:, None] * x
-            into_j = torch.stack([-x, axes[..., 1]], dim=-1)
-            return torch.stack([into_j, axes], dim=1), shifts
         if self.config.action_frame in ("targets", "push"):
             between = cloud_j[..., :2].mean(dim=1) - centre_i
             toward_j = torch.atan2(between[:, 1], between[:, 0])
@@ -466,14 +453,12 @@ def _principal_axis(flat: torch.Tensor) -> torch.Tensor:
     return torch.where(middle > 0, axis + math.pi, axis)
 
 
-def _facing_rectangle(flat_i: torch.Tensor, flat_j: torch.Tensor
-                      ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Return the side of j's footprint that faces i: normal x, along-side y, i's place.
+def _beside(flat_i: torch.Tensor, flat_j: torch.Tensor, corner: bool = False
+            ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Return p_j's ``"beside"`` axes ``(B, 2, 2)`` and origin ``(B, 2)`` from the footprints.
 
-    The footprint is the smallest rectangle around j's cloud ``(B, P, 2)``; x ``(B, 2)``
-    is the normal of its side that points most nearly toward i's cloud centroid, y
-    ``(B, 2)`` lies along that side, signed toward i (so ``[x, y]`` may be a reflection),
-    and the third tensor ``(B, 2)`` is i's centroid less the rectangle's centre.
+    See ``PointCloudPolicy.transforms``; ``flat_i`` and ``flat_j`` are the clouds' (x, y).
+    With ``corner`` the origin is ``"corner"``'s, at the end of the side nearer i.
     """
     headings = torch.arange(RECTANGLE_HEADINGS, dtype=flat_j.dtype,
                             device=flat_j.device) * (math.pi / 2 / RECTANGLE_HEADINGS)
@@ -494,36 +479,11 @@ def _facing_rectangle(flat_i: torch.Tensor, flat_j: torch.Tensor
     x = sides[rows, (sides @ toward[..., None])[..., 0].argmax(dim=1)]  # (B, 2)
     y = torch.stack([-x[:, 1], x[:, 0]], dim=-1)
     y = torch.where(((y * toward).sum(-1) < 0)[:, None], -y, y)
-    return x, y, toward
-
-
-def _beside(flat_i: torch.Tensor, flat_j: torch.Tensor, corner: bool = False
-            ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Return p_j's ``"beside"`` axes ``(B, 2, 2)`` and origin ``(B, 2)`` from the footprints.
-
-    See ``PointCloudPolicy.transforms``; ``flat_i`` and ``flat_j`` are the clouds' (x, y).
-    With ``corner`` the origin is ``"corner"``'s, at the end of the side nearer i.
-    """
-    x, y, _ = _facing_rectangle(flat_i, flat_j)
     # i is carried without turning, so its reach toward j is its cloud's half extent
     # along x now, as j's is.
     origin = (_half_extent(flat_j, x) + _half_extent(flat_i, x))[:, None] * x
     if corner:
         origin = origin + (_half_extent(flat_j, y) - _half_extent(flat_i, y))[:, None] * y
-    return torch.stack([x, y], dim=-1), origin
-
-
-def _facing_side(flat_i: torch.Tensor, flat_j: torch.Tensor
-                 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Return p_j's ``"side"`` axes ``(B, 2, 2)`` and origin ``(B, 2)`` from the footprints.
-
-    The axes are ``"beside"``'s; the origin is on j's side facing i, across from i's
-    centroid, but no farther along the side than keeps i's footprint within its ends.
-    """
-    x, y, toward = _facing_rectangle(flat_i, flat_j)
-    room = (_half_extent(flat_j, y) - _half_extent(flat_i, y)).clamp(min=0.0)
-    across = torch.minimum((toward * y).sum(-1), room)
-    origin = _half_extent(flat_j, x)[:, None] * x + across[:, None] * y
     return torch.stack([x, y], dim=-1), origin
 
 

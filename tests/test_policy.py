@@ -277,29 +277,6 @@ def test_corner_frame_puts_i_at_the_end_of_the_side_of_j_nearer_i():
             assert -0.003 < float(moved @ lateral) * side < 0.012
 
 
-def test_side_frame_ends_the_push_at_js_side_facing_i_across_from_i():
-    policy = _framed_policy("push-under", 64, "side")
-    with torch.no_grad():  # a constant: start 3 cm behind i, end 3 cm beyond j's side
-        policy.mean_out.weight.zero_()
-        policy.mean_out.bias.copy_(policy._normalise(
-            torch.tensor([-0.03, 0.0, 0.02, 0.03, 0.0, 0.0])).atanh())
-    for yaw in (0.0, 0.4, -1.1):
-        long_axis = np.array([np.cos(yaw), np.sin(yaw)])
-        normal = np.array([np.sin(yaw), -np.cos(yaw)])  # out of j's long (0.20) side
-        # i's square is not turned: its half extents along j's axes.
-        reach_i, half_i = (0.03 * (abs(axis[0]) + abs(axis[1])) for axis in (normal, long_axis))
-        # i in front of the side 2 cm off its middle, and 12 cm off it, beyond its end.
-        for along, across in ((0.02, 0.02), (0.12, 0.10 - half_i)):
-            where = np.array([0.45, 0.1]) + 0.2 * normal + along * long_axis
-            action = policy.act(_beside_obs(yaw, where), deterministic=True)
-            # The end: on j's side (4 cm out), across from i but no nearer the side's
-            # end than i's half extent, then 3 cm on.
-            np.testing.assert_allclose(action[3:5], (0.04 + 0.03) * normal
-                                       + across * long_axis, atol=5e-3)
-            # The start: i's back face, then 3 cm farther from j, straight behind i.
-            np.testing.assert_allclose(action[0:2], (reach_i + 0.03) * normal, atol=5e-3)
-
-
 def test_object_frame_maps_are_the_rotations_of_their_yaws():
     from atr_tamp.policy import batch_observations
 
