@@ -52,6 +52,11 @@ ACTION_DIM = 6
 SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
 ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push")
+#: The values of ``PolicyConfig.heights``.
+HEIGHT_FRAMES = ("reference", "support")
+#: Share of a cloud's horizontal extent, about its middle, that ``"support"`` reads j's
+#: support surface from (a container's walls lie outside it, its floor inside).
+SUPPORT_REGION = 0.5
 #: Headings tried when fitting the smallest rectangle around a cloud's footprint.
 RECTANGLE_HEADINGS = 36
 #: Format of the checkpoint dictionary; bump when its keys change.
@@ -100,6 +105,18 @@ class PolicyConfig:
     behind its middle, away from j), so that where a push starts behind i does not
     depend on i's size (a container is four times as deep as a box); as a constant,
     0.60 of the same 30 tasks. A deviation from the paper; heights stay as they are."""
+    heights: str = "reference"
+    """What the Gaussian's two heights are measured from. ``"reference"`` (the paper's):
+    each target's reference point, as the primitives take them. ``"support"`` (for
+    place-onto): p_i's height from the top of i's cloud, and p_j's as the height of i's
+    bottom above j's support surface when the grasp point is at p_j, given where p_i
+    grips i. j's support is the mean height of j's cloud over the middle of its
+    footprint: a box's or a rack's top, a container's floor. Releasing i just above any
+    support is then one constant: a policy measuring from the references learns one
+    release height for all, and over a container it releases at the rim (measured in
+    ``salt_in_container``: the salt dropped 9 cm to the container's floor and tipped).
+    The map from p_j's height to the world's adds p_i's, a shear, so the density needs
+    no Jacobian for it. A deviation from the paper."""
     components: int = 1
     """Gaussians in the action head: 1 is the paper's single Gaussian; more make it a
     mixture whose weights the head also predicts. A deviation for skills whose successful
@@ -180,6 +197,9 @@ class PointCloudPolicy(nn.Module):
         if cfg.action_frame not in ACTION_FRAMES:
             raise ValueError(f"unknown action_frame {cfg.action_frame!r}; known: "
                              f"{', '.join(ACTION_FRAMES)}")
+        if cfg.heights not in HEIGHT_FRAMES:
+            raise ValueError(f"unknown heights {cfg.heights!r}; known: "
+                             f"{', '.join(HEIGHT_FRAMES)}")
         bounds = ACTION_BOUNDS[skill]
         self._low = np.asarray(bounds.low, dtype=np.float64)
         self._high = np.asarray(bounds.high, dtype=np.float64)
@@ -334,27 +354,57 @@ class PointCloudPolicy(nn.Module):
 
     def _to_world(self, local: torch.Tensor, obs: ObservationBatch) -> torch.Tensor:
         """Map offsets ``(B, 6)`` in the frames to world-axis offsets."""
-        if self.config.action_frame == "world":
-            return local
-        matrices, shifts = self.transforms(obs)
         out = local.clone()
-        for part in (0, 1):
-            xy = local[:, 3 * part:3 * part + 2]
-            out[:, 3 * part:3 * part + 2] = (
-                (matrices[:, part] @ xy[..., None])[..., 0] + shifts[:, part])
+        if self.config.action_frame != "world":
+            matrices, shifts = self.transforms(obs)
+            for part in (0, 1):
+                xy = local[:, 3 * part:3 * part + 2]
+                out[:, 3 * part:3 * part + 2] = (
+                    (matrices[:, part] @ xy[..., None])[..., 0] + shifts[:, part])
+        if self.config.heights == "support":
+            top_i, support_j = self.height_origins(obs)
+            out[:, 2] = local[:, 2] + top_i
+            out[:, 5] = local[:, 5] + support_j + out[:, 2]
         return out
 
     def _to_local(self, world: torch.Tensor, obs: ObservationBatch) -> torch.Tensor:
         """Map world-axis offsets ``(B, 6)`` into the frames (the inverse of ``_to_world``)."""
-        if self.config.action_frame == "world":
-            return world
-        matrices, shifts = self.transforms(obs)
         out = world.clone()
-        for part in (0, 1):
-            xy = world[:, 3 * part:3 * part + 2] - shifts[:, part]
-            out[:, 3 * part:3 * part + 2] = (
-                matrices[:, part].transpose(1, 2) @ xy[..., None])[..., 0]
+        if self.config.action_frame != "world":
+            matrices, shifts = self.transforms(obs)
+            for part in (0, 1):
+                xy = world[:, 3 * part:3 * part + 2] - shifts[:, part]
+                out[:, 3 * part:3 * part + 2] = (
+                    matrices[:, part].transpose(1, 2) @ xy[..., None])[..., 0]
+        if self.config.heights == "support":
+            top_i, support_j = self.height_origins(obs)
+            out[:, 2] = world[:, 2] - top_i
+            out[:, 5] = world[:, 5] - support_j - world[:, 2]
         return out
+
+    def height_origins(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """Return the ``"support"`` heights' origins ``(B,)``: i's top, and j's support.
+
+        Heights are measured from each cloud's middle (halfway between its lowest and
+        highest point), the clouds' stand-in for the targets' reference points. The
+        first is the top of i's cloud; the second is j's support surface plus the
+        height of i's middle above its bottom, so that p_j's height in world offsets is
+        the second, plus p_i's, plus the local height (the drop from i's bottom).
+        """
+        points = obs["points"]
+        targets = obs["targets"].long()
+        rows = torch.arange(points.shape[0], device=points.device)
+        cloud_i, cloud_j = points[rows, targets[:, 0]], points[rows, targets[:, 1]]
+        low_i, high_i = cloud_i[..., 2].min(1).values, cloud_i[..., 2].max(1).values
+        low_j, high_j = cloud_j[..., 2].min(1).values, cloud_j[..., 2].max(1).values
+        flat = cloud_j[..., :2]
+        lower, upper = flat.min(1, keepdim=True).values, flat.max(1, keepdim=True).values
+        middle, half = (lower + upper) / 2, (upper - lower) / 2
+        inner = ((flat - middle).abs() <= SUPPORT_REGION * half).all(dim=-1).to(points.dtype)
+        count = inner.sum(1)
+        support = torch.where(count > 0, (cloud_j[..., 2] * inner).sum(1) / count.clamp(min=1),
+                              high_j)
+        return (high_i - low_i) / 2, support - (low_j + high_j) / 2 + (high_i - low_i) / 2
 
     def log_prob(self, obs: ObservationBatch, actions: torch.Tensor) -> torch.Tensor:
         """Return ``log pi(a | s)`` ``(B,)`` of actions ``(B, 6)`` in the skill's units."""
@@ -562,6 +612,7 @@ def load_policy(path: str | Path, skill: str, *, points_per_object: int | None =
 __all__ = [
     "ACTION_DIM",
     "ACTION_FRAMES",
+    "HEIGHT_FRAMES",
     "CheckpointMismatch",
     "PointCloudPolicy",
     "PolicyConfig",

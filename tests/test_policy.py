@@ -277,6 +277,64 @@ def test_corner_frame_puts_i_at_the_end_of_the_side_of_j_nearer_i():
             assert -0.003 < float(moved @ lateral) * side < 0.012
 
 
+def _box_cloud(centre, size, points):
+    """Return ``points`` on the top and sides of an axis-aligned box standing at ``centre``."""
+    rng = np.random.default_rng(1)
+    half = np.asarray(size) / 2
+    cloud = rng.uniform(-1.0, 1.0, (points, 3)) * half
+    cloud[: points // 2, 2] = half[2]  # the top face
+    side = np.arange(points // 2, points)
+    cloud[side[::2], 0] = half[0]  # and two side faces, down to the bottom
+    cloud[side[1::2], 1] = -half[1]
+    cloud[-1, 2] = -half[2]
+    return cloud + centre
+
+
+def _container_cloud(centre, size, floor, points):
+    """Return ``points`` on a container's rim-high walls and on its floor."""
+    rng = np.random.default_rng(2)
+    half = np.asarray(size) / 2
+    cloud = rng.uniform(-1.0, 1.0, (points, 3)) * half
+    walls = np.arange(points // 2)
+    cloud[walls[::2], 0] = np.where(walls[::2] % 4, half[0], -half[0])
+    cloud[walls[1::2], 1] = np.where(walls[1::2] % 4 == 1, half[1], -half[1])
+    cloud[walls[:2], 2] = (half[2], -half[2])  # the rim and the bottom edge
+    inside = np.arange(points // 2, points)
+    cloud[inside, :2] *= 0.8  # the floor, seen from above
+    cloud[inside, 2] = floor - half[2]
+    return cloud + centre
+
+
+def test_support_heights_release_i_just_above_a_box_top_or_a_container_floor():
+    policy = _framed_policy("place-onto", 64, "objects")
+    policy.config.heights = "support"
+    with torch.no_grad():  # a constant: grip 2 cm below i's top, let go 1 cm above j's support
+        policy.mean_out.weight.zero_()
+        policy.mean_out.bias.copy_(policy._normalise(
+            torch.tensor([0.0, 0.0, -0.02, 0.0, 0.0, 0.01])).atanh())
+    obs = _obs(np.random.default_rng(0), 64)
+    obs["points"][1] = _box_cloud([0.4, 0.2, 0.05], (0.05, 0.05, 0.10), 64)  # i, 0.1 high
+    for cloud, release in (
+            (_box_cloud([0.5, -0.1, 0.04], (0.08, 0.08, 0.08), 64), 0.08 + 0.01 + 0.08),
+            (_container_cloud([0.5, -0.1, 0.055], (0.16, 0.16, 0.11), 0.012, 64),
+             0.012 + 0.01 + 0.08)):
+        obs["points"][2] = cloud
+        action = policy.act(obs, deterministic=True)
+        # The grip, 2 cm below i's top (8 cm above its bottom), relative to i's middle.
+        assert action[2] == pytest.approx(0.03, abs=1e-4)
+        # The grasp point 8 cm above where i's bottom is let go, relative to j's middle.
+        assert action[5] == pytest.approx(release - float(cloud[:, 2].min() + cloud[:, 2].max())
+                                          / 2, abs=1e-4)
+        batch = {key: torch.as_tensor(value)[None] for key, value in obs.items()}
+        world = torch.as_tensor(action, dtype=torch.float32)[None]
+        torch.testing.assert_close(policy._to_world(policy._to_local(world, batch), batch), world)
+
+
+def test_unknown_heights_are_refused():
+    with pytest.raises(ValueError, match="heights"):
+        PointCloudPolicy("place-onto", 16, PolicyConfig(heights="floor"))
+
+
 def test_object_frame_maps_are_the_rotations_of_their_yaws():
     from atr_tamp.policy import batch_observations
 
