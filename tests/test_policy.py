@@ -314,8 +314,12 @@ def test_support_heights_release_i_just_above_a_box_top_or_a_container_floor():
             torch.tensor([0.0, 0.0, -0.02, 0.0, 0.0, 0.01])).atanh())
     obs = _obs(np.random.default_rng(0), 64)
     obs["points"][1] = _box_cloud([0.4, 0.2, 0.05], (0.05, 0.05, 0.10), 64)  # i, 0.1 high
+    turned = _box_cloud([0.0, 0.0, 0.04], (0.12, 0.06, 0.08), 64)
+    turned[:, :2] = turned[:, :2] @ np.array([[1.0, 1.0], [-1.0, 1.0]]) / 2**0.5 + [0.5, -0.1]
     for cloud, release in (
             (_box_cloud([0.5, -0.1, 0.04], (0.08, 0.08, 0.08), 64), 0.08 + 0.01 + 0.08),
+            # Turned by 45 degrees, its sides cross the middle of its world bounding box.
+            (turned, 0.08 + 0.01 + 0.08),
             (_container_cloud([0.5, -0.1, 0.055], (0.16, 0.16, 0.11), 0.012, 64),
              0.012 + 0.01 + 0.08)):
         obs["points"][2] = cloud
