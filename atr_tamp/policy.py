@@ -55,7 +55,9 @@ ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push")
 #: The values of ``PolicyConfig.heights``.
 HEIGHT_FRAMES = ("reference", "support")
 #: Share of a footprint's extent, about its middle, that ``"support"`` reads j's support
-#: surface from (a container's walls lie outside it, its floor inside).
+#: surface from (a container's walls lie outside it, its floor inside), and the wider one
+#: whose lowest point stands in for it when nothing was seen in the first.
+SUPPORT_FALLBACK_REGION = 0.9
 SUPPORT_REGION = 0.5
 #: Headings tried when fitting the smallest rectangle around a cloud's footprint.
 RECTANGLE_HEADINGS = 36
@@ -543,24 +545,32 @@ def _beside(flat_i: torch.Tensor, flat_j: torch.Tensor, corner: bool = False
 
 
 def _support_height(cloud: torch.Tensor) -> torch.Tensor:
-    """Return the mean height ``(B,)`` of clouds ``(B, P, 3)`` over their footprints' middle.
+    """Return the height ``(B,)`` of the surface that clouds ``(B, P, 3)`` hold things on.
 
-    The middle is the central ``SUPPORT_REGION`` of the smallest rectangle around the
-    footprint, in its own axes, so that a turned object's sides stay outside it. Measured
-    on 88 place-onto scenes against the true support: within 3 mm for containers (their
-    floor), 6 mm for boxes and cans, 11 mm for racks. A cloud with no point there (none
-    was seen) gives its top.
+    That is the mean height over the central ``SUPPORT_REGION`` of the smallest rectangle
+    around the footprint, in its own axes, so that a turned object's sides stay outside
+    it. Measured on 88 place-onto scenes against the true support: within 3 mm for
+    containers (their floor), 6 mm for boxes and cans, 11 mm for racks. Where no point
+    was seen there (a deep container's near wall hides the middle of its floor: 3 of 8
+    salt_in_container runs), it is the lowest point within ``SUPPORT_FALLBACK_REGION``
+    (the floor by the far wall), and the top where there is none either.
     """
     flat = cloud[..., :2]
-    inner = torch.ones(flat.shape[:2], dtype=torch.bool, device=flat.device)
-    for axis in _min_rectangle(flat)[:2]:
+    axes = _min_rectangle(flat)[:2]
+    offsets = []
+    for axis in axes:
         along = (flat * axis[:, None, :]).sum(-1)  # (B, P)
         low, high = along.min(1, keepdim=True).values, along.max(1, keepdim=True).values
-        inner &= (along - (low + high) / 2).abs() <= SUPPORT_REGION * (high - low) / 2
-    weights = inner.to(cloud.dtype)
-    count = weights.sum(1)
-    mean = (cloud[..., 2] * weights).sum(1) / count.clamp(min=1.0)
-    return torch.where(count > 0, mean, cloud[..., 2].max(1).values)
+        offsets.append((along - (low + high) / 2).abs() / ((high - low) / 2).clamp(min=1e-6))
+    share = torch.maximum(*offsets)  # 0 at the middle, 1 on the rectangle's sides
+    heights = cloud[..., 2]
+    inner = (share <= SUPPORT_REGION).to(cloud.dtype)
+    count = inner.sum(1)
+    mean = (heights * inner).sum(1) / count.clamp(min=1.0)
+    wider = share <= SUPPORT_FALLBACK_REGION
+    lowest = torch.where(wider, heights, torch.full_like(heights, math.inf)).min(1).values
+    top = heights.max(1).values
+    return torch.where(count > 0, mean, torch.where(wider.any(1), lowest, top))
 
 
 def _half_extent(flat: torch.Tensor, axis: torch.Tensor) -> torch.Tensor:

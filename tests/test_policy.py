@@ -290,8 +290,12 @@ def _box_cloud(centre, size, points):
     return cloud + centre
 
 
-def _container_cloud(centre, size, floor, points):
-    """Return ``points`` on a container's rim-high walls and on its floor."""
+def _container_cloud(centre, size, floor, points, far_strip=False):
+    """Return ``points`` on a container's rim-high walls and on its floor.
+
+    With ``far_strip`` the floor is seen only along the far (+x) wall, as a camera sees
+    a deep container's floor past its near wall.
+    """
     rng = np.random.default_rng(2)
     half = np.asarray(size) / 2
     cloud = rng.uniform(-1.0, 1.0, (points, 3)) * half
@@ -301,6 +305,8 @@ def _container_cloud(centre, size, floor, points):
     cloud[walls[:2], 2] = (half[2], -half[2])  # the rim and the bottom edge
     inside = np.arange(points // 2, points)
     cloud[inside, :2] *= 0.8  # the floor, seen from above
+    if far_strip:
+        cloud[inside, 0] = rng.uniform(0.7, 0.85, inside.size) * half[0]
     cloud[inside, 2] = floor - half[2]
     return cloud + centre
 
@@ -321,6 +327,8 @@ def test_support_heights_release_i_just_above_a_box_top_or_a_container_floor():
             # Turned by 45 degrees, its sides cross the middle of its world bounding box.
             (turned, 0.08 + 0.01 + 0.08),
             (_container_cloud([0.5, -0.1, 0.055], (0.16, 0.16, 0.11), 0.012, 64),
+             0.012 + 0.01 + 0.08),
+            (_container_cloud([0.5, -0.1, 0.055], (0.16, 0.16, 0.11), 0.012, 64, True),
              0.012 + 0.01 + 0.08)):
         obs["points"][2] = cloud
         action = policy.act(obs, deterministic=True)
