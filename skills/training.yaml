@@ -1,9 +1,10 @@
-# The recipe of the shipped checkpoints (skills/<skill>.pt); every field is a TrainConfig
-# field. Reproduce one with
-#   atr-train --skill place-onto --sampler atr --seed 0 --config skills/training.yaml \
-#             --out runs/shipped/place-onto
-# and copy runs/shipped/place-onto/policy.pt to skills/place_onto.pt. The README gives
-# each shipped checkpoint's exact command (place-onto adds --scripted-warmup 1000).
+# The recipe of the shipped pull-with checkpoint (skills/pull_with.pt), and the base of
+# place-onto's (skills/training_place_onto.yaml) and place-nextto's
+# (skills/training_place_nextto.yaml); every field is a TrainConfig field. Reproduce it with
+#   atr-train --skill pull-with --sampler atr --seed 0 --config skills/training.yaml \
+#             --iterations 2500 --out runs/shipped/pull-with
+# and copy runs/shipped/pull-with/policy.pt to skills/pull_with.pt. The README gives
+# each shipped checkpoint's exact command.
 # It is the small-budget recipe of benchmarks/skill_learning_bootstrap.yaml (each
 # deviation from the paper is explained there and in docs/benchmarks.md) at 1500
 # iterations instead of the paper's 10,000, which do not fit the 2-core budget.
