@@ -51,7 +51,7 @@ ACTION_DIM = 6
 #: Task-vector entries are divided by this before they enter the network.
 SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
-ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push")
+ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push", "edge")
 #: The values of ``PolicyConfig.heights``.
 HEIGHT_FRAMES = ("reference", "support")
 #: Share of a footprint's extent, about its middle, that ``"support"`` reads j's support
@@ -106,7 +106,10 @@ class PolicyConfig:
     ``"targets"`` axes with p_i's origin on i's back face (half its cloud's extent
     behind its middle, away from j), so that where a push starts behind i does not
     depend on i's size (a container is four times as deep as a box); as a constant,
-    0.60 of the same 30 tasks. A deviation from the paper; heights stay as they are."""
+    0.60 of the same 30 tasks. ``"edge"``: the ``"push"`` frame with p_j's origin moved
+    from j's middle to the edge of j's cloud that faces i, along the same axis, so that
+    how deep a push ends does not depend on j's size. A deviation from the paper; heights
+    stay as they are."""
     heights: str = "reference"
     """What the Gaussian's two heights are measured from. ``"reference"`` (the paper's):
     each target's reference point, as the primitives take them. ``"support"`` (for
@@ -314,7 +317,7 @@ class PointCloudPolicy(nn.Module):
         For part ``k`` (0 is p_i, 1 is p_j) the world offset ``(x, y)`` is
         ``matrices[:, k] @ local + shifts[:, k]``; ``matrices (B, 2, 2, 2)`` are
         orthonormal and ``shifts (B, 2, 2)`` in metres, zero but for ``"beside"``'s and
-        ``"corner"``'s p_j and ``"push"``'s p_i.
+        ``"corner"``'s p_j, ``"push"``'s p_i and ``"edge"``'s p_i and p_j.
 
         In the ``"beside"`` frame, p_j's axes come from the smallest rectangle around the
         horizontal footprint of j's cloud (its top face spans the footprint): x is the
@@ -337,12 +340,14 @@ class PointCloudPolicy(nn.Module):
         cloud_i, cloud_j = points[rows, targets[:, 0]], points[rows, targets[:, 1]]
         centre_i = cloud_i[..., :2].mean(dim=1)
         shifts = points.new_zeros((points.shape[0], 2, 2))
-        if self.config.action_frame in ("targets", "push"):
+        if self.config.action_frame in ("targets", "push", "edge"):
             between = cloud_j[..., :2].mean(dim=1) - centre_i
             toward_j = torch.atan2(between[:, 1], between[:, 0])
-            if self.config.action_frame == "push":
+            if self.config.action_frame in ("push", "edge"):
                 axis = torch.stack([toward_j.cos(), toward_j.sin()], dim=-1)
                 shifts[:, 0] = -_half_extent(cloud_i[..., :2], axis)[:, None] * axis
+            if self.config.action_frame == "edge":
+                shifts[:, 1] = -_half_extent(cloud_j[..., :2], axis)[:, None] * axis
             return (torch.stack([_rotation(toward_j), _rotation(toward_j + math.pi)], dim=1),
                     shifts)
         bearing = torch.atan2(centre_i[:, 1], centre_i[:, 0])

@@ -198,6 +198,26 @@ def test_the_push_frame_starts_behind_i_whatever_its_depth():
     np.testing.assert_allclose(starts[0], starts[1], atol=1e-5)
 
 
+def test_the_edge_frame_ends_the_push_at_js_edge_whatever_its_depth():
+    from atr_tamp.policy import batch_observations
+
+    push, edge = (_framed_policy("push-under", 16, frame) for frame in ("push", "edge"))
+    ends = []
+    for depth in (0.10, 0.30):
+        obs = _posed_obs(0.0, 0.0)
+        # j: a footprint of depth ``depth`` along x centred at (0.4, 0); i at (0.7, 0).
+        grid = np.linspace(-0.5, 0.5, 4)
+        obs["points"][2] = [[0.4 + depth * a, 0.2 * b, 0.1] for a in grid for b in grid]
+        obs["points"][1] = [[0.7 + 0.05 * a, 0.05 * b, 0.05] for a in grid for b in grid]
+        batch = batch_observations([obs])
+        (axes, push_shift), (edge_axes, edge_shift) = (p.transforms(batch) for p in (push, edge))
+        torch.testing.assert_close(edge_axes, axes)
+        torch.testing.assert_close(edge_shift[:, 0], push_shift[:, 0])
+        ends.append(edge_shift[0, 1].numpy())
+    # p_j's origin on the +x edge of j (facing i), half the depth from j's middle.
+    np.testing.assert_allclose(ends, [[0.05, 0.0], [0.15, 0.0]], atol=1e-5)
+
+
 def _beside_obs(yaw, toward, points=64):
     """Return j, a 0.20 x 0.08 footprint turned by ``yaw``, and i, a 0.06 square at ``toward``."""
     rng = np.random.default_rng(0)
