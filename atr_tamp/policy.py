@@ -55,10 +55,11 @@ ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push", "edg
 #: The values of ``PolicyConfig.heights``.
 HEIGHT_FRAMES = ("reference", "support")
 #: Share of a footprint's extent, about its middle, that ``"support"`` reads j's support
-#: surface from (a container's walls lie outside it, its floor inside), and the wider one
-#: whose lowest point stands in for it when nothing was seen in the first.
-SUPPORT_FALLBACK_REGION = 0.9
+#: surface from (a container's walls lie outside it, its floor inside).
 SUPPORT_REGION = 0.5
+#: The wider share whose lowest point stands in for the support when nothing was seen in
+#: ``SUPPORT_REGION``.
+SUPPORT_FALLBACK_REGION = 0.9
 #: Headings tried when fitting the smallest rectangle around a cloud's footprint.
 RECTANGLE_HEADINGS = 36
 #: Format of the checkpoint dictionary; bump when its keys change.
@@ -561,13 +562,11 @@ def _support_height(cloud: torch.Tensor) -> torch.Tensor:
     (the floor by the far wall), and the top where there is none either.
     """
     flat = cloud[..., :2]
-    axes = _min_rectangle(flat)[:2]
-    offsets = []
-    for axis in axes:
-        along = (flat * axis[:, None, :]).sum(-1)  # (B, P)
-        low, high = along.min(1, keepdim=True).values, along.max(1, keepdim=True).values
-        offsets.append((along - (low + high) / 2).abs() / ((high - low) / 2).clamp(min=1e-6))
-    share = torch.maximum(*offsets)  # 0 at the middle, 1 on the rectangle's sides
+    axis, normal, centre = _min_rectangle(flat)
+    # 0 at the middle, 1 on the rectangle's sides.
+    share = torch.maximum(*(
+        ((flat - centre[:, None]) * unit[:, None]).sum(-1).abs()
+        / _half_extent(flat, unit)[:, None].clamp(min=1e-6) for unit in (axis, normal)))
     heights = cloud[..., 2]
     inner = (share <= SUPPORT_REGION).to(cloud.dtype)
     count = inner.sum(1)
