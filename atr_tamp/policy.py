@@ -336,9 +336,7 @@ class PointCloudPolicy(nn.Module):
             return (eye.expand(batch, 2, 2, 2).clone(),
                     obs["points"].new_zeros((batch, 2, 2)))
         points = obs["points"]
-        targets = obs["targets"].long()
-        rows = torch.arange(points.shape[0], device=points.device)
-        cloud_i, cloud_j = points[rows, targets[:, 0]], points[rows, targets[:, 1]]
+        cloud_i, cloud_j = _target_clouds(obs)
         centre_i = cloud_i[..., :2].mean(dim=1)
         shifts = points.new_zeros((points.shape[0], 2, 2))
         if self.config.action_frame in ("targets", "push", "edge"):
@@ -399,14 +397,10 @@ class PointCloudPolicy(nn.Module):
         height of i's middle above its bottom, so that p_j's height in world offsets is
         the second, plus p_i's, plus the local height (the drop from i's bottom).
         """
-        points = obs["points"]
-        targets = obs["targets"].long()
-        rows = torch.arange(points.shape[0], device=points.device)
-        cloud_i, cloud_j = points[rows, targets[:, 0]], points[rows, targets[:, 1]]
-        low_i, high_i = cloud_i[..., 2].min(1).values, cloud_i[..., 2].max(1).values
-        low_j, high_j = cloud_j[..., 2].min(1).values, cloud_j[..., 2].max(1).values
-        support = _support_height(cloud_j) - (low_j + high_j) / 2
-        return (high_i - low_i) / 2, support + (high_i - low_i) / 2
+        cloud_i, cloud_j = _target_clouds(obs)
+        half_i = (cloud_i[..., 2].max(1).values - cloud_i[..., 2].min(1).values) / 2
+        middle_j = (cloud_j[..., 2].max(1).values + cloud_j[..., 2].min(1).values) / 2
+        return half_i, _support_height(cloud_j) - middle_j + half_i
 
     def log_prob(self, obs: ObservationBatch, actions: torch.Tensor) -> torch.Tensor:
         """Return ``log pi(a | s)`` ``(B,)`` of actions ``(B, 6)`` in the skill's units."""
@@ -485,6 +479,14 @@ class PointCloudPolicy(nn.Module):
         """Load a checkpoint for ``skill``; see :func:`load_policy`."""
         return load_policy(path, skill, points_per_object=points_per_object,
                            check_version=check_version)
+
+
+def _target_clouds(obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
+    """Return the point clouds ``(B, P, 3)`` of each observation's targets i and j."""
+    points = obs["points"]
+    targets = obs["targets"].long()
+    rows = torch.arange(points.shape[0], device=points.device)
+    return points[rows, targets[:, 0]], points[rows, targets[:, 1]]
 
 
 def _rotation(yaw: torch.Tensor) -> torch.Tensor:
