@@ -24,7 +24,7 @@ from atr_tamp.sim.primitives import (
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.success import check, fallen, goal_atom
 from atr_tamp.sim.tasks import applicable, fits_under, sample_task, task_from_problem
-from atr_tamp.sim.world import World
+from atr_tamp.sim.world import ARM_JOINTS, World
 from atr_tamp.vocabulary import BUILTIN_SKILLS
 
 
@@ -248,6 +248,38 @@ def test_failed_primitives_leave_the_hand_where_it_was_above_the_scene() -> None
             outcome = PRIMITIVES["push-under"](world, arm, "box", "rack", action)
             assert not outcome.completed and "reach" in outcome.message
             assert abs(arm.grasp_pose()[0][2] - height) < 0.01
+    finally:
+        world.close()
+
+
+def test_the_grasp_descent_near_the_base_stays_on_its_line() -> None:
+    # The arm as a pull left it (milk_beside_sugar, seed 32), then a 6 cm box 0.35 m from
+    # the base: the open fingers clear its sides by 1 cm. Lowered at 1 m/s the grasp
+    # point drifted 2 cm off its line there and a finger caught the box.
+    world = World()
+    try:
+        arm = Panda(world)
+        after_pull = (-0.1637, -0.0117, -0.1558, -2.6636, -0.0045, 2.6513, 0.632)
+        for joint, angle in zip(ARM_JOINTS, after_pull, strict=True):
+            pybullet.resetJointState(world.robot, joint, angle, 0.0,
+                                     physicsClientId=world.client)
+        arm.move_linear(arm.grasp_pose()[0])
+        create_object(world, "box", "box", (0.06, 0.06, 0.07), (0.174, -0.304, 0.035), -1.78)
+        target = np.array([0.174, -0.304, 0.039])
+        arm.open_gripper()
+        assert arm.move_to(primitives._above(target), -1.78)
+        drift = []
+        step = world.step
+
+        def tracked_step(n: int = 1) -> None:
+            step(n)
+            drift.append(float(np.linalg.norm(arm.grasp_pose()[0][:2] - target[:2])))
+
+        world.step = tracked_step
+        run = primitives._Run(world, arm, np.zeros(6), clipped=False)
+        assert primitives._pick(run, "box", target, -1.78) == ""
+        assert arm.holding == "box"
+        assert max(drift) < 0.01
     finally:
         world.close()
 

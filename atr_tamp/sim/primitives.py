@@ -61,6 +61,11 @@ HAND_ROOM = 0.03
 CONTACT_SPEED = 0.25
 #: Height above the release point below which an object is lowered at ``CONTACT_SPEED``, m.
 SOFT_LANDING = 0.03
+#: Peak speed of the gripper's descent from ``APPROACH_HEIGHT`` onto a grasp point, m/s.
+#: Lowered at the arm's 1 m/s, the grasp point drifted 1.3 cm sideways above a 6 cm box
+#: 0.35 m from the base (the position-controlled arm lags its reference there), and the
+#: open finger caught the box's top edge and tipped it; at 0.3 m/s it came straight down.
+GRASP_APPROACH_SPEED = 0.3
 #: How far the closed fingers reach ahead of the grasp point across the hand's thin side, m.
 FINGER_REACH = 0.0115
 #: Distances from the robot's base (least, most) at which the arm can lower the gripper to
@@ -264,7 +269,7 @@ def _pick(run: _Run, name: str, point: np.ndarray, yaw: float, symmetric: bool =
     arm.open_gripper()
     if not arm.move_to(_above(point), yaw, symmetric=symmetric):
         return f"could not reach above {name}"
-    if not arm.move_linear(point, symmetric=symmetric):
+    if not arm.move_linear(point, speed=GRASP_APPROACH_SPEED, symmetric=symmetric):
         return f"could not reach the grasp point on {name}"
     run.grasped = arm.grasp(run.world.objects[name])
     if not run.grasped:
