@@ -91,11 +91,15 @@ class SkillPolicies:
         self.rng = np.random.default_rng(seed)
 
     def __call__(self, skill: Skill, world: World, i: str, j: str,
-                 env_context: EnvironmentContext | None = None) -> np.ndarray:
+                 env_context: EnvironmentContext | None = None, *,
+                 explore: bool = False) -> np.ndarray:
         """Return the 6-D action of ``skill`` on targets ``(i, j)`` in ``world``.
 
         ``env_context`` gives the camera a learned policy observes through (the default
         ``EnvironmentContext()`` when None); the scripted heuristics read the world.
+        With ``explore`` a learned policy samples its Gaussian (seeded from this
+        object's generator) instead of acting with its mean; the scripted heuristics
+        ignore it.
         """
         network = self.learned.get(skill.name)
         if network is None:
@@ -105,4 +109,9 @@ class SkillPolicies:
         observation, _ = skill_observation(
             world, skill.name, i, j, env_context or EnvironmentContext(),
             network.points_per_object, self.rng)
-        return network.act(observation, deterministic=True)
+        if not explore:
+            return network.act(observation, deterministic=True)
+        import torch
+
+        generator = torch.Generator().manual_seed(int(self.rng.integers(2**63)))
+        return network.act(observation, deterministic=False, generator=generator)

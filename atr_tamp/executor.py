@@ -3,7 +3,11 @@
 Each step perceives the scene graph of the simulated world, plans from it to the goal,
 runs the first planned skill (its policy picks the action from the current state, its
 primitive moves the robot) and checks the skill's success predicate. A failed skill is
-recovered by replanning from whatever state it left. The loop stops when the perceived
+recovered by replanning from whatever state it left; when the new plan begins with the
+same skill on the same targets, a learned policy then samples its Gaussian instead of
+acting with its mean, which from a state the failure barely changed would repeat it
+(measured: a learned pull-with stopped 1.1 cm short of the same out-of-reach point ten
+times over). The loop stops when the perceived
 graph holds the goal, when no plan exists from the perceived state, or after
 ``max_skills`` skills (10, the paper's limit). Every step is recorded.
 """
@@ -125,7 +129,10 @@ class Executor:
                 return execution
             name, i, j = result.plan[0]
             skill = self.registry.get(name)
-            action = self.policy(skill, self.world, i, j)
+            retry = bool(execution.steps) and not execution.steps[-1].success and (
+                execution.steps[-1].action == (name, i, j))
+            action = (self.policies(skill, self.world, i, j, explore=retry)
+                      if self.policy is self.policies else self.policy(skill, self.world, i, j))
             outcome = skill.execute(self.world, self.arm, i, j, action)
             done = bool(skill.succeeded(graph, self.world, i, j))
             step = Step(perceived=graph, plan=[tuple(s) for s in result.plan],

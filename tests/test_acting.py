@@ -109,6 +109,44 @@ def test_closed_loop_records_which_policy_acted(world, checkpoint):
     assert [step.action for step in execution.steps] == [("place-onto", "sugar", "container")]
 
 
+def test_exploring_samples_the_gaussian_under_the_policies_seed(world, checkpoint):
+    skill = _skill(checkpoint)
+    _scene(world)
+    means, samples = [], []
+    for _ in range(2):
+        policies = SkillPolicies("learned", [skill], seed=4)
+        means.append(policies(skill, world, "sugar", "container"))
+        samples.append(policies(skill, world, "sugar", "container", explore=True))
+    np.testing.assert_array_equal(samples[0], samples[1])  # seeded
+    assert np.abs(samples[0] - means[0]).max() > 1e-3
+    scripted = SkillPolicies("scripted", [skill])
+    np.testing.assert_array_equal(scripted(skill, world, "sugar", "container", explore=True),
+                                  skill.scripted_policy(world, "sugar", "container"))
+
+
+def test_a_learned_skill_retried_on_the_same_targets_explores(world, checkpoint, monkeypatch):
+    registry = SkillRegistry()
+    registry._loaded = True  # only the skill registered here
+    # A skill that does nothing and never succeeds: the loop retries it until the budget
+    # is spent.
+    failing = dataclasses.replace(_skill(checkpoint), primitive=lambda *args: None,
+                                  succeeded=lambda *args: False)
+    registry.register(failing, "test")
+    _scene(world)
+    executor = Executor(world, DOMAIN, policy="auto", registry=registry, max_skills=3)
+    asked = []
+    act = executor.policies.__class__.__call__
+
+    def recording(self, *args, explore=False, **kwargs):
+        asked.append(explore)
+        return act(self, *args, explore=explore, **kwargs)
+
+    monkeypatch.setattr(executor.policies.__class__, "__call__", recording)
+    execution = executor.run(goal_atoms(PROBLEM))
+    assert [step.success for step in execution.steps] == [False, False, False]
+    assert asked == [False, True, True]
+
+
 def test_atr_eval_runs_a_given_checkpoint(checkpoint, capsys):
     code = eval_main(["--skill", "place-onto", "--policy", "learned", "--checkpoint",
                       str(checkpoint), "--episodes", "2", "--seed", "5", "--json"])
