@@ -6,7 +6,8 @@ A caller asks for one of ``POLICIES``: ``scripted`` (every skill's heuristic),
 :class:`SkillPolicies` holds that choice for a set of skills and maps
 ``(skill, world, i, j)`` to a 6-D action. A learned policy reads the same observation it
 was trained on (:func:`~atr_tamp.sim.observation.skill_observation`) and acts with its
-mean action (of the peak component, for a mixture; see ``PointCloudPolicy.forward``).
+mean action (of the peak component, for a mixture; see ``PointCloudPolicy.forward``), or,
+asked to explore (the closed loop's retries), with a seeded sample of its Gaussian.
 """
 
 from __future__ import annotations
