@@ -7,9 +7,9 @@ recovered by replanning from whatever state it left; when the new plan begins wi
 same skill on the same targets, a learned policy then samples its Gaussian instead of
 acting with its mean, which from a state the failure barely changed would repeat it
 (measured: a learned pull-with stopped 1.1 cm short of the same out-of-reach point ten
-times over). The loop stops when the perceived
-graph holds the goal, when no plan exists from the perceived state, or after
-``max_skills`` skills (10, the paper's limit). Every step is recorded.
+times over). The loop stops when the perceived graph holds the goal, when no plan exists
+from the perceived state, or after ``max_skills`` skills (10, the paper's limit). Every
+step is recorded.
 """
 
 from __future__ import annotations
