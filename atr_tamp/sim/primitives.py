@@ -269,7 +269,11 @@ def _pick(run: _Run, name: str, point: np.ndarray, yaw: float, symmetric: bool =
     arm.open_gripper()
     if not arm.move_to(_above(point), yaw, symmetric=symmetric):
         return f"could not reach above {name}"
-    if not arm.move_linear(point, speed=GRASP_APPROACH_SPEED, symmetric=symmetric):
+    # Straight down at the yaw the hand has above i (symmetric=False: no half turn).
+    # Re-planned there, the turn may flip the hand by pi to spare the wrist, and the open
+    # fingers then sweep across i's top as they come down (measured: a finger landed on a
+    # 6 cm box turned 45 degrees, milk_beside_sugar seed 88).
+    if not arm.move_linear(point, speed=GRASP_APPROACH_SPEED, symmetric=False):
         return f"could not reach the grasp point on {name}"
     run.grasped = arm.grasp(run.world.objects[name])
     if not run.grasped:
