@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 
 import numpy as np
@@ -280,6 +281,40 @@ def test_the_grasp_descent_near_the_base_stays_on_its_line() -> None:
         assert primitives._pick(run, "box", target, -1.78) == ""
         assert arm.holding == "box"
         assert max(drift) < 0.01
+    finally:
+        world.close()
+
+
+def test_the_grasp_descent_keeps_the_yaw_the_hand_has_above_the_object(monkeypatch) -> None:
+    # Wherever the wrist planner would flip a symmetric gripper by pi (as it does when the
+    # wrist turns out to be outside its band above the object), the flip must happen
+    # before the descent: flipped on the way down, the open fingers sweep across the box.
+    world = World()
+    try:
+        arm = Panda(world)
+        create_object(world, "box", "box", (0.06, 0.06, 0.07), (0.45, 0.0, 0.035), 0.3)
+        target = np.array([0.45, 0.0, 0.045])
+        plan_turn = Panda._plan_turn
+
+        def flipping(self, start, start_yaw, goal, yaw, symmetric=True):
+            turn = plan_turn(self, start, start_yaw, goal, yaw, symmetric)
+            return turn + np.pi if symmetric and abs(turn) < 0.05 else turn
+
+        monkeypatch.setattr(Panda, "_plan_turn", flipping)
+        above = primitives._above(target)
+        yaws = []
+        step = world.step
+
+        def tracked_step(n: int = 1) -> None:
+            step(n)
+            if arm.grasp_pose()[0][2] < above[2] - 0.005:  # on the way down
+                yaws.append(arm.grasp_yaw())
+
+        world.step = tracked_step
+        run = primitives._Run(world, arm, np.zeros(6), clipped=False)
+        assert primitives._pick(run, "box", target, 0.3) == ""
+        assert arm.holding == "box"
+        assert yaws and max(abs(math.remainder(y - yaws[0], 2 * math.pi)) for y in yaws) < 0.05
     finally:
         world.close()
 
