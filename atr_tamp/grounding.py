@@ -169,6 +169,7 @@ class _Grounder:
         self.static = frozenset(domain.predicates) - changed
         self._objects_by_type: dict[str | None, list[str]] = {}
         self._memo: dict[tuple, tuple] = {}
+        self._truths: dict[tuple, bool] = {}
         self._free: dict[int, tuple[str, ...]] = {}
         self._object_sets: dict[str | None, frozenset[str]] = {}
 
@@ -232,12 +233,19 @@ class _Grounder:
         if kind == "eq":
             return binding.get(formula[1], formula[1]) == binding.get(formula[2], formula[2])
         if kind in ("exists", "forall"):
-            _, variables, body = formula
-            names = [v for v, _ in variables]
-            combos = itertools.product(*(self.objects_of_type(t) for _, t in variables))
-            truths = (self.holds(body, {**binding, **dict(zip(names, combo, strict=True))})
-                      for combo in combos)
-            return any(truths) if kind == "exists" else all(truths)
+            # As in ``simplify``: the quantified formula depends on few of the bound
+            # variables (``nothing is on ?i`` only on ?i), so bindings share its truth.
+            key = (id(formula), *(binding.get(v) for v in self._free_variables(formula)))
+            truth = self._truths.get(key)
+            if truth is None:
+                _, variables, body = formula
+                names = [v for v, _ in variables]
+                combos = itertools.product(*(self.objects_of_type(t) for _, t in variables))
+                truths = (self.holds(body, {**binding, **dict(zip(names, combo, strict=True))})
+                          for combo in combos)
+                truth = any(truths) if kind == "exists" else all(truths)
+                self._truths[key] = truth
+            return truth
         return kind == "true"
 
     def _expand_effect(self, leaf: tuple, binding: Mapping[str, str]) -> tuple[Atom, ...]:
