@@ -62,9 +62,10 @@ CONTACT_SPEED = 0.25
 #: Height above the release point below which an object is lowered at ``CONTACT_SPEED``, m.
 SOFT_LANDING = 0.03
 #: Peak speed of the gripper's descent from ``APPROACH_HEIGHT`` onto a grasp point, m/s.
-#: Lowered at the arm's 1 m/s, the grasp point drifted 1.3 cm sideways above a 6 cm box
-#: 0.35 m from the base (the position-controlled arm lags its reference there), and the
-#: open finger caught the box's top edge and tipped it; at 0.3 m/s it came straight down.
+#: Lowered at the arm's 1 m/s, the grasp point drifted up to 2 cm off its line above a
+#: 6 cm box 0.35 m from the base (the folded arm's null space swings toward home and the
+#: position-controlled joints lag), and the open finger caught the box's top edge and
+#: tipped it; at 0.3 m/s it drifted 0.74 cm there (elsewhere near the base still 1.35 cm).
 GRASP_APPROACH_SPEED = 0.3
 #: How far the closed fingers reach ahead of the grasp point across the hand's thin side, m.
 FINGER_REACH = 0.0115
