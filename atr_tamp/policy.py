@@ -253,7 +253,7 @@ class PointCloudPolicy(nn.Module):
         centroid = clouds.mean(dim=1, keepdim=True)  # (M, 1, 3)
         inputs = torch.cat([clouds - centroid, centroid.expand_as(clouds)], dim=-1)
         per_object = points.new_zeros((batch, slots, self.config.point_widths[-1]))
-        per_object[present] = self.point_mlp(inputs).max(dim=1).values  # (B, N, F)
+        per_object[present] = self._pooled_features(inputs)  # (B, N, F)
 
         targets = obs["targets"].long()
         slot = torch.arange(slots, device=points.device)
@@ -276,6 +276,34 @@ class PointCloudPolicy(nn.Module):
         log_weights = (torch.log_softmax(self.logit_out(hidden), dim=-1)
                        if self.logit_out is not None else mean.new_zeros((batch, 1)))
         return log_weights, mean, log_std
+
+    def _pooled_features(self, inputs: torch.Tensor) -> torch.Tensor:
+        """Return the per-point MLP's output max-pooled over each cloud ``(M, F)``.
+
+        The value is ``max over points of relu(mlp(point))``. The ReLU comes after the
+        max (``max(relu(x)) = relu(max(x))``), and when gradients are wanted the network
+        runs twice: once without them over every point, to find which point wins each
+        feature, and once with them over the winning points only (a few dozen of a
+        cloud's points win all its features). The values are the max-pool's; so are the
+        gradients, which a max passes to its winning point alone (some 24 of 128 points
+        win an untrained network's 128 features). A 128-sample learning step took 157 ms
+        against 222 back-propagating through every point (one core).
+        """
+        *body, last, _ = self.point_mlp  # the hidden layers, the last Linear, its ReLU
+        hidden_layers = nn.Sequential(*body)
+        with torch.no_grad():
+            # (M, F, P): features before points, so the max runs along contiguous memory
+            # (along the middle axis it costs more than the network itself). The bias is
+            # the same for every point and does not change which one wins.
+            scores = torch.matmul(last.weight, hidden_layers(inputs).transpose(1, 2))
+            best, winners = scores.max(dim=-1)  # (M, F)
+        if not torch.is_grad_enabled():
+            return torch.relu(best + last.bias)
+        clouds, count = inputs.shape[:2]
+        offsets = torch.arange(clouds, device=inputs.device)[:, None] * count
+        chosen, where = torch.unique(winners + offsets, return_inverse=True)
+        features = last(hidden_layers(inputs.reshape(clouds * count, -1)[chosen]))  # (U, F)
+        return torch.relu(features.gather(0, where))
 
     def forward(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
         """Return the mean and log-std ``(B, 6)`` of the peak component, normalised units.

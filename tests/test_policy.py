@@ -57,6 +57,29 @@ def test_empty_slots_do_not_change_the_output():
         torch.testing.assert_close(clean, filled, rtol=0, atol=0)
 
 
+def test_pooled_features_have_the_dense_max_pools_values_and_gradients():
+    """The learning step back-propagates through each feature's winning point only."""
+    policy = _policy()
+    clouds = torch.randn(7, 16, 6, generator=torch.Generator().manual_seed(4))
+
+    def dense() -> torch.Tensor:
+        return policy.point_mlp(clouds).max(dim=1).values
+
+    def gradients(features: torch.Tensor) -> list[torch.Tensor]:
+        policy.zero_grad()
+        (features * torch.arange(features.numel()).view_as(features)).sum().backward()
+        return [parameter.grad.clone() for parameter in policy.point_mlp.parameters()]
+
+    expected = dense()
+    pooled = policy._pooled_features(clouds)
+    torch.testing.assert_close(pooled, expected)
+    for got, want in zip(gradients(pooled), gradients(dense()), strict=True):
+        assert want.abs().max() > 0
+        torch.testing.assert_close(got, want)
+    with torch.no_grad():
+        torch.testing.assert_close(policy._pooled_features(clouds), expected)
+
+
 def test_sampling_is_reproducible_with_a_generator():
     obs = _obs(np.random.default_rng(1))
     policy = _policy()
