@@ -52,6 +52,7 @@ import yaml
 
 from atr_tamp.collect import CollectorProcess, Episode, Job, policy_weights, run_episode
 from atr_tamp.files import atomic_write
+from atr_tamp.memory import keep_freed_memory
 from atr_tamp.policy import (
     PointCloudPolicy,
     PolicyConfig,
@@ -115,6 +116,9 @@ class TrainConfig:
     p_generator: float = 0.0
     """Chance that the prior draws a feasible task of ``sample_task`` instead (see
     ``PriorConfig.p_generator``; 0, the default, is the paper's prior)."""
+    generator_container_chance: float | None = None
+    """Chance that those feasible tasks' scenes hold a container (see
+    ``PriorConfig.generator_container_chance``); None keeps the generator's own."""
     seed: int = 0
     """Seed of random, numpy, torch and every generator the run uses."""
     points_per_object: int = 128
@@ -161,6 +165,10 @@ class TrainConfig:
                 raise ValueError(f"{name} must not be negative, got {getattr(self, name)}")
         if not 0.0 <= self.p_generator <= 1.0:
             raise ValueError(f"p_generator must be in [0, 1], got {self.p_generator}")
+        chance = self.generator_container_chance
+        if chance is not None and not 0.0 <= chance <= 1.0:
+            raise ValueError(f"generator_container_chance must be in [0, 1] or null, got "
+                             f"{chance}")
         if not 0.0 <= self.scripted_fraction <= 1.0:
             raise ValueError(f"scripted_fraction must be in [0, 1], got {self.scripted_fraction}")
         if self.learning_rate <= 0:
@@ -527,6 +535,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     from atr_tamp.sim.env import SkillEnv
 
     config.validate()
+    keep_freed_memory()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda line: print(line, file=sys.stderr, flush=True))
@@ -541,7 +550,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     from atr_tamp.samplers import ATRConfig, UniformConfig
     from atr_tamp.task import PriorConfig
 
-    prior = PriorConfig(typed_targets=config.typed_targets, p_generator=config.p_generator)
+    prior = PriorConfig(typed_targets=config.typed_targets, p_generator=config.p_generator,
+                        generator_container_chance=config.generator_container_chance)
     sampler_config = (ATRConfig(batch_size=config.sampler_batch, prior=prior)
                       if config.sampler == "atr" else UniformConfig(prior=prior))
     sampler = make_sampler(config.sampler, config.skill, sampler_rng, sampler_config, layout)

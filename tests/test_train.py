@@ -1,4 +1,6 @@
 import json
+import platform
+import resource
 
 import numpy as np
 import pytest
@@ -223,3 +225,20 @@ def test_cli_set_reaches_the_saved_config(tmp_path, capsys):
     assert saved.policy.components == 2 and saved.sampler_batch == 8
     assert train_main(["--out", str(out), "--set", "nope=1"]) == 2
     assert "nope" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="mallopt is glibc's")
+def test_freed_memory_is_reused_without_page_faults():
+    from atr_tamp.memory import keep_freed_memory
+
+    assert keep_freed_memory() is True
+
+    def faults_of_a_large_tensor() -> int:
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        torch.ones(16 * 1024 * 1024)  # 64 MiB, freed at once
+        return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+
+    faults = [faults_of_a_large_tensor() for _ in range(8)]
+    # Fresh pages fault 16384 times a tensor (4 KiB each), every time without the setting;
+    # with it the heap grows for the first one or two and is reused from then on.
+    assert sum(faults[4:]) < 1000, faults
