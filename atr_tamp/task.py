@@ -205,6 +205,11 @@ class PriorConfig:
     domain-specific deviation for small budgets: measured on 100-200 typed draws, 6% of the
     prior's place-onto tasks and 1% of its pull-with tasks are solvable even by the
     scripted oracle, so a 1000-iteration run collects some 20 successes to learn from."""
+    generator_container_chance: float | None = None
+    """Chance that a scene of those feasible draws holds a container (see
+    :func:`~atr_tamp.sim.tasks.sample_task`); ``None`` keeps the evaluation generator's
+    own (``CONTAINER_CHANCE``). A deviation for push-under, whose closed-loop problems
+    push a container while the generator's tasks push one in about 1 of 20."""
 
 
 class TaskPrior:
@@ -316,9 +321,11 @@ class TaskPrior:
 
     def _generated(self, skill: str) -> TaskParams:
         """Draw a feasible task from ``sample_task``, named as the layout names objects."""
-        from atr_tamp.sim.tasks import sample_task
+        from atr_tamp.sim.tasks import CONTAINER_CHANCE, sample_task
 
-        task = sample_task(skill, self.rng)
+        chance = self.config.generator_container_chance
+        task = sample_task(skill, self.rng,
+                           container_chance=CONTAINER_CHANCE if chance is None else chance)
         drawn = TaskParams._adopt(task.scene, ((skill, task.i, task.j),), task.env_context)
         # Through the vector: it renames the objects canonically (table, box_1, ...).
         return TaskParams.from_vector(drawn.to_vector(self.layout), self.layout)

@@ -126,3 +126,16 @@ def test_p_generator_mixes_in_feasible_tasks_with_canonical_names(skill):
         assert TaskParams.from_vector(task.to_vector(layout), layout) == task
     mixed = TaskPrior(np.random.default_rng(0), PriorConfig(p_generator=0.5))
     assert 5 < sum(_feasible(mixed.sample(skill)) for _ in range(30)) < 30
+
+
+def test_generator_container_chance_sets_how_often_a_feasible_scene_holds_a_container():
+    def containers(chance):
+        config = PriorConfig(p_generator=1.0, generator_container_chance=chance)
+        prior = TaskPrior(np.random.default_rng(1), config)
+        tasks = [prior.sample("push-under") for _ in range(20)]
+        assert all(_feasible(task) for task in tasks)
+        return sum("container" in task.objects.values() for task in tasks)
+
+    assert containers(0.0) == 0
+    assert containers(1.0) == 20
+    assert 0 < containers(None) < 10

@@ -47,6 +47,8 @@ SIZE_JITTER = 0.12
 CAMERA_JITTER = 0.05
 #: Largest point-cloud noise, m.
 MAX_POINT_NOISE = 0.003
+#: Chance that a random scene holds a container (pull-with's scenes hold a hook instead).
+CONTAINER_CHANCE = 0.15
 #: Products a random scene draws its boxes and cans from.
 _PRODUCTS = ("sugar", "yogurt", "cream", "milk", "icecream", "pasta", "salt")
 _PRODUCT_TYPES = {"salt": "can"}
@@ -109,7 +111,8 @@ def _env_context(rng: np.random.Generator) -> EnvironmentContext:
                               float(rng.uniform(0.0, MAX_POINT_NOISE)))
 
 
-def _random_scene(rng: np.random.Generator, skill: str) -> SceneGraph:
+def _random_scene(rng: np.random.Generator, skill: str,
+                  container_chance: float = CONTAINER_CHANCE) -> SceneGraph:
     """Return a random scene that contains what ``skill`` needs (a rack, a hook)."""
     graph = SceneGraph()
     graph.add_object("table", "table", TABLE_SIZE)
@@ -119,7 +122,7 @@ def _random_scene(rng: np.random.Generator, skill: str) -> SceneGraph:
         fixed.append("rack")
     if skill == "pull-with":
         fixed.append("hook")
-    elif rng.random() < 0.15:
+    elif rng.random() < container_chance:
         fixed.append("container")
     products = [str(name) for name in rng.permutation(_PRODUCTS)]
     names = fixed + products[: max(count - len(fixed), 1)]
@@ -186,8 +189,12 @@ def fits_under(graph: SceneGraph, i: str, rack: str) -> bool:
             and min(_size(graph, i)[:2]) <= gap - 2 * UNDER_HEADROOM)
 
 
-def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200) -> SkillTask:
+def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200,
+                container_chance: float = CONTAINER_CHANCE) -> SkillTask:
     """Return a random feasible single-step task for ``skill``.
+
+    ``container_chance`` is the chance that a scene holds a container (not for
+    pull-with); the default is the evaluation distribution's.
 
     Raises:
         KeyError: If the skill is unknown.
@@ -196,7 +203,7 @@ def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200) -> S
     if skill not in BUILTIN_SKILLS:
         raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(BUILTIN_SKILLS)}")
     for _ in range(max_tries):
-        graph = _random_scene(rng, skill)
+        graph = _random_scene(rng, skill, container_chance)
         try:
             check_realisable(graph)
         except InfeasibleScene:
