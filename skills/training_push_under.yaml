@@ -1,5 +1,8 @@
-# The recipe of the push-under candidate checkpoint; every field is a TrainConfig field.
-# Reproduce it with
+# The recipe of the latest push-under candidate; every field is a TrainConfig field. It is
+# not shipped: it meets the single-step bar (0.82 and 0.78 on 50 + 50 episodes) and the
+# main command reaches its goal with it, but under --policy auto unstack_and_store falls
+# to 45% of 100 seeds (docs/benchmarks.md, "Why the container-weighted run loses
+# unstack_and_store"). Reproduce it with
 #   atr-train --skill push-under --sampler atr --seed 0 \
 #             --config skills/training_push_under.yaml --out runs/shipped/push-under
 # skills/training.yaml's recipe with these changes (docs/benchmarks.md measures them):
