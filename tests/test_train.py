@@ -1,6 +1,7 @@
 import json
 import platform
-import resource
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -227,18 +228,31 @@ def test_cli_set_reaches_the_saved_config(tmp_path, capsys):
     assert "nope" in capsys.readouterr().err
 
 
+_FAULT_PROBE = """
+import resource, torch
+from atr_tamp.memory import keep_freed_memory
+
+def faults_of_a_large_tensor():
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    torch.ones(16 * 1024 * 1024)  # 64 MiB, freed at once
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+
+if KEEP:
+    assert keep_freed_memory() is True
+print(sum([faults_of_a_large_tensor() for _ in range(8)][4:]))
+"""
+
+
 @pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="mallopt is glibc's")
 def test_freed_memory_is_reused_without_page_faults():
-    from atr_tamp.memory import keep_freed_memory
+    def faults(keep: bool) -> int:
+        # A fresh interpreter, as atr-train's: the probe sees no other test's heap.
+        probe = f"KEEP = {keep}\n" + _FAULT_PROBE
+        done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                              check=True)
+        return int(done.stdout.split()[-1])
 
-    assert keep_freed_memory() is True
-
-    def faults_of_a_large_tensor() -> int:
-        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-        torch.ones(16 * 1024 * 1024)  # 64 MiB, freed at once
-        return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
-
-    faults = [faults_of_a_large_tensor() for _ in range(8)]
-    # Fresh pages fault 16384 times a tensor (4 KiB each), every time without the setting;
-    # with it the heap grows for the first one or two and is reused from then on.
-    assert sum(faults[4:]) < 1000, faults
+    # Fresh pages fault 16384 times a tensor (4 KiB each); the last four of eight
+    # allocations fault every time without the setting, and hardly at all with it.
+    assert faults(keep=False) > 4 * 16000
+    assert faults(keep=True) < 1000
