@@ -30,6 +30,7 @@ from atr_tamp.pddl import (
     load_problem,
 )
 from atr_tamp.planner import SEARCHES, PlanResult, plan
+from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.vocabulary import default_domain_path
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -227,6 +228,9 @@ def _eval_parser() -> argparse.ArgumentParser:
                              "sampling tasks")
     parser.add_argument("--record", type=Path, default=None, metavar="OUT.gif",
                         help="write an animated GIF of the episodes")
+    parser.add_argument("--physics-hz", type=int, default=PHYSICS_HZ, metavar="HZ",
+                        help=f"physics steps per simulated second (default {PHYSICS_HZ}, "
+                             "the rate every shipped figure was measured at)")
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object as the last line of stdout")
     return parser
@@ -242,7 +246,7 @@ def _evaluate_sequential(args: argparse.Namespace) -> int:
 
     started = time.perf_counter()
     rows, frames = [], []
-    world = RecordingWorld(seed=args.seed)
+    world = RecordingWorld(seed=args.seed, physics_hz=args.physics_hz)
     try:
         for path in args.problems:
             domain, problem = _load(None, path)
@@ -300,6 +304,8 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
+    if args.physics_hz < 1:
+        parser.error("--physics-hz must be at least 1")
     if args.record is not None and args.record.suffix.lower() != ".gif":
         parser.error("--record writes a GIF: give a file name ending in .gif")
     if bool(args.problems) == (args.skill is not None):
@@ -311,7 +317,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     # The simulator is imported here so that ``atr-plan`` does not pay for PyBullet.
     from atr_tamp.acting import PolicyUnavailable, SkillPolicies
     from atr_tamp.sim.env import SkillEnv
-    from atr_tamp.sim.recording import write_gif
+    from atr_tamp.sim.recording import GIF_FPS, write_gif
     from atr_tamp.sim.tasks import task_from_problem
     from atr_tamp.skill import REGISTRY
 
@@ -340,7 +346,8 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
             return EXIT_USAGE
     recording = args.record is not None
     env = SkillEnv(args.skill, render_mode="rgb_array" if recording else None,
-                   record_every=20 if recording else None)
+                   record_every=max(1, round(args.physics_hz / GIF_FPS)) if recording else None,
+                   physics_hz=args.physics_hz)
     frames = []
     successes = 0
     started = time.perf_counter()

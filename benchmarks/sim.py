@@ -73,6 +73,7 @@ from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim import env as env_module
 from atr_tamp.sim.env import SkillEnv
 from atr_tamp.sim.generate import InfeasibleScene, generate_scene
+from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.sim.perception import Camera, perceive, scene_mismatches
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.tasks import sample_task
@@ -275,10 +276,10 @@ def run_episode(env: SkillEnv, meter: Meter, seed: int) -> Episode:
                    {p: meter.render[p] for p in PHASES})
 
 
-def measure_floor(skill: str, seed: int) -> Floor:
+def measure_floor(skill: str, seed: int, physics_hz: int = PHYSICS_HZ) -> Floor:
     """Return the raw physics rate and render time of freshly generated ``skill`` scenes."""
     rates, renders = [], []
-    env = SkillEnv(skill)
+    env = SkillEnv(skill, physics_hz=physics_hz)
     try:
         client = env.world.client
         for scene in range(FLOOR_SCENES):
@@ -304,10 +305,11 @@ def measure_floor(skill: str, seed: int) -> Floor:
     return Floor(statistics.median(rates), statistics.median(renders))
 
 
-def measure_skill(skill: str, episodes: int, seed: int) -> SkillRow:
+def measure_skill(skill: str, episodes: int, seed: int,
+                  physics_hz: int = PHYSICS_HZ) -> SkillRow:
     """Time ``episodes`` episodes of ``skill`` after one warm-up, then its floor and memory."""
     meter = Meter()
-    env = SkillEnv(skill)
+    env = SkillEnv(skill, physics_hz=physics_hz)
     try:
         with instrumented(meter):
             run_episode(env, meter, seed + episodes)  # warm-up: mesh loading, first grounding
@@ -318,7 +320,7 @@ def measure_skill(skill: str, episodes: int, seed: int) -> SkillRow:
         tracemalloc.stop()
     finally:
         env.close()
-    floor = measure_floor(skill, seed + 10_000)
+    floor = measure_floor(skill, seed + 10_000, physics_hz)
     return SkillRow(skill, rows, floor, _max_rss_mib(), heap_peak / 2**20)
 
 
@@ -483,7 +485,8 @@ def _targets(rows: Sequence[SkillRow], trips: Sequence[RoundTrip]) -> list[str]:
 
 
 def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundTrip],
-                  load_average: tuple[float, float, float] | None, seconds: float) -> str:
+                  load_average: tuple[float, float, float] | None, seconds: float,
+                  physics_hz: int = PHYSICS_HZ) -> str:
     """Return the Markdown section, markers included."""
     now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     load = "" if load_average is None else (
@@ -499,7 +502,10 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
         f"Machine: {platform.platform()}, {os.cpu_count()} CPUs ({_cpu_model()}), "
         f"Python {platform.python_version()}{load}; one process, so one core (PyBullet DIRECT "
         f"steps and renders on the calling thread). atr-tamp {_version('atr-tamp')}, "
-        f"pybullet {_version('pybullet')}, numpy {np.__version__}.",
+        f"pybullet {_version('pybullet')}, numpy {np.__version__}. Physics at {physics_hz} Hz"
+        + (" (the default)." if physics_hz == PHYSICS_HZ else
+           f" (`--physics-hz`; the default, at which every other figure here was measured, "
+           f"is {PHYSICS_HZ} Hz)."),
         "",
         f"An *episode* is `SkillEnv.reset` (a task drawn by `sample_task`, its scene generated, "
         "the observation perceived and rendered) plus one `SkillEnv.step` with the scripted "
@@ -644,6 +650,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md",
                         help="Markdown file whose simulation section is written "
                              "(default: docs/benchmarks.md)")
+    parser.add_argument("--physics-hz", type=int, default=PHYSICS_HZ, metavar="HZ",
+                        help=f"physics rate of every world (default {PHYSICS_HZ})")
     parser.add_argument("--profile", type=int, default=0, metavar="TOP",
                         help="also print the cProfile top TOP functions of one episode per "
                              "skill (not written to --out)")
@@ -658,22 +666,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.episodes = 3 if args.quick else 30
     if args.graphs is None:
         args.graphs = 20 if args.quick else 500
-    if args.episodes < 1 or args.graphs < 1:
-        _parser().error("--episodes and --graphs must be at least 1")
+    if args.episodes < 1 or args.graphs < 1 or args.physics_hz < 1:
+        _parser().error("--episodes, --graphs and --physics-hz must be at least 1")
     load_average = os.getloadavg() if hasattr(os, "getloadavg") else None
     command = shlex.join(["python", "benchmarks/sim.py", *argv])
     began = time.perf_counter()
 
     rows = []
     for skill in SKILLS:
-        row = measure_skill(skill, args.episodes, args.seed + 1000 * SKILLS.index(skill))
+        row = measure_skill(skill, args.episodes, args.seed + 1000 * SKILLS.index(skill),
+                            args.physics_hz)
         rows.append(row)
         _progress(f"{skill}: {row.rate:.2f} episodes/s, {_ms(row.mean('wall'))} ms per "
                   f"episode, {row.mean('steps'):.0f} steps, floor {_ms(row.floor_time)} ms "
                   f"({row.mean('wall') / row.floor_time:.2f}x)")
 
     trips = []
-    with World(seed=0) as world:
+    with World(seed=0, physics_hz=args.physics_hz) as world:
         graphs, rng = test_graphs(args.graphs)
         trips.append(round_trip(world, graphs, rng, "random feasible"))
         _progress(f"round trip, random feasible graphs: {trips[-1].rate:.1%}")
@@ -681,7 +690,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         trips.append(round_trip(world, task_graphs(args.graphs, args.seed), rng, "task prior"))
         _progress(f"round trip, task-prior graphs: {trips[-1].rate:.1%}")
 
-    section = format_report(command, rows, trips, load_average, time.perf_counter() - began)
+    section = format_report(command, rows, trips, load_average, time.perf_counter() - began,
+                            args.physics_hz)
     print(section)
     write_section(args.out, section, START_MARKER, END_MARKER)
     _progress(f"wrote the simulation benchmark section of {args.out}")

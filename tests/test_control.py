@@ -9,7 +9,6 @@ import numpy as np
 import pybullet
 import pytest
 
-from atr_tamp.sim import layout
 from atr_tamp.sim.control import ControlConfig, Panda
 from atr_tamp.sim.world import HOME_CONFIGURATION, SimObject, World
 
@@ -108,7 +107,7 @@ def test_pick_and_place_moves_the_box(panda: Panda, world: World,
     steps, wall = world.steps - steps_before, time.perf_counter() - wall
     # Every physics step went through World.step, so its counter is exact.
     assert steps == physics_steps
-    print(f"\npick-and-place: {steps} steps = {steps / layout.PHYSICS_HZ:.2f} s simulated, "
+    print(f"\npick-and-place: {steps} steps = {steps / world.physics_hz:.2f} s simulated, "
           f"{wall * 1000:.0f} ms wall")
 
     world.settle()
@@ -176,10 +175,37 @@ def test_motions_are_bounded_in_time(panda: Panda, world: World) -> None:
     # Out of reach: each motion runs exactly its time bound, then gives up.
     before = world.steps
     assert not panda.move_to((1.5, 0.0, 0.1), max_seconds=0.5)
-    assert world.steps - before == round(0.5 * layout.PHYSICS_HZ)
+    assert world.steps - before == round(0.5 * world.physics_hz)
     before = world.steps
     assert not panda.move_linear((1.5, 0.0, 0.1), max_seconds=0.25)
-    assert world.steps - before == round(0.25 * layout.PHYSICS_HZ)
+    assert world.steps - before == round(0.25 * world.physics_hz)
+
+
+def test_at_a_coarser_physics_rate_motions_keep_their_times_and_still_place_a_box() -> None:
+    with World(seed=0, physics_hz=120) as coarse:
+        panda = Panda(coarse)
+        before = coarse.steps
+        assert not panda.move_to((1.5, 0.0, 0.1), max_seconds=0.5)
+        assert coarse.steps - before == 60  # 0.5 s at 120 Hz
+        panda.home()
+        box = add_box(coarse, "box", PICK)
+        assert panda.move_to((*PICK, ABOVE_Z))
+        assert panda.move_linear((*PICK, GRASP_Z))
+        assert panda.grasp(box)
+        assert panda.move_linear((*PLACE, ABOVE_Z))
+        assert panda.move_linear((*PLACE, GRASP_Z + 0.002))
+        panda.release()
+        assert panda.move_linear((*PLACE, ABOVE_Z))
+        assert coarse.settle(max_seconds=1.0) <= 120
+        position, orientation = coarse.pose("box")
+        assert np.linalg.norm(position[:2] - PLACE) < 0.015
+        assert tilt(orientation) < 0.05
+
+
+def test_a_physics_rate_must_be_a_positive_whole_number() -> None:
+    for bad in (0, -240, 120.5):
+        with pytest.raises(ValueError, match="physics_hz"):
+            World(physics_hz=bad)
 
 
 def test_home_returns_under_control(panda: Panda, world: World) -> None:

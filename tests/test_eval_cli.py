@@ -34,6 +34,25 @@ def test_tasks_folder_cycles_over_problem_files(capsys: pytest.CaptureFixture[st
     assert json.loads(out.strip().splitlines()[-1])["episodes"] == 2
 
 
+def test_physics_hz_sets_the_worlds_rate(capsys: pytest.CaptureFixture[str],
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    from atr_tamp.sim.world import World
+
+    rates = []
+    original = World.__init__
+
+    def recording_rate(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        rates.append(self.physics_hz)
+
+    monkeypatch.setattr(World, "__init__", recording_rate)
+    assert eval_main(["--skill", "place-onto", "--episodes", "2", "--seed", "3",
+                      "--physics-hz", "120", "--json"]) == 0
+    assert rates == [120]
+    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert report["success_rate"] == 1.0
+
+
 def test_record_writes_an_animated_gif(tmp_path: Path) -> None:
     from PIL import Image
 
@@ -47,6 +66,7 @@ def test_record_writes_an_animated_gif(tmp_path: Path) -> None:
     ["--skill", "juggle"],
     ["--skill", "place-onto", "--episodes", "0"],
     ["--skill", "place-onto", "--bogus"],
+    ["--skill", "place-onto", "--physics-hz", "0"],
 ])
 def test_bad_input_exits_2(argv: list[str]) -> None:
     with pytest.raises(SystemExit) as exit_info:

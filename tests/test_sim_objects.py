@@ -103,7 +103,7 @@ def test_container_interior_is_open(empty: World) -> None:
     size = DEFAULT_SIZES["container"]
     create_object(empty, "container", "container", size, (0.5, 0.0, size[2] / 2 + 0.001))
     create_object(empty, "cream", "box", None, (0.5, 0.02, 0.2), yaw=0.4)
-    empty.settle(max_steps=480)
+    empty.settle(max_seconds=2.0)
     low, high = empty.aabb("cream")
     container_low, container_high = empty.aabb("container")
     assert np.all(low[:2] > container_low[:2]) and np.all(high[:2] < container_high[:2])
@@ -126,7 +126,7 @@ def test_hook_has_a_handle_and_a_head(empty: World) -> None:
     np.testing.assert_allclose(high - low, (0.02, 0.13, 0.02), atol=1e-6)
     # The head sits at the handle's +x end and reaches towards +y.
     assert low[0] == pytest.approx(0.5 + 0.15 - 0.02)
-    empty.settle(max_steps=240)
+    empty.settle(max_seconds=1.0)
     assert perceive(empty).has("on", "hook", "table")
 
 

@@ -1,6 +1,7 @@
 """The Panda under control: Cartesian motions of the grasp point and a verified grasp.
 
-Every motion is closed-loop joint position control at ``layout.CONTROL_HZ``: a reference for
+Every motion is closed-loop joint position control at ``layout.CONTROL_HZ`` (or the world's
+physics rate, when that is lower): a reference for
 the grasp point moves along a straight line (or a short polyline) with a trapezoidal speed
 profile, inverse kinematics turns it into joint targets each control tick, and the motion
 stops as soon as the arm has arrived and come to rest, or when its time bound runs out.
@@ -149,8 +150,8 @@ class Panda:
         self.config = config if config is not None else ControlConfig()
         self._client = world.client
         self._robot = world.robot
-        self._ticks = max(1, round(layout.PHYSICS_HZ / layout.CONTROL_HZ))
-        self._dt = self._ticks / layout.PHYSICS_HZ
+        self._ticks = max(1, round(world.physics_hz / layout.CONTROL_HZ))
+        self._dt = self._ticks / world.physics_hz
         self._constraint: int | None = None
         self._held: str | None = None
         self._held_body: int | None = None

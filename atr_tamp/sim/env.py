@@ -21,6 +21,7 @@ from gymnasium import spaces
 from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.generate import InfeasibleScene, generate_scene
+from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.sim.observation import LAYOUT, POINT_LIMIT, SCENE_LIMIT, skill_observation
 from atr_tamp.sim.primitives import ACTION_BOUNDS, PRIMITIVES
 from atr_tamp.sim.recording import Recorder, RecordingWorld
@@ -40,6 +41,7 @@ class SkillEnv(gymnasium.Env):
         record_every: When set, keep a rendered frame every this many physics steps
             of :meth:`step` in :attr:`frames` (needs ``render_mode="rgb_array"``).
         gui: Open PyBullet's GUI.
+        physics_hz: The world's physics rate (``World``'s ``physics_hz``).
 
     Raises:
         KeyError: If the skill is unknown.
@@ -49,7 +51,7 @@ class SkillEnv(gymnasium.Env):
 
     def __init__(self, skill: str, points_per_object: int = 128,
                  render_mode: str | None = None, record_every: int | None = None,
-                 gui: bool = False) -> None:
+                 gui: bool = False, physics_hz: int = PHYSICS_HZ) -> None:
         if skill not in PRIMITIVES:
             raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(PRIMITIVES)}")
         if render_mode not in (None, "rgb_array"):
@@ -70,14 +72,14 @@ class SkillEnv(gymnasium.Env):
             "scene": spaces.Box(-SCENE_LIMIT, SCENE_LIMIT, (self.layout.length,),
                                 np.float32),
         })
-        self.world = RecordingWorld(gui=gui)
+        self.world = RecordingWorld(gui=gui, physics_hz=physics_hz)
         self.arm = Panda(self.world)
         self.task: SkillTask | None = None
         self._before: SceneGraph | None = None
         self._scene: SceneGraph | None = None
         self.frames: list[np.ndarray] = []
         self.record_every = record_every
-        self._recorder = Recorder(self.world, every=record_every or 20)
+        self._recorder = Recorder(self.world, every=record_every)
         self._rng = np.random.default_rng()
 
     # -- episodes ------------------------------------------------------------------------

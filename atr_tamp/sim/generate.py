@@ -771,7 +771,7 @@ def _park(world: World, names: list[str]) -> None:
 
 
 def _attempt(world: World, request: _Request, graph: SceneGraph, rng: np.random.Generator,
-             order: list[str], settle_steps: int) -> str | None:
+             order: list[str], settle_seconds: float) -> str | None:
     _park(world, order)
     attempt = _Attempt(world, request, rng)
     for name in order:
@@ -781,10 +781,10 @@ def _attempt(world: World, request: _Request, graph: SceneGraph, rng: np.random.
     problems = scene_mismatches(graph, perceive(world))
     if problems:
         return "as placed, " + "; ".join(problems)
-    world.settle(max_steps=settle_steps, tolerance=REST_SPEED)
+    world.settle(max_seconds=settle_seconds, tolerance=REST_SPEED)
     moving = sorted(n for n, speed in world.object_speeds().items() if speed >= REST_SPEED)
     if moving:
-        return f"{', '.join(moving)} still moving after {settle_steps} settling steps"
+        return f"{', '.join(moving)} still moving after {settle_seconds:g} s of settling"
     problems = scene_mismatches(graph, perceive(world))
     if problems:
         return "after settling, " + "; ".join(problems)
@@ -796,7 +796,7 @@ def generate_scene(
     graph: SceneGraph,
     rng: np.random.Generator,
     max_attempts: int = 20,
-    settle_steps: int = 120,
+    settle_seconds: float = 0.5,
 ) -> dict[str, SimObject]:
     """Build the scene ``graph`` describes in ``world``, replacing any task objects there.
 
@@ -810,7 +810,7 @@ def generate_scene(
         graph: The requested scene, with a table named ``"table"``.
         rng: Random generator for poses.
         max_attempts: Complete placements tried before giving up.
-        settle_steps: Most physics steps spent settling one attempt.
+        settle_seconds: Most simulated time spent settling one attempt, s.
 
     Returns:
         Every scene object by name: the task objects created (also in
@@ -830,7 +830,7 @@ def generate_scene(
                       _PARKING, 0.0)
     failures: Counter[str] = Counter()
     for _ in range(max_attempts):
-        reason = _attempt(world, request, graph, rng, order, settle_steps)
+        reason = _attempt(world, request, graph, rng, order, settle_seconds)
         if reason is None:
             objects = dict(world.objects)
             objects[TABLE] = SimObject(name=TABLE, type="table", size=TABLE_SIZE,

@@ -14,7 +14,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-#: Physics rate and the rate at which controllers send commands.
+#: The default physics rate (``World(physics_hz=...)`` sets another) and the rate at which
+#: controllers send commands (at most the physics rate).
 PHYSICS_HZ = 240
 CONTROL_HZ = 240
 GRAVITY = -9.81

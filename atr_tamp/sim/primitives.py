@@ -235,7 +235,7 @@ class _Run:
         if not completed and lift > 0:
             # A failed motion may leave the hand pressed against an object.
             self.arm.move_linear(_above(hand, lift))
-        self.world.settle(max_steps=240)
+        self.world.settle(max_seconds=1.0)
         return Outcome(completed, self.clipped, self.action, self.world.steps - self.start_steps,
                        message, self.grasped)
 

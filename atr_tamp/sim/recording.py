@@ -22,7 +22,7 @@ class RecordingWorld(World):
     """A world that calls ``on_frame`` every ``every`` physics steps, when set."""
 
     on_frame: Callable[[], None] | None = None
-    every: int = 20
+    every: int = 1
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` steps, calling ``on_frame`` on schedule."""
@@ -38,10 +38,11 @@ class RecordingWorld(World):
 class Recorder:
     """Collects frames of a ``RecordingWorld`` from the viewer camera while attached."""
 
-    def __init__(self, world: RecordingWorld, every: int = 20, width: int = 192,
+    def __init__(self, world: RecordingWorld, every: int | None = None, width: int = 192,
                  height: int = 144) -> None:
         self.world = world
-        self.every = every
+        # By default a frame every 1/GIF_FPS s of simulated time: the GIF plays in real time.
+        self.every = every if every is not None else world.steps_in(1.0 / GIF_FPS)
         self.camera = Camera(**VIEW, width=width, height=height)
         self.frames: list[np.ndarray] = []
 

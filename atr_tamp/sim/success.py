@@ -97,7 +97,7 @@ def check(world: World, skill: str, i: str, j: str, settle: bool = True,
     """
     atom = goal_atom(skill, i, j)
     if settle:
-        world.settle(max_steps=240, tolerance=REST_SPEED / 2)
+        world.settle(max_seconds=1.0, tolerance=REST_SPEED / 2)
     reasons = []
     if before is not None and before.has(*atom):
         reasons.append(f"({' '.join(atom)}) held before the skill ran")

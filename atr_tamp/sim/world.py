@@ -55,7 +55,11 @@ class SimObject:
 class World:
     """One PyBullet client holding the table, the robot and the current task's objects."""
 
-    def __init__(self, gui: bool = False, seed: int | None = None) -> None:
+    def __init__(self, gui: bool = False, seed: int | None = None,
+                 physics_hz: int = layout.PHYSICS_HZ) -> None:
+        if int(physics_hz) != physics_hz or physics_hz < 1:
+            raise ValueError(f"physics_hz must be a positive whole number, got {physics_hz}")
+        self.physics_hz = int(physics_hz)
         self.client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
         self.gui = gui
         self.rng = np.random.default_rng(seed)
@@ -64,7 +68,7 @@ class World:
         p = self.client
         pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=p)
         pybullet.setGravity(0, 0, layout.GRAVITY, physicsClientId=p)
-        pybullet.setTimeStep(1.0 / layout.PHYSICS_HZ, physicsClientId=p)
+        pybullet.setTimeStep(1.0 / self.physics_hz, physicsClientId=p)
         # Sorted overlapping pairs: the solver then visits contacts in an order that does
         # not depend on which bodies the world held before, so an episode depends on its
         # seed alone (without it, 12 of 12 pull-with episodes came out differently in a
@@ -143,7 +147,7 @@ class World:
 
     # -- physics -------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
-        """Advance the physics by ``n`` steps of 1/PHYSICS_HZ seconds."""
+        """Advance the physics by ``n`` steps of ``1 / physics_hz`` seconds."""
         for _ in range(n):
             pybullet.stepSimulation(physicsClientId=self.client)
         self.steps += n
@@ -157,8 +161,18 @@ class World:
                                  + np.linalg.norm(angular) * max(obj.size))
         return speeds
 
-    def settle(self, max_steps: int = 480, tolerance: float = 0.01, check_every: int = 12) -> int:
-        """Step until every task object moves slower than ``tolerance`` m/s; return steps run."""
+    def steps_in(self, seconds: float) -> int:
+        """Return the number of physics steps in ``seconds`` of simulated time (at least 1)."""
+        return max(1, round(seconds * self.physics_hz))
+
+    def settle(self, max_seconds: float = 2.0, tolerance: float = 0.01,
+               check_seconds: float = 0.05) -> int:
+        """Step until every task object moves slower than ``tolerance`` m/s; return steps run.
+
+        Speeds are checked every ``check_seconds`` of simulated time, for at most
+        ``max_seconds``.
+        """
+        max_steps, check_every = self.steps_in(max_seconds), self.steps_in(check_seconds)
         done = 0
         while done < max_steps:
             self.step(check_every)

@@ -47,7 +47,7 @@ def push_nextto(world, arm, i: str, j: str, action: np.ndarray) -> Outcome:
     completed = (arm.move_to(start + [0, 0, 0.1], yaw) and arm.move_linear(start)
                  and arm.move_linear(end, speed=0.25))
     arm.move_linear(arm.grasp_pose()[0] + [0, 0, 0.08])
-    world.settle(max_steps=240)
+    world.settle(max_seconds=1.0)
     return Outcome(completed, False, np.asarray(action), world.steps - start_steps,
                    "" if completed else f"the push of {i} toward {j} was blocked")
 
