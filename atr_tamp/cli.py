@@ -317,7 +317,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     # The simulator is imported here so that ``atr-plan`` does not pay for PyBullet.
     from atr_tamp.acting import PolicyUnavailable, SkillPolicies
     from atr_tamp.sim.env import SkillEnv
-    from atr_tamp.sim.recording import GIF_FPS, write_gif
+    from atr_tamp.sim.recording import frame_every, write_gif
     from atr_tamp.sim.tasks import task_from_problem
     from atr_tamp.skill import REGISTRY
 
@@ -346,7 +346,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
             return EXIT_USAGE
     recording = args.record is not None
     env = SkillEnv(args.skill, render_mode="rgb_array" if recording else None,
-                   record_every=max(1, round(args.physics_hz / GIF_FPS)) if recording else None,
+                   record_every=frame_every(args.physics_hz) if recording else None,
                    physics_hz=args.physics_hz)
     frames = []
     successes = 0

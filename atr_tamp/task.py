@@ -209,7 +209,7 @@ class PriorConfig:
     """Chance that a scene of those feasible draws holds a container (see
     :func:`~atr_tamp.sim.tasks.sample_task`); ``None`` keeps the evaluation generator's
     own (``CONTAINER_CHANCE``). A deviation for push-under, whose closed-loop problems
-    push a container while the generator's tasks push one in about 1 of 20."""
+    push a container while the generator's tasks push one in about 1 of 9."""
 
 
 class TaskPrior:

@@ -18,6 +18,11 @@ VIEW = dict(position=(1.25, -0.9, 0.9), target=(0.45, 0.0, 0.05))
 GIF_FPS = 12
 
 
+def frame_every(physics_hz: int) -> int:
+    """Return the physics steps between frames that make a GIF play in real time."""
+    return max(1, round(physics_hz / GIF_FPS))
+
+
 class RecordingWorld(World):
     """A world that calls ``on_frame`` every ``every`` physics steps, when set."""
 
@@ -40,9 +45,9 @@ class Recorder:
 
     def __init__(self, world: RecordingWorld, every: int | None = None, width: int = 192,
                  height: int = 144) -> None:
+        """Capture every ``every`` physics steps; by default, ``frame_every`` of the world."""
         self.world = world
-        # By default a frame every 1/GIF_FPS s of simulated time: the GIF plays in real time.
-        self.every = every if every is not None else world.steps_in(1.0 / GIF_FPS)
+        self.every = every if every is not None else frame_every(world.physics_hz)
         self.camera = Camera(**VIEW, width=width, height=height)
         self.frames: list[np.ndarray] = []
 
