@@ -172,6 +172,11 @@ def to_vectors(tasks: Sequence[TaskParams], layout: TaskVectorLayout | None = No
 # ----------------------------------------------------------------------------- prior
 
 
+def _or(value: float | None, default: float) -> float:
+    """Return ``value``, or ``default`` when it is None."""
+    return default if value is None else value
+
+
 @dataclass
 class PriorConfig:
     """Hyperparameters of :class:`TaskPrior`."""
@@ -210,6 +215,12 @@ class PriorConfig:
     :func:`~atr_tamp.sim.tasks.sample_task`); ``None`` keeps the evaluation generator's
     own (``CONTAINER_CHANCE``). A deviation for push-under, whose closed-loop problems
     push a container while the generator's tasks push one in about 1 of 9."""
+    generator_beside_rack_chance: float | None = None
+    """Chance that one object of those feasible draws' scenes with a rack stands next to
+    it (see :func:`~atr_tamp.sim.tasks.sample_task`); ``None`` keeps the evaluation
+    generator's own (``BESIDE_RACK_CHANCE``, 0). A deviation for push-under: in
+    ``unstack_and_store`` the plan first puts the cream next to the rack, a fact the
+    generator's scenes never hold."""
 
 
 class TaskPrior:
@@ -321,11 +332,14 @@ class TaskPrior:
 
     def _generated(self, skill: str) -> TaskParams:
         """Draw a feasible task from ``sample_task``, named as the layout names objects."""
-        from atr_tamp.sim.tasks import CONTAINER_CHANCE, sample_task
+        from atr_tamp.sim.tasks import BESIDE_RACK_CHANCE, CONTAINER_CHANCE, sample_task
 
-        chance = self.config.generator_container_chance
+        cfg = self.config
         task = sample_task(skill, self.rng,
-                           container_chance=CONTAINER_CHANCE if chance is None else chance)
+                           container_chance=_or(cfg.generator_container_chance,
+                                                CONTAINER_CHANCE),
+                           beside_rack_chance=_or(cfg.generator_beside_rack_chance,
+                                                  BESIDE_RACK_CHANCE))
         drawn = TaskParams._adopt(task.scene, ((skill, task.i, task.j),), task.env_context)
         # Through the vector: it renames the objects canonically (table, box_1, ...).
         return TaskParams.from_vector(drawn.to_vector(self.layout), self.layout)

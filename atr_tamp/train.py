@@ -119,6 +119,9 @@ class TrainConfig:
     generator_container_chance: float | None = None
     """Chance that those feasible tasks' scenes hold a container (see
     ``PriorConfig.generator_container_chance``); None keeps the generator's own."""
+    generator_beside_rack_chance: float | None = None
+    """Chance that an object of those scenes with a rack stands next to it (see
+    ``PriorConfig.generator_beside_rack_chance``); None keeps the generator's own."""
     seed: int = 0
     """Seed of random, numpy, torch and every generator the run uses."""
     points_per_object: int = 128
@@ -165,10 +168,10 @@ class TrainConfig:
                 raise ValueError(f"{name} must not be negative, got {getattr(self, name)}")
         if not 0.0 <= self.p_generator <= 1.0:
             raise ValueError(f"p_generator must be in [0, 1], got {self.p_generator}")
-        chance = self.generator_container_chance
-        if chance is not None and not 0.0 <= chance <= 1.0:
-            raise ValueError(f"generator_container_chance must be in [0, 1] or null, got "
-                             f"{chance}")
+        for name in ("generator_container_chance", "generator_beside_rack_chance"):
+            chance = getattr(self, name)
+            if chance is not None and not 0.0 <= chance <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1] or null, got {chance}")
         if not 0.0 <= self.scripted_fraction <= 1.0:
             raise ValueError(f"scripted_fraction must be in [0, 1], got {self.scripted_fraction}")
         if self.learning_rate <= 0:
@@ -551,7 +554,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     from atr_tamp.task import PriorConfig
 
     prior = PriorConfig(typed_targets=config.typed_targets, p_generator=config.p_generator,
-                        generator_container_chance=config.generator_container_chance)
+                        generator_container_chance=config.generator_container_chance,
+                        generator_beside_rack_chance=config.generator_beside_rack_chance)
     sampler_config = (ATRConfig(batch_size=config.sampler_batch, prior=prior)
                       if config.sampler == "atr" else UniformConfig(prior=prior))
     sampler = make_sampler(config.sampler, config.skill, sampler_rng, sampler_config, layout)

@@ -9,6 +9,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from atr_tamp.sim.env import SkillEnv
+from atr_tamp.sim.perception import perceive
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.tasks import sample_task
 from atr_tamp.vocabulary import BUILTIN_SKILLS, MAX_OBJECTS
@@ -73,3 +74,14 @@ def test_task_of_another_skill_is_refused() -> None:
 def test_unknown_skill_names_the_known_ones() -> None:
     with pytest.raises(KeyError, match="place-onto"):
         SkillEnv("juggle")
+
+
+def test_a_task_with_an_object_beside_the_rack_is_built_and_perceived_as_drawn() -> None:
+    task = sample_task("push-under", np.random.default_rng(3), beside_rack_chance=1.0)
+    [neighbour] = [a for _, a, b in task.scene.relations("nextto") if b == "rack"]
+    env = SkillEnv("push-under", points_per_object=16)
+    try:
+        env.reset(seed=3, options={"task": task})
+        assert perceive(env.world).has("nextto", neighbour, "rack")
+    finally:
+        env.close()

@@ -139,3 +139,17 @@ def test_generator_container_chance_sets_how_often_a_feasible_scene_holds_a_cont
     assert containers(0.0) == 0
     assert containers(1.0) == 20
     assert 0 < containers(None) < 10
+
+
+def test_generator_beside_rack_chance_puts_an_object_next_to_the_rack():
+    def beside_rack(chance):
+        config = PriorConfig(p_generator=1.0, generator_beside_rack_chance=chance)
+        prior = TaskPrior(np.random.default_rng(2), config)
+        tasks = [prior.sample("push-under") for _ in range(20)]
+        assert all(_feasible(task) for task in tasks)
+        return sum(any(task.objects[b] == "rack" for _, a, b in task.scene.relations("nextto"))
+                   for task in tasks)
+
+    assert beside_rack(None) == beside_rack(0.0) == 0
+    assert beside_rack(1.0) == 20
+    assert 5 < beside_rack(0.5) < 15

@@ -49,6 +49,9 @@ CAMERA_JITTER = 0.05
 MAX_POINT_NOISE = 0.003
 #: Chance that a random scene holds a container (pull-with's scenes hold a hook instead).
 CONTAINER_CHANCE = 0.15
+#: Chance that an object of a scene with a rack stands next to the rack. The evaluation
+#: distribution's is 0: its one ``nextto`` fact joins two objects on the table.
+BESIDE_RACK_CHANCE = 0.0
 #: Products a random scene draws its boxes and cans from.
 _PRODUCTS = ("sugar", "yogurt", "cream", "milk", "icecream", "pasta", "salt")
 _PRODUCT_TYPES = {"salt": "can"}
@@ -112,7 +115,8 @@ def _env_context(rng: np.random.Generator) -> EnvironmentContext:
 
 
 def _random_scene(rng: np.random.Generator, skill: str,
-                  container_chance: float = CONTAINER_CHANCE) -> SceneGraph:
+                  container_chance: float = CONTAINER_CHANCE,
+                  beside_rack_chance: float = BESIDE_RACK_CHANCE) -> SceneGraph:
     """Return a random scene that contains what ``skill`` needs (a rack, a hook)."""
     graph = SceneGraph()
     graph.add_object("table", "table", TABLE_SIZE)
@@ -153,6 +157,11 @@ def _random_scene(rng: np.random.Generator, skill: str,
     if len(standing) >= 2 and rng.random() < 0.3:
         a, b = rng.choice(standing, 2, replace=False)
         graph.add_relation("nextto", str(a), str(b))
+    # Drawn last, and only when it can happen, so that a chance of 0 leaves every other
+    # draw (and so every seeded task) as it was.
+    if beside_rack_chance > 0 and "rack" in names and standing:
+        if rng.random() < beside_rack_chance:
+            graph.add_relation("nextto", str(rng.choice(standing)), "rack")
     return graph
 
 
@@ -190,11 +199,14 @@ def fits_under(graph: SceneGraph, i: str, rack: str) -> bool:
 
 
 def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200,
-                container_chance: float = CONTAINER_CHANCE) -> SkillTask:
+                container_chance: float = CONTAINER_CHANCE,
+                beside_rack_chance: float = BESIDE_RACK_CHANCE) -> SkillTask:
     """Return a random feasible single-step task for ``skill``.
 
     ``container_chance`` is the chance that a scene holds a container (not for
-    pull-with); the default is the evaluation distribution's.
+    pull-with), ``beside_rack_chance`` the chance that one of the objects standing on
+    the table in a scene with a rack is next to it (as ``place-nextto(i, rack)`` leaves
+    it before a push under the rack); the defaults are the evaluation distribution's.
 
     Raises:
         KeyError: If the skill is unknown.
@@ -203,7 +215,7 @@ def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200,
     if skill not in BUILTIN_SKILLS:
         raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(BUILTIN_SKILLS)}")
     for _ in range(max_tries):
-        graph = _random_scene(rng, skill, container_chance)
+        graph = _random_scene(rng, skill, container_chance, beside_rack_chance)
         try:
             check_realisable(graph)
         except InfeasibleScene:
