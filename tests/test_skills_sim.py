@@ -9,6 +9,7 @@ import numpy as np
 import pybullet
 import pytest
 
+from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim import primitives, scripted
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.env import SkillEnv
@@ -24,7 +25,13 @@ from atr_tamp.sim.primitives import (
 )
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.success import check, fallen, goal_atom
-from atr_tamp.sim.tasks import applicable, fits_under, sample_task, task_from_problem
+from atr_tamp.sim.tasks import (
+    applicable,
+    applicable_actions,
+    fits_under,
+    sample_task,
+    task_from_problem,
+)
 from atr_tamp.sim.world import ARM_JOINTS, World
 from atr_tamp.vocabulary import BUILTIN_SKILLS
 
@@ -46,6 +53,23 @@ def envs() -> Iterator[dict[str, SkillEnv]]:
 
 
 # ----------------------------------------------------------------------- tasks
+
+
+def test_applicable_actions_follow_the_scene_as_it_changes() -> None:
+    graph = SceneGraph()
+    for name, type_ in (("table", "table"), ("sugar", "box"), ("cream", "box")):
+        graph.add_object(name, type_, workspace=None if type_ == "table" else "inworkspace")
+    graph.add_relation("on", "sugar", "table")
+    graph.add_relation("on", "cream", "sugar")
+    # The answer is remembered per scene, and a changed scene is another scene.
+    for _ in range(2):
+        assert ("sugar", "cream") not in applicable_actions(graph, "place-onto")
+    graph.remove_relation("on", "cream", "sugar")
+    graph.add_relation("on", "cream", "table")
+    assert ("sugar", "cream") in applicable_actions(graph, "place-onto")
+    answer = applicable_actions(graph, "place-onto")
+    answer.clear()
+    assert applicable_actions(graph, "place-onto")
 
 
 @pytest.mark.parametrize("skill", BUILTIN_SKILLS)

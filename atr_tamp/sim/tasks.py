@@ -52,6 +52,8 @@ CONTAINER_CHANCE = 0.15
 #: Chance that an object of a scene with a rack stands next to the rack. The evaluation
 #: distribution's is 0: its one ``nextto`` fact joins two objects on the table.
 BESIDE_RACK_CHANCE = 0.0
+#: Scenes (objects and facts) whose applicable actions ``applicable_actions`` remembers.
+APPLICABLE_CACHE_SIZE = 1 << 15
 #: Products a random scene draws its boxes and cans from.
 _PRODUCTS = ("sugar", "yogurt", "cream", "milk", "icecream", "pasta", "salt")
 _PRODUCT_TYPES = {"salt": "can"}
@@ -86,12 +88,22 @@ def _domain() -> Domain:
 
 
 def applicable_actions(graph: SceneGraph, skill: str) -> list[tuple[str, str]]:
-    """Return every ``(i, j)`` for which the PDDL action ``(skill i j)`` applies in ``graph``."""
+    """Return every ``(i, j)`` for which the PDDL action ``(skill i j)`` applies in ``graph``.
+
+    Applicability depends on the objects and facts alone, not on sizes, and random scenes
+    repeat them often (60-70% of 3000 draws per skill), so answers are cached.
+    """
+    objects = tuple(graph.objects().items())
+    return list(_applicable_actions(skill, objects, graph.to_propositions()))
+
+
+@functools.lru_cache(maxsize=APPLICABLE_CACHE_SIZE)
+def _applicable_actions(skill: str, objects: tuple[tuple[str, str], ...],
+                        facts: frozenset[tuple[str, ...]]) -> tuple[tuple[str, str], ...]:
     domain = _domain()
     # The goal does not matter for applicability; any atom of the scene will do.
-    goal = sorted(graph.to_propositions())[:1]
-    problem = make_problem(domain, graph.objects(), graph.to_propositions(), goal)
-    return [(args[0], args[1]) for args in applicable_groundings(domain, problem, skill)]
+    problem = make_problem(domain, dict(objects), facts, sorted(facts)[:1])
+    return tuple((args[0], args[1]) for args in applicable_groundings(domain, problem, skill))
 
 
 def applicable(graph: SceneGraph, skill: str, i: str, j: str) -> bool:
