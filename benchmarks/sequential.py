@@ -28,6 +28,8 @@ from atr_tamp.cli import eval_main
 
 START_MARKER = "<!-- sequential-benchmark:start -->"
 END_MARKER = "<!-- sequential-benchmark:end -->"
+REPO = Path(__file__).resolve().parents[1]
+TARGET = 0.8
 
 
 def markers(policy: str) -> tuple[str, str]:
@@ -36,8 +38,6 @@ def markers(policy: str) -> tuple[str, str]:
         return START_MARKER, END_MARKER
     return (f"<!-- sequential-benchmark-{policy}:start -->",
             f"<!-- sequential-benchmark-{policy}:end -->")
-REPO = Path(__file__).resolve().parents[1]
-TARGET = 0.8
 
 
 def run(problems: list[Path], episodes: int, seed: int, policy: str) -> dict:
