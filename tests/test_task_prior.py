@@ -128,12 +128,17 @@ def test_p_generator_mixes_in_feasible_tasks_with_canonical_names(skill):
     assert 5 < sum(_feasible(mixed.sample(skill)) for _ in range(30)) < 30
 
 
+def _generated_push_under_tasks(seed: int, **chances: float | None) -> list[TaskParams]:
+    """Return 20 push-under draws of the evaluation generator with the given chances."""
+    prior = TaskPrior(np.random.default_rng(seed), PriorConfig(p_generator=1.0, **chances))
+    tasks = [prior.sample("push-under") for _ in range(20)]
+    assert all(_feasible(task) for task in tasks)
+    return tasks
+
+
 def test_generator_container_chance_sets_how_often_a_feasible_scene_holds_a_container():
     def containers(chance):
-        config = PriorConfig(p_generator=1.0, generator_container_chance=chance)
-        prior = TaskPrior(np.random.default_rng(1), config)
-        tasks = [prior.sample("push-under") for _ in range(20)]
-        assert all(_feasible(task) for task in tasks)
+        tasks = _generated_push_under_tasks(1, generator_container_chance=chance)
         return sum("container" in task.objects.values() for task in tasks)
 
     assert containers(0.0) == 0
@@ -143,11 +148,8 @@ def test_generator_container_chance_sets_how_often_a_feasible_scene_holds_a_cont
 
 def test_generator_beside_rack_chance_puts_an_object_next_to_the_rack():
     def beside_rack(chance):
-        config = PriorConfig(p_generator=1.0, generator_beside_rack_chance=chance)
-        prior = TaskPrior(np.random.default_rng(2), config)
-        tasks = [prior.sample("push-under") for _ in range(20)]
-        assert all(_feasible(task) for task in tasks)
-        return sum(any(task.objects[b] == "rack" for _, a, b in task.scene.relations("nextto"))
+        tasks = _generated_push_under_tasks(2, generator_beside_rack_chance=chance)
+        return sum(any(task.objects[b] == "rack" for _, _, b in task.scene.relations("nextto"))
                    for task in tasks)
 
     assert beside_rack(None) == beside_rack(0.0) == 0
