@@ -53,7 +53,7 @@ SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
 ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push", "edge")
 #: The values of ``PolicyConfig.heights``.
-HEIGHT_FRAMES = ("reference", "support")
+HEIGHT_FRAMES = ("reference", "support", "level")
 #: Share of a footprint's extent, about its middle, that ``"support"`` reads j's support
 #: surface from (a container's walls lie outside it, its floor inside).
 SUPPORT_REGION = 0.5
@@ -122,7 +122,12 @@ class PolicyConfig:
     release height for all, and over a container it releases at the rim (measured in
     ``salt_in_container``: the salt dropped 9 cm to the container's floor and tipped).
     The map from p_j's height to the world's adds p_i's, a shear, so the density needs
-    no Jacobian for it. A deviation from the paper."""
+    no Jacobian for it. ``"level"`` (for push-under): p_i's height from i's reference,
+    p_j's as the rise of the grasp point from p_i to p_j (the clouds' middles stand in
+    for the references), so that a level push is 0 whatever the two objects' heights:
+    measured on 60 generated tasks, the scripted pushes' p_j heights spread 1.3 cm
+    (standard deviation) from j's reference and not at all as a rise. A deviation from
+    the paper."""
     components: int = 1
     """Gaussians in the action head: 1 is the paper's single Gaussian; more make it a
     mixture whose weights the head also predicts. A deviation for skills whose successful
@@ -399,6 +404,8 @@ class PointCloudPolicy(nn.Module):
             top_i, support_j = self.height_origins(obs)
             out[:, 2] = local[:, 2] + top_i
             out[:, 5] = local[:, 5] + support_j + out[:, 2]
+        elif self.config.heights == "level":
+            out[:, 5] = local[:, 5] + local[:, 2] - self._middle_rise(obs)
         return out
 
     def _to_local(self, world: torch.Tensor, obs: ObservationBatch) -> torch.Tensor:
@@ -414,7 +421,15 @@ class PointCloudPolicy(nn.Module):
             top_i, support_j = self.height_origins(obs)
             out[:, 2] = world[:, 2] - top_i
             out[:, 5] = world[:, 5] - support_j - world[:, 2]
+        elif self.config.heights == "level":
+            out[:, 5] = world[:, 5] - world[:, 2] + self._middle_rise(obs)
         return out
+
+    @staticmethod
+    def _middle_rise(obs: ObservationBatch) -> torch.Tensor:
+        """Return ``(B,)`` how much higher j's cloud's middle is than i's (``"level"``)."""
+        cloud_i, cloud_j = _target_clouds(obs)
+        return _middle(cloud_j) - _middle(cloud_i)
 
     def height_origins(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
         """Return the ``"support"`` heights' origins ``(B,)``: i's top, and j's support.
@@ -427,8 +442,7 @@ class PointCloudPolicy(nn.Module):
         """
         cloud_i, cloud_j = _target_clouds(obs)
         half_i = (cloud_i[..., 2].max(1).values - cloud_i[..., 2].min(1).values) / 2
-        middle_j = (cloud_j[..., 2].max(1).values + cloud_j[..., 2].min(1).values) / 2
-        return half_i, _support_height(cloud_j) - middle_j + half_i
+        return half_i, _support_height(cloud_j) - _middle(cloud_j) + half_i
 
     def log_prob(self, obs: ObservationBatch, actions: torch.Tensor) -> torch.Tensor:
         """Return ``log pi(a | s)`` ``(B,)`` of actions ``(B, 6)`` in the skill's units."""
@@ -578,6 +592,11 @@ def _beside(flat_i: torch.Tensor, flat_j: torch.Tensor, corner: bool = False
     if corner:
         origin = origin + (_half_extent(flat_j, y) - _half_extent(flat_i, y))[:, None] * y
     return torch.stack([x, y], dim=-1), origin
+
+
+def _middle(cloud: torch.Tensor) -> torch.Tensor:
+    """Return ``(B,)`` the height halfway between a cloud's lowest and highest point."""
+    return (cloud[..., 2].max(1).values + cloud[..., 2].min(1).values) / 2
 
 
 def _support_height(cloud: torch.Tensor) -> torch.Tensor:

@@ -385,6 +385,27 @@ def test_support_heights_release_i_just_above_a_box_top_or_a_container_floor():
         torch.testing.assert_close(policy._to_world(policy._to_local(world, batch), batch), world)
 
 
+def test_level_heights_push_level_whatever_the_targets_heights():
+    policy = _framed_policy("push-under", 64, "edge")
+    policy.config.heights = "level"
+    with torch.no_grad():  # a constant: start 1.5 cm above i's middle, push level
+        policy.mean_out.weight.zero_()
+        policy.mean_out.bias.copy_(policy._normalise(
+            torch.tensor([-0.02, 0.0, 0.015, -0.05, 0.0, 0.0])).atanh())
+    obs = _obs(np.random.default_rng(0), 64)
+    obs["points"][2] = _box_cloud([0.5, -0.1, 0.065], (0.22, 0.4, 0.13), 64)  # rack j
+    for height in (0.05, 0.10, 0.02):
+        obs["points"][1] = _box_cloud([0.3, 0.2, height / 2], (0.05, 0.05, height), 64)
+        action = policy.act(obs, deterministic=True)
+        start = height / 2 + action[2]
+        assert action[2] == pytest.approx(0.015, abs=1e-4)
+        # The end, relative to the rack's middle, is as high above the table as the start.
+        assert 0.065 + action[5] == pytest.approx(start, abs=1e-4)
+        batch = {key: torch.as_tensor(value)[None] for key, value in obs.items()}
+        world = torch.as_tensor(action, dtype=torch.float32)[None]
+        torch.testing.assert_close(policy._to_world(policy._to_local(world, batch), batch), world)
+
+
 def test_unknown_heights_are_refused():
     with pytest.raises(ValueError, match="heights"):
         PointCloudPolicy("place-onto", 16, PolicyConfig(heights="floor"))
