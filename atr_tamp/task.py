@@ -220,7 +220,8 @@ class PriorConfig:
     it (see :func:`~atr_tamp.sim.tasks.sample_task`); ``None`` keeps the evaluation
     generator's own (``BESIDE_RACK_CHANCE``, 0). A deviation for push-under: in
     ``unstack_and_store`` the plan first puts the cream next to the rack, a fact the
-    generator's scenes never hold."""
+    generator's scenes never hold. Measured at 0.5, it did not help the learned push
+    there (docs/benchmarks.md), and no shipped recipe uses it."""
 
 
 class TaskPrior:
