@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from atr_tamp.policy import PointCloudPolicy, PolicyConfig
+from atr_tamp.sim.layout import PHYSICS_HZ
 
 
 @dataclass
@@ -104,12 +105,12 @@ def policy_weights(policy: PointCloudPolicy) -> dict[str, np.ndarray]:
 
 
 def _serve(connection: Any, skill: str, points_per_object: int,
-           config: PolicyConfig) -> None:
+           config: PolicyConfig, physics_hz: int) -> None:
     """The worker: run the jobs that arrive on ``connection`` until it sends None."""
     from atr_tamp.sim.env import SkillEnv
 
     torch.set_num_threads(1)
-    env = SkillEnv(skill, points_per_object=points_per_object)
+    env = SkillEnv(skill, points_per_object=points_per_object, physics_hz=physics_hz)
     policy = PointCloudPolicy(skill, points_per_object, config)
     try:
         while (message := connection.recv()) is not None:
@@ -138,13 +139,16 @@ class CollectorProcess:
         skill: the skill whose episodes it collects.
         points_per_object: points in each object's cloud.
         config: the policy's architecture (its weights come with the jobs).
+        physics_hz: the physics rate of the worker's world.
     """
 
-    def __init__(self, skill: str, points_per_object: int, config: PolicyConfig) -> None:
+    def __init__(self, skill: str, points_per_object: int, config: PolicyConfig,
+                 physics_hz: int = PHYSICS_HZ) -> None:
         context = multiprocessing.get_context("spawn")
         self._connection, child = context.Pipe()
         self._process = context.Process(target=_serve, daemon=True,
-                                         args=(child, skill, points_per_object, config))
+                                         args=(child, skill, points_per_object, config,
+                                               physics_hz))
         self._process.start()
         child.close()
         self._in_flight = False

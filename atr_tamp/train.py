@@ -58,6 +58,7 @@ from atr_tamp.policy import (
     PolicyConfig,
     atomic_torch_save,
 )
+from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.vocabulary import MAX_OBJECTS
 
 #: Files a run writes into its output folder.
@@ -126,6 +127,9 @@ class TrainConfig:
     """Seed of random, numpy, torch and every generator the run uses."""
     points_per_object: int = 128
     """Points in each object's segmented cloud."""
+    physics_hz: int = PHYSICS_HZ
+    """Physics steps per simulated second of the training and evaluation worlds (see
+    ``World(physics_hz=...)``); every shipped checkpoint was trained at the default 240."""
     scripted_warmup_iterations: int = 0
     """Data bootstrap: during the first this many iterations, some episodes act with the
     scripted heuristic instead of the policy (0, the default, follows the paper)."""
@@ -159,7 +163,7 @@ class TrainConfig:
             raise ValueError(f"unknown sampler {self.sampler!r}; known samplers: "
                              f"{', '.join(SAMPLERS)}")
         for name in ("iterations", "eval_every", "batch_size", "points_per_object",
-                     "sampler_batch", "gradient_steps", "learning_starts"):
+                     "sampler_batch", "gradient_steps", "learning_starts", "physics_hz"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         for name in ("eval_episodes", "eval_sampled_episodes", "scripted_warmup_iterations",
@@ -615,7 +619,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         }, checkpoint_path)
         policy.save(out / POLICY_FILE)
 
-    env = SkillEnv(config.skill, points_per_object=config.points_per_object)
+    env = SkillEnv(config.skill, points_per_object=config.points_per_object,
+                   physics_hz=config.physics_hz)
     problems = _problem_tasks(config)
     timings = {"env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0, "eval": 0.0,
                "wait": 0.0}
@@ -673,7 +678,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         timings["sampler"] += time.perf_counter() - clock
         recent = (recent + [episode.reward])[-100:]
 
-    collector = (CollectorProcess(config.skill, config.points_per_object, config.policy)
+    collector = (CollectorProcess(config.skill, config.points_per_object, config.policy,
+                                  config.physics_hz)
                  if config.collect_workers else None)
     threads = torch.get_num_threads()
     if collector is not None:

@@ -52,6 +52,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--collect-workers", type=int, default=None, metavar="N",
                         help="0: collect episodes in the training process (default); 1: "
                              "collect the next one in a second process while learning")
+    parser.add_argument("--physics-hz", type=int, default=None, metavar="HZ",
+                        help="physics steps per simulated second of the run's worlds "
+                             "(default 240, the rate of every shipped checkpoint)")
     parser.add_argument("--resume", action="store_true",
                         help="continue the run in --out from its checkpoint")
     parser.add_argument("--quiet", action="store_true", help="print no progress lines")
@@ -64,7 +67,8 @@ _FLAGS = {"skill": "skill", "sampler": "sampler", "iterations": "iterations", "s
           "eval_every": "eval_every", "eval_episodes": "eval_episodes",
           "eval_sampled_episodes": "eval_sampled_episodes",
           "points_per_object": "points_per_object", "scripted_warmup":
-          "scripted_warmup_iterations", "collect_workers": "collect_workers"}
+          "scripted_warmup_iterations", "collect_workers": "collect_workers",
+          "physics_hz": "physics_hz"}
 
 
 def train_main(argv: Sequence[str] | None = None) -> int:

@@ -196,6 +196,41 @@ def test_resume_with_a_collector_process_gives_the_same_policy(tmp_path):
     assert (a["replay"]["action"] == b["replay"]["action"]).all()
 
 
+def test_physics_hz_sets_the_rate_of_every_world_of_a_run(tmp_path):
+    from atr_tamp.collect import CollectorProcess, Job, run_episode
+    from atr_tamp.policy import PointCloudPolicy, PolicyConfig
+    from atr_tamp.sim.env import SkillEnv
+    from atr_tamp.sim.tasks import sample_task
+
+    policy = PointCloudPolicy("place-onto", 16, PolicyConfig())
+    job = Job(sample_task("place-onto", np.random.default_rng(5)), env_seed=11, warm=True)
+    here = {}
+    for hz in (240, 120):
+        env = SkillEnv("place-onto", points_per_object=16, physics_hz=hz)
+        try:
+            assert env.world.physics_hz == hz
+            here[hz] = run_episode(env, policy, job, torch.Generator().manual_seed(0))
+        finally:
+            env.close()
+    # The scene settles in other steps at another rate, so the clouds differ.
+    assert not np.array_equal(here[240].obs["points"], here[120].obs["points"])
+    with CollectorProcess("place-onto", 16, PolicyConfig(), physics_hz=120) as collector:
+        collector.submit(job)
+        np.testing.assert_array_equal(collector.result().obs["points"], here[120].obs["points"])
+    # train() builds its worlds at the run's rate: the scripted warm-up's successes differ.
+    stored = {}
+    for hz in (240, 120):
+        run = _tiny(iterations=2, **{**LEARNING, "scripted_warmup_iterations": 2},
+                    p_generator=1.0, physics_hz=hz)
+        assert train(run, tmp_path / str(hz)).train_successes > 0
+        checkpoint = torch.load(tmp_path / str(hz) / "checkpoint.pt", weights_only=False)
+        stored[hz] = checkpoint["replay"]["points"]
+    assert not torch.equal(torch.as_tensor(stored[240]), torch.as_tensor(stored[120]))
+    with pytest.raises(ValueError, match="physics_hz"):
+        _tiny(physics_hz=0).validate()
+    assert TrainConfig.from_dict({"physics_hz": 120}).physics_hz == 120
+
+
 def test_collect_workers_is_0_or_1():
     with pytest.raises(ValueError, match="collect_workers"):
         _tiny(collect_workers=2).validate()
