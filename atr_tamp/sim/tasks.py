@@ -171,9 +171,9 @@ def _random_scene(rng: np.random.Generator, skill: str,
         graph.add_relation("nextto", str(a), str(b))
     # Drawn last, and only when it can happen, so that a chance of 0 leaves every other
     # draw (and so every seeded task) as it was.
-    if beside_rack_chance > 0 and "rack" in names and standing:
-        if rng.random() < beside_rack_chance:
-            graph.add_relation("nextto", str(rng.choice(standing)), "rack")
+    if (beside_rack_chance > 0 and "rack" in names and standing
+            and rng.random() < beside_rack_chance):
+        graph.add_relation("nextto", str(rng.choice(standing)), "rack")
     return graph
 
 
