@@ -53,7 +53,7 @@ SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
 ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push", "edge")
 #: The values of ``PolicyConfig.heights``.
-HEIGHT_FRAMES = ("reference", "support", "level")
+HEIGHT_FRAMES = ("reference", "support", "level", "ceiling")
 #: Share of a footprint's extent, about its middle, that ``"support"`` reads j's support
 #: surface from (a container's walls lie outside it, its floor inside).
 SUPPORT_REGION = 0.5
@@ -126,8 +126,14 @@ class PolicyConfig:
     p_j's as the rise of the grasp point from p_i to p_j (the clouds' middles stand in
     for the references), so that a level push is 0 whatever the two objects' heights:
     measured on 60 generated tasks, the scripted pushes' p_j heights spread 1.3 cm
-    (standard deviation) from j's reference and not at all as a rise. A deviation from
-    the paper."""
+    (standard deviation) from j's reference and not at all as a rise. ``"ceiling"``
+    (for push-under): p_j's height as in ``"level"``, p_i's from the highest the hand
+    pushes i at without tipping it or slipping over it (see :func:`push_ceiling`): a
+    box pushed higher than about ``TIP_RATIO`` of its half depths above its bottom tips
+    (measured on 44 generated box pushes, the scripted heights spread 6 mm from i's
+    middle and 2 mm from the ceiling; the ``"level"`` policy learned one height for
+    tall boxes whatever their depth and tipped the sugar of ``unstack_and_store``).
+    Deviations from the paper."""
     components: int = 1
     """Gaussians in the action head: 1 is the paper's single Gaussian; more make it a
     mixture whose weights the head also predicts. A deviation for skills whose successful
@@ -404,8 +410,10 @@ class PointCloudPolicy(nn.Module):
             top_i, support_j = self.height_origins(obs)
             out[:, 2] = local[:, 2] + top_i
             out[:, 5] = local[:, 5] + support_j + out[:, 2]
-        elif self.config.heights == "level":
-            out[:, 5] = local[:, 5] + local[:, 2] - self._middle_rise(obs)
+        elif self.config.heights in ("level", "ceiling"):
+            if self.config.heights == "ceiling":
+                out[:, 2] = local[:, 2] + self._ceiling_offset(obs)
+            out[:, 5] = local[:, 5] + out[:, 2] - self._middle_rise(obs)
         return out
 
     def _to_local(self, world: torch.Tensor, obs: ObservationBatch) -> torch.Tensor:
@@ -421,7 +429,9 @@ class PointCloudPolicy(nn.Module):
             top_i, support_j = self.height_origins(obs)
             out[:, 2] = world[:, 2] - top_i
             out[:, 5] = world[:, 5] - support_j - world[:, 2]
-        elif self.config.heights == "level":
+        elif self.config.heights in ("level", "ceiling"):
+            if self.config.heights == "ceiling":
+                out[:, 2] = world[:, 2] - self._ceiling_offset(obs)
             out[:, 5] = world[:, 5] - world[:, 2] + self._middle_rise(obs)
         return out
 
@@ -430,6 +440,12 @@ class PointCloudPolicy(nn.Module):
         """Return ``(B,)`` how much higher j's cloud's middle is than i's (``"level"``)."""
         cloud_i, cloud_j = _target_clouds(obs)
         return _middle(cloud_j) - _middle(cloud_i)
+
+    @staticmethod
+    def _ceiling_offset(obs: ObservationBatch) -> torch.Tensor:
+        """Return ``(B,)`` the grasp height of i's push ceiling above i's cloud's middle."""
+        cloud_i, _ = _target_clouds(obs)
+        return push_ceiling(cloud_i) - _middle(cloud_i)
 
     def height_origins(self, obs: ObservationBatch) -> tuple[torch.Tensor, torch.Tensor]:
         """Return the ``"support"`` heights' origins ``(B,)``: i's top, and j's support.
@@ -599,6 +615,24 @@ def _middle(cloud: torch.Tensor) -> torch.Tensor:
     return (cloud[..., 2].max(1).values + cloud[..., 2].min(1).values) / 2
 
 
+def push_ceiling(cloud: torch.Tensor) -> torch.Tensor:
+    """Return the highest grasp-point height ``(B,)`` at which to push clouds ``(B, P, 3)``.
+
+    The fingertips reach ``FINGERTIP_DEPTH`` below the grasp point. Pushed higher than
+    ``TIP_RATIO`` half depths above its bottom (the shorter half side of the smallest
+    rectangle around its footprint), an object tips; closer than ``FINGER_HOLD`` to its
+    top, the fingers slip over it. The scripted push-under goes there (measured on 44
+    generated box pushes: within 2 mm of this, read off the clouds).
+    """
+    from atr_tamp.sim.scripted import FINGER_HOLD, FINGERTIP_DEPTH, TIP_RATIO
+
+    axis, normal, _ = _min_rectangle(cloud[..., :2])
+    half_depth = torch.minimum(_half_extent(cloud[..., :2], axis),
+                               _half_extent(cloud[..., :2], normal))
+    bottom, top = cloud[..., 2].min(1).values, cloud[..., 2].max(1).values
+    return torch.minimum(bottom + TIP_RATIO * half_depth, top - FINGER_HOLD) + FINGERTIP_DEPTH
+
+
 def _support_height(cloud: torch.Tensor) -> torch.Tensor:
     """Return the height ``(B,)`` of the surface that clouds ``(B, P, 3)`` hold things on.
 
@@ -709,4 +743,5 @@ __all__ = [
     "batch_observations",
     "load_policy",
     "policy_from_checkpoint",
+    "push_ceiling",
 ]

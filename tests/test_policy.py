@@ -406,6 +406,34 @@ def test_level_heights_push_level_whatever_the_targets_heights():
         torch.testing.assert_close(policy._to_world(policy._to_local(world, batch), batch), world)
 
 
+def test_ceiling_heights_push_as_high_as_keeps_i_upright_whatever_its_depth():
+    from atr_tamp.sim.scripted import FINGER_HOLD, FINGERTIP_DEPTH, TIP_RATIO
+
+    policy = _framed_policy("push-under", 64, "edge")
+    policy.config.heights = "ceiling"
+    with torch.no_grad():  # a constant: start at the ceiling, push level
+        policy.mean_out.weight.zero_()
+        policy.mean_out.bias.copy_(policy._normalise(
+            torch.tensor([-0.02, 0.0, 0.0, -0.05, 0.0, 0.0])).atanh())
+    obs = _obs(np.random.default_rng(0), 64)
+    obs["points"][2] = _box_cloud([0.5, -0.1, 0.065], (0.22, 0.4, 0.13), 64)  # rack j
+    starts = []
+    # A deep tall box, a shallow tall one (tips lower) and a flat one (held below its top).
+    for depth, height in ((0.08, 0.10), (0.04, 0.10), (0.08, 0.03)):
+        obs["points"][1] = _box_cloud([0.3, 0.2, height / 2], (0.09, depth, height), 64)
+        action = policy.act(obs, deterministic=True)
+        start = height / 2 + action[2]
+        ceiling = min(TIP_RATIO * depth / 2, height - FINGER_HOLD) + FINGERTIP_DEPTH
+        # (the cloud's random points span a little less than the box's depth)
+        assert start == pytest.approx(ceiling, abs=1e-3)
+        assert 0.065 + action[5] == pytest.approx(start, abs=1e-4)  # level
+        batch = {key: torch.as_tensor(value)[None] for key, value in obs.items()}
+        world = torch.as_tensor(action, dtype=torch.float32)[None]
+        torch.testing.assert_close(policy._to_world(policy._to_local(world, batch), batch), world)
+        starts.append(start)
+    assert starts[1] < starts[0] and starts[2] < starts[1]
+
+
 def test_unknown_heights_are_refused():
     with pytest.raises(ValueError, match="heights"):
         PointCloudPolicy("place-onto", 16, PolicyConfig(heights="floor"))
