@@ -291,6 +291,10 @@ class TaskPrior:
             raise KeyError(
                 f"unknown skill {skill!r}; known skills: {', '.join(self.layout.skills)}"
             )
+        return self._draw(skill)[0]
+
+    def _draw(self, skill: str) -> tuple[TaskParams, np.ndarray | None]:
+        """Return a task of ``sample`` and, when the draw computed it, its vector."""
         rng, cfg = self.rng, self.config
         if cfg.p_generator and rng.random() < cfg.p_generator:
             return self._generated(skill)
@@ -329,10 +333,13 @@ class TaskPrior:
                 scene.add_relation("nextto", name, others[int(rng.integers(len(others)))])
 
         i, j = self._targets(skill, names, types)
-        return TaskParams._adopt(scene, ((skill, i, j),), self._env_context())
+        return TaskParams._adopt(scene, ((skill, i, j),), self._env_context()), None
 
-    def _generated(self, skill: str) -> TaskParams:
-        """Draw a feasible task from ``sample_task``, named as the layout names objects."""
+    def _generated(self, skill: str) -> tuple[TaskParams, np.ndarray]:
+        """Draw a feasible task from ``sample_task``, named as the layout names objects.
+
+        Returns the task and its vector (renaming does not change the vector).
+        """
         from atr_tamp.sim.tasks import BESIDE_RACK_CHANCE, CONTAINER_CHANCE, sample_task
 
         cfg = self.config
@@ -342,8 +349,10 @@ class TaskPrior:
                            beside_rack_chance=_or(cfg.generator_beside_rack_chance,
                                                   BESIDE_RACK_CHANCE))
         drawn = TaskParams._adopt(task.scene, ((skill, task.i, task.j),), task.env_context)
-        # Through the vector: it renames the objects canonically (table, box_1, ...).
-        return TaskParams.from_vector(drawn.to_vector(self.layout), self.layout)
+        # Through the vector: it renames the objects canonically (table, box_1, ...). The
+        # decoded scene is new, so the task adopts it.
+        vector = drawn.to_vector(self.layout)
+        return TaskParams._adopt(*self.layout.decode(vector)), vector
 
     def _targets(self, skill: str, names: list[str], types: list[str]) -> tuple[str, str]:
         """Draw the skill's two targets (see ``PriorConfig.typed_targets``)."""
@@ -369,6 +378,19 @@ class TaskPrior:
     def sample_batch(self, skill: str, n: int) -> list[TaskParams]:
         """Return ``n`` independent tasks for ``skill`` drawn from the prior."""
         return [self.sample(skill) for _ in range(n)]
+
+    def sample_batch_vectors(self, skill: str, n: int) -> tuple[list[TaskParams], np.ndarray]:
+        """Return the tasks of ``sample_batch`` and their vectors ``(n, length)``.
+
+        The same draws as ``sample_batch``; the generator's tasks come with the vector
+        that renaming them computed (a third of their encoding cost saved).
+        """
+        tasks, vectors = [], np.zeros((n, self.layout.length), dtype=np.float64)
+        for row in range(n):
+            task, vector = self._draw(skill)
+            tasks.append(task)
+            vectors[row] = task.to_vector(self.layout) if vector is None else vector
+        return tasks, vectors
 
     def _env_context(self) -> EnvironmentContext:
         rng, cfg = self.rng, self.config

@@ -128,6 +128,16 @@ def test_p_generator_mixes_in_feasible_tasks_with_canonical_names(skill):
     assert 5 < sum(_feasible(mixed.sample(skill)) for _ in range(30)) < 30
 
 
+def test_batch_vectors_are_the_batchs_draws_and_their_vectors():
+    config = PriorConfig(typed_targets=True, p_generator=0.5)
+    tasks = TaskPrior(np.random.default_rng(8), config).sample_batch("push-under", 40)
+    again, vectors = TaskPrior(np.random.default_rng(8), config).sample_batch_vectors(
+        "push-under", 40)
+    assert again == tasks
+    np.testing.assert_array_equal(vectors, to_vectors(tasks))
+    assert 5 < sum(_feasible(task) for task in tasks) < 40  # both kinds of draw
+
+
 def _generated_push_under_tasks(seed: int, **chances: float | None) -> list[TaskParams]:
     """Return 20 push-under draws of the evaluation generator with the given chances."""
     prior = TaskPrior(np.random.default_rng(seed), PriorConfig(p_generator=1.0, **chances))

@@ -184,8 +184,9 @@ class ATRSampler(TaskSampler):
         scored = int(np.count_nonzero(~from_prior))
         picks: list[TaskParams] = []
         if scored:
-            candidates = self.prior.sample_batch(self.skill, scored * cfg.batch_size)
-            score = self.scores(to_vectors(candidates, self.layout)).score
+            candidates, vectors = self.prior.sample_batch_vectors(
+                self.skill, scored * cfg.batch_size)
+            score = self.scores(vectors).score
             logits = score.reshape(scored, cfg.batch_size) / cfg.temperature
             logits -= logits.max(axis=1, keepdims=True)
             probabilities = np.exp(logits)
