@@ -54,6 +54,8 @@ SCENE_SCALE = 10.0
 ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push", "edge")
 #: The values of ``PolicyConfig.heights``.
 HEIGHT_FRAMES = ("reference", "support", "level", "ceiling")
+#: The values of ``PointCloudPolicy.winner_search``.
+WINNER_SEARCHES = ("float32", "bfloat16")
 #: Share of a footprint's extent, about its middle, that ``"support"`` reads j's support
 #: surface from (a container's walls lie outside it, its floor inside).
 SUPPORT_REGION = 0.5
@@ -210,6 +212,11 @@ class PointCloudPolicy(nn.Module):
         self.scene_length = (TaskVectorLayout(max_skill_contexts=1).length
                              if scene_length is None else int(scene_length))
         self.config = PolicyConfig() if config is None else config
+        self.winner_search = "float32"
+        """Precision of the pass that finds each feature's winning point when learning
+        (see :meth:`_pooled_features`): ``"float32"``, or ``"bfloat16"``, a quarter
+        faster a learning step on CPUs with bf16 matrix units and slower on others. A
+        setting of the computation, not of the network: checkpoints do not record it."""
         cfg = self.config
         if cfg.action_frame not in ACTION_FRAMES:
             raise ValueError(f"unknown action_frame {cfg.action_frame!r}; known: "
@@ -299,10 +306,18 @@ class PointCloudPolicy(nn.Module):
         gradients, which a max passes to its winning point alone (some 24 of 128 points
         win an untrained network's 128 features). A 128-sample learning step took 157 ms
         against 222 back-propagating through every point (one core).
+
+        With ``winner_search = "bfloat16"``, that first pass runs in bf16 when gradients
+        are wanted: where two points' features differ by less than its rounding (0.8% of
+        the winners of random clouds), the nearly-as-high one may win, and the second
+        pass computes its value in float32. The learning step took 62 ms against 82
+        (AMX tiles, one core, beside a training run); acting stays in float32.
         """
         *body, last, _ = self.point_mlp  # the hidden layers, the last Linear, its ReLU
         hidden_layers = nn.Sequential(*body)
-        with torch.no_grad():
+        low_precision = torch.is_grad_enabled() and self.winner_search == "bfloat16"
+        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16,
+                                             enabled=low_precision):
             # (M, F, P): features before points, so the max runs along contiguous memory
             # (along the middle axis it costs more than the network itself). The bias is
             # the same for every point and does not change which one wins.
@@ -736,6 +751,7 @@ __all__ = [
     "ACTION_DIM",
     "ACTION_FRAMES",
     "HEIGHT_FRAMES",
+    "WINNER_SEARCHES",
     "CheckpointMismatch",
     "PointCloudPolicy",
     "PolicyConfig",

@@ -54,6 +54,7 @@ from atr_tamp.collect import CollectorProcess, Episode, Job, policy_weights, run
 from atr_tamp.files import atomic_write
 from atr_tamp.memory import keep_freed_memory
 from atr_tamp.policy import (
+    WINNER_SEARCHES,
     PointCloudPolicy,
     PolicyConfig,
     atomic_torch_save,
@@ -148,6 +149,12 @@ class TrainConfig:
     acting policy and the sampler's proposals then lag one iteration behind the
     learning, so a run's result depends on this setting (and not on anything else: the
     worker's episodes are as seeded as the loop's)."""
+    winner_search: str = "float32"
+    """Precision of the learning step's search for each max-pool's winning point
+    (``PointCloudPolicy.winner_search``): ``"float32"``, which every shipped checkpoint
+    used, or ``"bfloat16"``, about a quarter faster a step where the CPU has bf16
+    matrix units (AMX) and slower where it has not. The winners' values and the
+    gradients stay float32; near-ties may go the other way, so a run differs."""
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     """Layer widths of the point-cloud policy."""
 
@@ -183,6 +190,9 @@ class TrainConfig:
         if self.updates_per_success is not None and self.updates_per_success <= 0:
             raise ValueError(f"updates_per_success must be positive or null, got "
                              f"{self.updates_per_success}")
+        if self.winner_search not in WINNER_SEARCHES:
+            raise ValueError(f"winner_search must be one of {', '.join(WINNER_SEARCHES)}, "
+                             f"got {self.winner_search!r}")
         if self.collect_workers not in (0, 1):
             raise ValueError(f"collect_workers must be 0 or 1, got {self.collect_workers}")
         for name in ("checkpoint_every", "replay_capacity"):
@@ -566,6 +576,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
         policy = PointCloudPolicy(config.skill, config.points_per_object, config.policy)
+    policy.winner_search = config.winner_search
     optimizer = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
     replay = ReplayBuffer(config.points_per_object, layout.length, config.replay_capacity)
 

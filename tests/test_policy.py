@@ -80,6 +80,26 @@ def test_pooled_features_have_the_dense_max_pools_values_and_gradients():
         torch.testing.assert_close(policy._pooled_features(clouds), expected)
 
 
+def test_bf16_winner_search_pools_a_float32_feature_of_a_nearly_winning_point():
+    policy = _policy()
+    clouds = torch.randn(40, 64, 6, generator=torch.Generator().manual_seed(5))
+    with torch.no_grad():
+        per_point = policy.point_mlp(clouds)  # (M, P, F) in float32
+    policy.winner_search = "bfloat16"
+    pooled = policy._pooled_features(clouds)
+    assert pooled.dtype == torch.float32 and pooled.requires_grad
+    best = per_point.max(dim=1).values
+    # Each value is one of the cloud's own points' float32 features ...
+    gaps = (per_point - pooled.detach()[:, None, :]).abs().min(dim=1).values
+    assert gaps.max() < 1e-6
+    # ... the winner's, or within bf16 rounding of it.
+    assert (pooled.detach() <= best + 1e-6).all()
+    torch.testing.assert_close(pooled.detach(), best, rtol=2e-2, atol=1e-2)
+    assert (pooled.detach() == best).float().mean() > 0.9
+    with torch.no_grad():  # acting searches in float32
+        torch.testing.assert_close(policy._pooled_features(clouds), best)
+
+
 def test_sampling_is_reproducible_with_a_generator():
     obs = _obs(np.random.default_rng(1))
     policy = _policy()

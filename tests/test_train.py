@@ -231,6 +231,23 @@ def test_physics_hz_sets_the_rate_of_every_world_of_a_run(tmp_path):
     assert TrainConfig.from_dict({"physics_hz": 120}).physics_hz == 120
 
 
+def test_bf16_winner_search_learns_a_different_policy_from_the_same_run(tmp_path):
+    weights = {}
+    for search in ("float32", "bfloat16"):
+        run = _tiny(iterations=3, **LEARNING, p_generator=1.0, winner_search=search)
+        result = train(run, tmp_path / search)
+        assert result.train_successes > 0
+        weights[search] = torch.load(tmp_path / search / "policy.pt",
+                                     weights_only=True)["state_dict"]
+    # Near-ties go another way in bf16: the learning steps, and so the weights, differ a little.
+    first = weights["float32"]["point_mlp.0.weight"]
+    second = weights["bfloat16"]["point_mlp.0.weight"]
+    assert not torch.equal(first, second)
+    assert (first - second).abs().mean() < 1e-4  # Adam's steps are 3e-4 each
+    with pytest.raises(ValueError, match="winner_search"):
+        _tiny(winner_search="float16").validate()
+
+
 def test_collect_workers_is_0_or_1():
     with pytest.raises(ValueError, match="collect_workers"):
         _tiny(collect_workers=2).validate()
