@@ -99,7 +99,9 @@ def report(rows: dict[str, dict[str, float]], skill: str, iterations: int,
     """Return the markdown section for the measured rows."""
     parts = ("env", "act", "learn", "sampler", "scoring", "wait", "other")
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    config_name = config_path.relative_to(REPO) if config_path else "the paper's defaults"
+    config_name = ("the paper's defaults" if config_path is None
+                   else config_path.relative_to(REPO) if config_path.is_relative_to(REPO)
+                   else config_path)
     lines = [
         START_MARKER,
         "## Training throughput (`benchmarks/training.py`)",
