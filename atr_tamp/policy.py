@@ -134,8 +134,9 @@ class PolicyConfig:
     box pushed higher than about ``TIP_RATIO`` of its half depths above its bottom tips
     (measured on 44 generated box pushes, the scripted heights spread 6 mm from i's
     middle and 2 mm from the ceiling; the ``"level"`` policy learned one height for
-    tall boxes whatever their depth and tipped the sugar of ``unstack_and_store``).
-    Deviations from the paper."""
+    tall boxes whatever their depth and tipped the sugar of ``unstack_and_store``). A
+    run with it learned the sugar's height, but ``unstack_and_store`` did not gain
+    (``docs/benchmarks.md``), so no recipe uses it. Deviations from the paper."""
     components: int = 1
     """Gaussians in the action head: 1 is the paper's single Gaussian; more make it a
     mixture whose weights the head also predicts. A deviation for skills whose successful
