@@ -181,6 +181,18 @@ def test_motions_are_bounded_in_time(panda: Panda, world: World) -> None:
     assert world.steps - before == round(0.25 * world.physics_hz)
 
 
+def test_a_target_far_beyond_reach_is_refused_without_moving(panda: Panda, world: World) -> None:
+    # Where the grasp target of an object that fell off the table lies: hundreds of metres
+    # down. Chasing it would take as long as its distance at the arm's speed.
+    joints, before = panda.joint_positions(), world.steps
+    assert not panda.move_to((0.47, -0.16, -300.0))
+    assert not panda.move_linear((0.47, -0.16, -300.0))
+    assert world.steps == before
+    np.testing.assert_array_equal(panda.joint_positions(), joints)
+    assert np.linalg.norm(np.subtract((1.5, 0.0, 0.1), (0.0, 0.0, 0.333))) < (
+        ControlConfig().refuse_beyond)  # the bounded-time test above still moves
+
+
 def test_at_a_coarser_physics_rate_motions_keep_their_times_and_still_place_a_box() -> None:
     with World(seed=0, physics_hz=120) as coarse:
         panda = Panda(coarse)

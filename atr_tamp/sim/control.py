@@ -36,6 +36,9 @@ from atr_tamp.sim.world import (
 )
 
 Vector = Sequence[float] | np.ndarray
+#: The Panda's shoulder (the axis of its second joint), in the world: its base is at the
+#: origin and the joint 0.333 m above it (the URDF).
+SHOULDER = np.array([0.0, 0.0, 0.333])
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,13 @@ class ControlConfig:
     """Height of the grasp point above the table for long free-space moves, m."""
     far_distance: float = 0.15
     """Horizontal distance beyond which ``move_to`` goes via ``safe_height``, m."""
+    refuse_beyond: float = 2.0
+    """Farthest a motion's target may lie from the arm's shoulder, m: about twice the
+    Panda's reach (0.855 m to the flange, plus the hand). A motion toward a target
+    beyond it fails at once, without moving: such targets come from objects that fell
+    off the table (one was 3 km below it after a closed-loop episode's replanning had
+    chased it for minutes of wall clock). Within it, the slowest motion (0.25 m/s)
+    takes at most about 8 s."""
     ik_iterations: int = 5
     """Inverse-kinematics iterations per control tick."""
     position_gain: float = 0.15
@@ -330,6 +340,9 @@ class Panda:
     def _follow(self, waypoints: list[np.ndarray], yaw: float, speed: float,
                 max_seconds: float | None, tolerance: float, symmetric: bool = True) -> bool:
         """Track a polyline from the grasp point through ``waypoints``; see ``move_to``."""
+        if any(float(np.linalg.norm(np.asarray(point) - SHOULDER)) > self.config.refuse_beyond
+               for point in waypoints):
+            return False
         start, _ = self.grasp_pose()
         points = [start, *waypoints]
         lengths = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:], strict=False)]
