@@ -8,8 +8,9 @@ same skill on the same targets, a learned policy then samples its Gaussian inste
 acting with its mean, which from a state the failure barely changed would repeat it
 (measured: a learned pull-with stopped 1.1 cm short of the same out-of-reach point ten
 times over). The loop stops when the perceived graph holds the goal, when no plan exists
-from the perceived state, or after ``max_skills`` skills (10, the paper's limit). Every
-step is recorded.
+from the perceived state, when the next planned skill acts on an object that fell off the
+table (out of the arm's reach for good), or after ``max_skills`` skills (10, the paper's
+limit). Every step is recorded.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from atr_tamp.planner import plan
 from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.perception import perceive
+from atr_tamp.sim.success import fallen
 from atr_tamp.sim.world import World
 from atr_tamp.skill import REGISTRY, Skill, SkillRegistry
 
@@ -128,6 +130,13 @@ class Executor:
                                     f"({result.status})")
                 return execution
             name, i, j = result.plan[0]
+            lost = [obj for obj in (i, j) if obj in fallen(self.world)]
+            if lost:
+                # Nothing off the table is in the arm's reach: acting on it only spends
+                # the budget (a fallen salt drew ten futile place-ontos).
+                execution.reason = (f"{', '.join(lost)} fell off the table, and the next "
+                                    f"skill {name}({i}, {j}) needs it")
+                return execution
             skill = self.registry.get(name)
             retry = bool(execution.steps) and not execution.steps[-1].success and (
                 execution.steps[-1].action == (name, i, j))
