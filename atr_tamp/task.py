@@ -287,14 +287,14 @@ class TaskPrior:
         Raises:
             KeyError: If the layout does not know the skill.
         """
-        if skill not in self.layout.skills:
-            raise KeyError(
-                f"unknown skill {skill!r}; known skills: {', '.join(self.layout.skills)}"
-            )
         return self._draw(skill)[0]
 
     def _draw(self, skill: str) -> tuple[TaskParams, np.ndarray | None]:
         """Return a task of ``sample`` and, when the draw computed it, its vector."""
+        if skill not in self.layout.skills:
+            raise KeyError(
+                f"unknown skill {skill!r}; known skills: {', '.join(self.layout.skills)}"
+            )
         rng, cfg = self.rng, self.config
         if cfg.p_generator and rng.random() < cfg.p_generator:
             return self._generated(skill)
@@ -384,6 +384,9 @@ class TaskPrior:
 
         The same draws as ``sample_batch``; the generator's tasks come with the vector
         that renaming them computed (a third of their encoding cost saved).
+
+        Raises:
+            KeyError: If the layout does not know the skill.
         """
         tasks, vectors = [], np.zeros((n, self.layout.length), dtype=np.float64)
         for row in range(n):

@@ -136,6 +136,8 @@ def test_batch_vectors_are_the_batchs_draws_and_their_vectors():
     assert again == tasks
     np.testing.assert_array_equal(vectors, to_vectors(tasks))
     assert 5 < sum(_feasible(task) for task in tasks) < 40  # both kinds of draw
+    with pytest.raises(KeyError, match="unknown skill"):
+        TaskPrior(np.random.default_rng(8), config).sample_batch_vectors("fly", 2)
 
 
 def _generated_push_under_tasks(seed: int, **chances: float | None) -> list[TaskParams]:
