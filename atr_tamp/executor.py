@@ -130,7 +130,8 @@ class Executor:
                                     f"({result.status})")
                 return execution
             name, i, j = result.plan[0]
-            lost = [obj for obj in (i, j) if obj in fallen(self.world)]
+            off_table = fallen(self.world)
+            lost = [obj for obj in (i, j) if obj in off_table]
             if lost:
                 # Nothing off the table is in the arm's reach: acting on it only spends
                 # the budget (a fallen salt drew ten futile place-ontos).

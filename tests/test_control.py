@@ -9,7 +9,7 @@ import numpy as np
 import pybullet
 import pytest
 
-from atr_tamp.sim.control import ControlConfig, Panda
+from atr_tamp.sim.control import SHOULDER, ControlConfig, Panda
 from atr_tamp.sim.world import HOME_CONFIGURATION, SimObject, World
 
 BOX = (0.05, 0.05, 0.10)
@@ -189,7 +189,7 @@ def test_a_target_far_beyond_reach_is_refused_without_moving(panda: Panda, world
     assert not panda.move_linear((0.47, -0.16, -300.0))
     assert world.steps == before
     np.testing.assert_array_equal(panda.joint_positions(), joints)
-    assert np.linalg.norm(np.subtract((1.5, 0.0, 0.1), (0.0, 0.0, 0.333))) < (
+    assert np.linalg.norm(np.subtract((1.5, 0.0, 0.1), SHOULDER)) < (
         ControlConfig().refuse_beyond)  # the bounded-time test above still moves
 
 
