@@ -16,7 +16,9 @@ over seeds of the deterministic success rate on feasible sampled tasks and on th
 skill's single-step problems against environment steps (one per training iteration),
 like the paper's Figure 3, and writes the final numbers between the markers below in
 ``docs/benchmarks.md``, whatever they show. ``--report-only`` trains nothing and reports
-what the run folders hold.
+what the run folders hold. ``--keep DIR`` copies each finished run's small files (its
+learning curve, summary and config) into ``DIR`` in the same layout, so that a report
+spread over sittings survives its run folders: ``--report-only --runs DIR`` rebuilds it.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import csv
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import time
@@ -36,11 +39,14 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+import yaml
 from _markdown import write_section
 
 START_MARKER = "<!-- skill-learning-benchmark:start -->"
 END_MARKER = "<!-- skill-learning-benchmark:end -->"
 REPO = Path(__file__).resolve().parents[1]
+#: The files of a run folder that ``--keep`` copies: enough for ``--report-only``.
+KEPT_FILES = ("learning_curve.csv", "summary.json", "config.yaml")
 METRICS = (("sampled_success", "feasible sampled tasks"),
            ("problem_success", "single-step problems"))
 
@@ -106,6 +112,42 @@ def train(run: Run, args: argparse.Namespace) -> tuple[Run, float, str]:
     if code != 0:
         outcome = f"FAILED (exit {code}; see {log})"
     return run, seconds, outcome
+
+
+def adopt_stored_schedule(runs: Sequence[Run], args: argparse.Namespace) -> None:
+    """Set ``args``' evaluation schedule to the one the runs were trained with.
+
+    ``--report-only`` reports runs made earlier; their own ``config.yaml`` says how often
+    and on how many episodes they were evaluated, whatever this call's flags say.
+
+    Raises:
+        SystemExit: (exit 2) if the runs were evaluated on different schedules.
+    """
+    schedules = set()
+    for run in runs:
+        path = run.folder(args.runs) / "config.yaml"
+        if path.is_file():
+            stored = yaml.safe_load(path.read_text())
+            schedules.add((int(stored["eval_every"]), int(stored["eval_episodes"])))
+    if len(schedules) > 1:
+        print(f"error: the runs under {args.runs} were evaluated on different schedules "
+              f"(every, episodes): {sorted(schedules)}", file=sys.stderr)
+        raise SystemExit(2)
+    if schedules:
+        args.eval_every, args.eval_episodes = schedules.pop()
+
+
+def keep(run: Run, args: argparse.Namespace) -> None:
+    """Copy a finished run's ``KEPT_FILES`` into its folder under ``args.keep``."""
+    source, target = run.folder(args.runs), run.folder(args.keep)
+    if done_iterations(source) < args.iterations or source.resolve() == target.resolve():
+        return
+    target.mkdir(parents=True, exist_ok=True)
+    for name in KEPT_FILES:
+        if (source / name).is_file():
+            partial = target / f".{name}.partial"
+            shutil.copyfile(source / name, partial)
+            partial.replace(target / name)
 
 
 def aggregate(runs: Sequence[Run], root: Path, skill: str, sampler: str, metric: str
@@ -206,7 +248,9 @@ def section(runs: Sequence[Run], args: argparse.Namespace, log: list[str]) -> st
         START_MARKER,
         "## Skill learning: ATR against Uniform",
         "",
-        f"Produced by `python benchmarks/skill_learning.py {flags}` on "
+        (f"Runs made with `python benchmarks/skill_learning.py {flags}`; reported from the "
+         "files they left (`--report-only`)" if args.report_only else
+         f"Produced by `python benchmarks/skill_learning.py {flags}`") + " on "
         f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC. Machine: {platform.platform()}, "
         f"{os.cpu_count()} CPUs, Python {platform.python_version()}; {args.jobs} runs at a "
         "time, one core each.",
@@ -242,6 +286,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--runs", type=Path, default=REPO / "runs" / "skill_learning")
     parser.add_argument("--config", type=Path, default=None,
                         help="YAML file of TrainConfig fields given to every run")
+    parser.add_argument("--keep", type=Path, default=None,
+                        help="copy each finished run's curve, summary and config here")
     parser.add_argument("--report-only", action="store_true",
                         help="train nothing; plot and report what the run folders hold")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
@@ -271,7 +317,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 log.append(line)
                 failed |= outcome.startswith("FAILED")
     else:
+        adopt_stored_schedule(runs, args)
         log.append("report only, nothing trained")
+    if args.keep is not None:
+        for run in runs:
+            keep(run, args)
     plot(runs, args)
     text = section(runs, args, log)
     print(text)
