@@ -71,6 +71,7 @@ from _markdown import write_section
 
 from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim import env as env_module
+from atr_tamp.sim.control import ControlConfig
 from atr_tamp.sim.env import SkillEnv
 from atr_tamp.sim.generate import InfeasibleScene, generate_scene
 from atr_tamp.sim.layout import PHYSICS_HZ
@@ -306,10 +307,10 @@ def measure_floor(skill: str, seed: int, physics_hz: int = PHYSICS_HZ) -> Floor:
 
 
 def measure_skill(skill: str, episodes: int, seed: int,
-                  physics_hz: int = PHYSICS_HZ) -> SkillRow:
+                  physics_hz: int = PHYSICS_HZ, ik_every: int = 1) -> SkillRow:
     """Time ``episodes`` episodes of ``skill`` after one warm-up, then its floor and memory."""
     meter = Meter()
-    env = SkillEnv(skill, physics_hz=physics_hz)
+    env = SkillEnv(skill, physics_hz=physics_hz, control=ControlConfig(ik_every=ik_every))
     try:
         with instrumented(meter):
             run_episode(env, meter, seed + episodes)  # warm-up: mesh loading, first grounding
@@ -486,7 +487,7 @@ def _targets(rows: Sequence[SkillRow], trips: Sequence[RoundTrip]) -> list[str]:
 
 def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundTrip],
                   load_average: tuple[float, float, float] | None, seconds: float,
-                  physics_hz: int = PHYSICS_HZ) -> str:
+                  physics_hz: int = PHYSICS_HZ, ik_every: int = 1) -> str:
     """Return the Markdown section, markers included."""
     now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     load = "" if load_average is None else (
@@ -505,7 +506,10 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
         f"pybullet {_version('pybullet')}, numpy {np.__version__}. Physics at {physics_hz} Hz"
         + (" (the default)." if physics_hz == PHYSICS_HZ else
            f" (`--physics-hz`; the default, at which every other figure here was measured, "
-           f"is {PHYSICS_HZ} Hz)."),
+           f"is {PHYSICS_HZ} Hz).")
+        + (" Inverse kinematics solved every control tick (the default)." if ik_every == 1
+           else f" Inverse kinematics solved every {ik_every} control ticks (`--ik-every`; "
+                "the default solves it every tick)."),
         "",
         f"An *episode* is `SkillEnv.reset` (a task drawn by `sample_task`, its scene generated, "
         "the observation perceived and rendered) plus one `SkillEnv.step` with the scripted "
@@ -652,6 +656,9 @@ def _parser() -> argparse.ArgumentParser:
                              "(default: docs/benchmarks.md)")
     parser.add_argument("--physics-hz", type=int, default=PHYSICS_HZ, metavar="HZ",
                         help=f"physics rate of every world (default {PHYSICS_HZ})")
+    parser.add_argument("--ik-every", type=int, default=1, metavar="N",
+                        help="control ticks per inverse-kinematics solve in the episodes "
+                             "(ControlConfig.ik_every; default 1)")
     parser.add_argument("--profile", type=int, default=0, metavar="TOP",
                         help="also print the cProfile top TOP functions of one episode per "
                              "skill (not written to --out)")
@@ -666,8 +673,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.episodes = 3 if args.quick else 30
     if args.graphs is None:
         args.graphs = 20 if args.quick else 500
-    if args.episodes < 1 or args.graphs < 1 or args.physics_hz < 1:
-        _parser().error("--episodes, --graphs and --physics-hz must be at least 1")
+    if min(args.episodes, args.graphs, args.physics_hz, args.ik_every) < 1:
+        _parser().error("--episodes, --graphs, --physics-hz and --ik-every must be at least 1")
     load_average = os.getloadavg() if hasattr(os, "getloadavg") else None
     command = shlex.join(["python", "benchmarks/sim.py", *argv])
     began = time.perf_counter()
@@ -675,7 +682,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = []
     for skill in SKILLS:
         row = measure_skill(skill, args.episodes, args.seed + 1000 * SKILLS.index(skill),
-                            args.physics_hz)
+                            args.physics_hz, args.ik_every)
         rows.append(row)
         _progress(f"{skill}: {row.rate:.2f} episodes/s, {_ms(row.mean('wall'))} ms per "
                   f"episode, {row.mean('steps'):.0f} steps, floor {_ms(row.floor_time)} ms "
@@ -691,7 +698,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         _progress(f"round trip, task-prior graphs: {trips[-1].rate:.1%}")
 
     section = format_report(command, rows, trips, load_average, time.perf_counter() - began,
-                            args.physics_hz)
+                            args.physics_hz, args.ik_every)
     print(section)
     write_section(args.out, section, START_MARKER, END_MARKER)
     _progress(f"wrote the simulation benchmark section of {args.out}")

@@ -78,6 +78,44 @@ def test_move_linear_stays_on_the_segment(panda: Panda, world: World,
     assert max(deviations) < 0.01
 
 
+@pytest.mark.parametrize("every", [2, 3])
+def test_solving_inverse_kinematics_every_few_ticks_stays_on_the_segment(
+        world: World, every: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    world.reset(seed=0)
+    panda = Panda(world, ControlConfig(ik_every=every))
+    assert panda.move_to((0.45, 0.15, ABOVE_Z))
+    start, goal = np.array([0.45, 0.15, ABOVE_Z]), np.array([0.45, -0.15, ABOVE_Z])
+    solve = panda._inverse_kinematics
+    solves = deviations = 0.0
+    step = world.step
+
+    def counted_solve(*args: object) -> np.ndarray:
+        nonlocal solves
+        solves += 1
+        return solve(*args)
+
+    def traced_step(n: int = 1) -> None:
+        nonlocal deviations
+        step(n)
+        position, _ = panda.grasp_pose()
+        along = np.clip(np.dot(position - start, goal - start) / np.sum((goal - start) ** 2),
+                        0.0, 1.0)
+        deviations = max(deviations, np.linalg.norm(position - (start + along * (goal - start))))
+
+    monkeypatch.setattr(panda, "_inverse_kinematics", counted_solve)
+    monkeypatch.setattr(world, "step", traced_step)
+    steps_before = world.steps
+    assert panda.move_linear(goal)
+    assert np.linalg.norm(panda.grasp_pose()[0] - goal) < 0.01
+    assert deviations < 0.01
+    assert solves == math.ceil((world.steps - steps_before) / every)
+
+
+def test_inverse_kinematics_must_be_solved_at_least_every_tick() -> None:
+    with pytest.raises(ValueError, match="ik_every"):
+        ControlConfig(ik_every=0)
+
+
 def test_pick_and_place_moves_the_box(panda: Panda, world: World,
                                       monkeypatch: pytest.MonkeyPatch) -> None:
     box = add_box(world, "box", PICK)

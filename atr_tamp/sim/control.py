@@ -77,7 +77,11 @@ class ControlConfig:
     chased it for minutes of wall clock). Within it, the slowest motion (0.25 m/s)
     takes at most about 8 s."""
     ik_iterations: int = 5
-    """Inverse-kinematics iterations per control tick."""
+    """Inverse-kinematics iterations per solve."""
+    ik_every: int = 1
+    """Control ticks per inverse-kinematics solve along a Cartesian motion. Between solves
+    the joint targets move linearly from the last solution to one solved for the
+    reference at the end of the window, so the commanded motion stays smooth."""
     position_gain: float = 0.15
     """Position gain of the joint position controllers (PyBullet's ``positionGain``)."""
     rest_speed: float = 0.15
@@ -102,6 +106,10 @@ class ControlConfig:
     """Largest force the fixed grasp constraint exerts on a held object, N."""
     contact_alignment: float = 0.7
     """A finger grips when a contact normal is this aligned with its closing axis (cosine)."""
+
+    def __post_init__(self) -> None:
+        if self.ik_every < 1:
+            raise ValueError(f"ik_every must be at least 1 control tick, got {self.ik_every}")
 
 
 def down_orientation(yaw: float) -> tuple[float, float, float, float]:
@@ -356,13 +364,20 @@ class Panda:
             _trapezoid(abs(turn), self.config.angular_speed, self.config.angular_acceleration))
         duration = max(duration, self._dt)
         previous = self.joint_positions()
+        window = self.config.ik_every
         for tick in range(self._tick_budget(duration, max_seconds)):
-            # Command where the reference will be at the end of this tick.
+            # Command where the reference will be at the end of this tick; solve for where
+            # it will be at the end of this window, and interpolate toward that.
             elapsed = (tick + 1) * self._dt
-            progress = _progress(elapsed / duration, fraction)
-            reference = self._along(points, lengths, progress * total)
-            solution = self._inverse_kinematics(reference, start_yaw + progress * turn)
-            targets = solution[self._arm_slots]
+            if tick % window == 0:
+                window_start = previous
+                progress = _progress((tick + window) * self._dt / duration, fraction)
+                reference = self._along(points, lengths, progress * total)
+                window_end = self._inverse_kinematics(
+                    reference, start_yaw + progress * turn)[self._arm_slots]
+            ahead = window - 1 - tick % window
+            targets = (window_end if ahead == 0 else
+                       window_end - ahead / window * (window_end - window_start))
             self._command_arm(targets, (targets - previous) / self._dt)
             previous = targets
             self.world.step(self._ticks)

@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from atr_tamp.scene_graph import SceneGraph
-from atr_tamp.sim.control import Panda
+from atr_tamp.sim.control import ControlConfig, Panda
 from atr_tamp.sim.generate import InfeasibleScene, generate_scene
 from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.sim.observation import LAYOUT, POINT_LIMIT, SCENE_LIMIT, skill_observation
@@ -42,6 +42,7 @@ class SkillEnv(gymnasium.Env):
             of :meth:`step` in :attr:`frames` (needs ``render_mode="rgb_array"``).
         gui: Open PyBullet's GUI.
         physics_hz: The world's physics rate (``World``'s ``physics_hz``).
+        control: The arm's controller settings; ``ControlConfig()`` when omitted.
 
     Raises:
         KeyError: If the skill is unknown.
@@ -51,7 +52,8 @@ class SkillEnv(gymnasium.Env):
 
     def __init__(self, skill: str, points_per_object: int = 128,
                  render_mode: str | None = None, record_every: int | None = None,
-                 gui: bool = False, physics_hz: int = PHYSICS_HZ) -> None:
+                 gui: bool = False, physics_hz: int = PHYSICS_HZ,
+                 control: ControlConfig | None = None) -> None:
         if skill not in PRIMITIVES:
             raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(PRIMITIVES)}")
         if render_mode not in (None, "rgb_array"):
@@ -73,7 +75,7 @@ class SkillEnv(gymnasium.Env):
                                 np.float32),
         })
         self.world = RecordingWorld(gui=gui, physics_hz=physics_hz)
-        self.arm = Panda(self.world)
+        self.arm = Panda(self.world, control)
         self.task: SkillTask | None = None
         self._before: SceneGraph | None = None
         self._scene: SceneGraph | None = None
