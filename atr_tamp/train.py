@@ -112,7 +112,15 @@ class TrainConfig:
     checkpoint_every: int | None = None
     """Write the resumable checkpoint every this many iterations; None means eval_every."""
     sampler_batch: int = 64
-    """Candidate tasks the ATR sampler scores per proposal (ignored by uniform)."""
+    """Candidate tasks a scoring sampler (ATR, its ablations, VDS) scores per proposal;
+    uniform and plr draw no candidates."""
+    sampler_options: dict[str, Any] = field(default_factory=dict)
+    """The sampler's own hyperparameters: fields of ``SAMPLERS[sampler].Config`` (ATR's
+    ``beta``, ``k_nearest``, ``neighbour_subset``, ``epsilon``; PLR's
+    ``replay_probability``; ``encoder`` as a mapping), except ``prior`` and
+    ``batch_size``, which ``typed_targets``, ``p_generator``, the generator chances and
+    ``sampler_batch`` set. Missing fields keep the sampler's defaults; the
+    ``config.yaml`` a run writes lists them all (:meth:`resolved`)."""
     typed_targets: bool = False
     """Let the prior draw i and j among objects that fit the skill (see PriorConfig)."""
     p_generator: float = 0.0
@@ -199,6 +207,43 @@ class TrainConfig:
             value = getattr(self, name)
             if value is not None and value < 1:
                 raise ValueError(f"{name} must be at least 1 or null, got {value}")
+        self.sampler_config()
+
+    def sampler_config(self) -> Any:
+        """Return the sampler's own config (``SAMPLERS[sampler].Config``) for this run.
+
+        Raises:
+            ValueError: If ``sampler_options`` is not a mapping, names a field the
+                sampler's config lacks or one this config sets, or a value out of range.
+        """
+        from atr_tamp.samplers import SAMPLERS
+        from atr_tamp.task import PriorConfig
+
+        if not isinstance(self.sampler_options, dict):
+            raise ValueError(f"sampler_options must be a mapping of {self.sampler}'s "
+                             f"config fields, got {self.sampler_options!r}")
+        set_here = sorted(set(self.sampler_options) & set(SAMPLER_FIELDS_SET_HERE))
+        if set_here:
+            raise ValueError(f"sampler_options may not set {', '.join(set_here)}: "
+                             + "; ".join(f"{name} comes from {SAMPLER_FIELDS_SET_HERE[name]}"
+                                         for name in set_here))
+        config_class = SAMPLERS[self.sampler].Config  # type: ignore[attr-defined]
+        options = _from_dict(config_class, self.sampler_options,
+                             f"sampler_options of {self.sampler}")
+        prior = PriorConfig(typed_targets=self.typed_targets, p_generator=self.p_generator,
+                            generator_container_chance=self.generator_container_chance,
+                            generator_beside_rack_chance=self.generator_beside_rack_chance)
+        changes: dict[str, Any] = {"prior": prior}
+        if "batch_size" in {f.name for f in dataclasses.fields(config_class)}:
+            changes["batch_size"] = self.sampler_batch
+        return dataclasses.replace(options, **changes)
+
+    def resolved(self) -> TrainConfig:
+        """Return a copy whose ``sampler_options`` list every field of the sampler's config."""
+        options = _plain(dataclasses.asdict(self.sampler_config()))
+        for name in SAMPLER_FIELDS_SET_HERE:
+            options.pop(name, None)
+        return dataclasses.replace(self, sampler_options=options)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the config as plain data (tuples as lists), for YAML and checkpoints."""
@@ -252,7 +297,8 @@ class TrainConfig:
                     raise ValueError(f"setting {setting!r}: {parent!r} is not a nested "
                                      f"config of TrainConfig")
                 target = target[parent]
-            if name not in target:
+            # The sampler's options are checked against its config when the run starts.
+            if name not in target and parents[:1] != ["sampler_options"]:
                 raise ValueError(f"setting {setting!r}: unknown field {name!r}; known: "
                                  f"{', '.join(target)}")
             target[name] = value
@@ -261,6 +307,13 @@ class TrainConfig:
     def write_yaml(self, path: str | Path) -> Path:
         """Write the config as YAML, atomically."""
         return _atomic_write_text(path, yaml.safe_dump(self.to_dict(), sort_keys=False))
+
+
+#: The fields of a sampler's config that TrainConfig's own fields set.
+SAMPLER_FIELDS_SET_HERE = {
+    "prior": "typed_targets, p_generator and the generator chances",
+    "batch_size": "sampler_batch",
+}
 
 
 def _plain(value: Any) -> Any:
@@ -552,6 +605,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     from atr_tamp.sim.env import SkillEnv
 
     config.validate()
+    config = config.resolved()
     keep_freed_memory()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -564,15 +618,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     loop_rng = np.random.default_rng([config.seed, 2])
     action_gen = torch.Generator().manual_seed(config.seed)
     layout = TaskVectorLayout()
-    from atr_tamp.samplers import ATRConfig, UniformConfig
-    from atr_tamp.task import PriorConfig
-
-    prior = PriorConfig(typed_targets=config.typed_targets, p_generator=config.p_generator,
-                        generator_container_chance=config.generator_container_chance,
-                        generator_beside_rack_chance=config.generator_beside_rack_chance)
-    sampler_config = (ATRConfig(batch_size=config.sampler_batch, prior=prior)
-                      if config.sampler == "atr" else UniformConfig(prior=prior))
-    sampler = make_sampler(config.sampler, config.skill, sampler_rng, sampler_config, layout)
+    sampler = make_sampler(config.sampler, config.skill, sampler_rng, config.sampler_config(),
+                           layout)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
         policy = PointCloudPolicy(config.skill, config.points_per_object, config.policy)
@@ -589,7 +636,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             raise FileNotFoundError(f"{checkpoint_path}: no checkpoint to resume from; "
                                     f"start the run without --resume")
         state = torch.load(checkpoint_path, map_location="cpu", weights_only=False)
-        saved = TrainConfig.from_dict(state["config"], str(checkpoint_path))
+        saved = TrainConfig.from_dict(state["config"], str(checkpoint_path)).resolved()
         changed = [name for name in saved.to_dict() if name not in RESUMABLE_FIELDS
                    and saved.to_dict()[name] != config.to_dict()[name]]
         if changed:

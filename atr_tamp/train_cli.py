@@ -24,8 +24,10 @@ def _parser() -> argparse.ArgumentParser:
     # Defaults are None so that a flag given overrides the config file, and an absent
     # flag leaves the file's value (or the TrainConfig default) in place.
     parser.add_argument("--skill", default=None, help="the skill to train (e.g. place-onto)")
+    from atr_tamp.samplers import SAMPLERS
+
     parser.add_argument("--sampler", default=None,
-                        help="task sampler: atr (default) or uniform")
+                        help=f"task sampler: {', '.join(SAMPLERS)} (default atr)")
     parser.add_argument("--iterations", type=int, default=None, metavar="N",
                         help="training iterations, one environment step each (default 10000)")
     parser.add_argument("--seed", type=int, default=None, metavar="S", help="random seed")

@@ -39,7 +39,8 @@ def _task(count: int) -> TaskParams:
 
 
 def test_factory_and_interface():
-    assert set(SAMPLERS) == {"uniform", "atr"}
+    assert set(SAMPLERS) == {"uniform", "atr", "vds", "plr", "feasibility-only",
+                             "diversity-only"}
     for name in SAMPLERS:
         sampler = make_sampler(name, SKILL, np.random.default_rng(0))
         assert isinstance(sampler, TaskSampler)
@@ -50,8 +51,8 @@ def test_factory_and_interface():
         assert sampler.propose(0) == []
     assert isinstance(make_sampler("uniform", SKILL, np.random.default_rng(0),
                                    UniformConfig()), UniformSampler)
-    with pytest.raises(KeyError, match="known samplers: uniform, atr"):
-        make_sampler("vds", SKILL, np.random.default_rng(0))
+    with pytest.raises(KeyError, match="known samplers: uniform, atr, vds, plr"):
+        make_sampler("poet", SKILL, np.random.default_rng(0))
     with pytest.raises(TypeError, match="ATRConfig"):
         make_sampler("atr", SKILL, np.random.default_rng(0), UniformConfig())
     with pytest.raises(KeyError, match="known skills"):

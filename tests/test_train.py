@@ -106,6 +106,45 @@ def test_policy_learns_only_once_the_buffer_holds_learning_starts_successes(tmp_
                for key, value in learned["policy"].items())
 
 
+@pytest.mark.parametrize("sampler, options", [("vds", {"ensemble_size": 2}),
+                                              ("plr", {"min_replayable": 2})])
+def test_the_baseline_samplers_train_and_resume_exactly(tmp_path, sampler, options):
+    run = {"sampler": sampler, "sampler_options": options, **LEARNING}
+    straight = train(_tiny(**run), tmp_path / "straight")
+    train(_tiny(iterations=3, **run), tmp_path / "split")
+    resumed = train(_tiny(**run), tmp_path / "split", resume=True)
+    a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)
+    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)
+    for key, value in a["policy"].items():
+        torch.testing.assert_close(value, b["policy"][key], rtol=0, atol=0)
+    assert np.array_equal(a["sampler"]["vectors"], b["sampler"]["vectors"])
+    assert [row["problem_success"] for row in straight.curve] == \
+        [row["problem_success"] for row in resumed.curve]
+    if sampler == "plr":  # PLR replayed a buffered task: fewer entries than tasks run
+        assert len(a["sampler"]["buffer"]["scores"]) < 6 == a["sampler"]["buffer"]["episodes"]
+    # The saved config lists every hyperparameter of the sampler, defaults included.
+    saved = TrainConfig.from_yaml(tmp_path / "split" / "config.yaml")
+    assert saved.sampler_options.items() >= options.items()
+    assert "learning_rate" in saved.sampler_options and "encoder" in saved.sampler_options
+
+
+def test_sampler_options_are_checked_against_the_sampler(tmp_path):
+    config = _tiny(sampler_options={"beta": 0.0, "k_nearest": 3})
+    built = config.sampler_config()
+    assert (built.beta, built.k_nearest, built.batch_size) == (0.0, 3, 8)
+    assert config.resolved().sampler_options["neighbour_subset"] == 256
+    assert config.resolved().resolved() == config.resolved()
+    for options, message in (({"replay_probability": 0.5}, "unknown ATRConfig field"),
+                             ({"batch_size": 4}, "sampler_batch"),
+                             ({"prior": {}}, "typed_targets"),
+                             ([1, 2], "mapping")):
+        with pytest.raises(ValueError, match=message):
+            _tiny(sampler_options=options).validate()
+    with pytest.raises(ValueError, match="replay_probability"):
+        _tiny(sampler="plr", sampler_options={"replay_probability": 2.0}).validate()
+    assert _tiny().with_settings(["sampler_options.epsilon=0.2"]).sampler_config().epsilon == 0.2
+
+
 def test_resume_refuses_another_config(tmp_path):
     train(_tiny(iterations=1, eval_every=1), tmp_path)
     with pytest.raises(ValueError, match="learning_rate"):

@@ -10,15 +10,29 @@ from __future__ import annotations
 
 import numpy as np
 
-from atr_tamp.samplers.atr import ATRConfig, ATRSampler, Scores
+from atr_tamp.samplers.atr import (
+    ATRConfig,
+    ATRSampler,
+    DiversityOnlyConfig,
+    DiversityOnlySampler,
+    FeasibilityOnlyConfig,
+    FeasibilityOnlySampler,
+    Scores,
+)
 from atr_tamp.samplers.base import Experience, TaskSampler
+from atr_tamp.samplers.plr import PLRConfig, PLRSampler
 from atr_tamp.samplers.uniform import UniformConfig, UniformSampler
+from atr_tamp.samplers.vds import VDSConfig, VDSSampler
 from atr_tamp.scene_graph import TaskVectorLayout
 
 #: The samplers by name.
 SAMPLERS: dict[str, type[TaskSampler]] = {
     "uniform": UniformSampler,
     "atr": ATRSampler,
+    "vds": VDSSampler,
+    "plr": PLRSampler,
+    "feasibility-only": FeasibilityOnlySampler,
+    "diversity-only": DiversityOnlySampler,
 }
 
 
@@ -57,10 +71,18 @@ __all__ = [
     "SAMPLERS",
     "ATRConfig",
     "ATRSampler",
+    "DiversityOnlyConfig",
+    "DiversityOnlySampler",
     "Experience",
+    "FeasibilityOnlyConfig",
+    "FeasibilityOnlySampler",
+    "PLRConfig",
+    "PLRSampler",
     "Scores",
     "TaskSampler",
     "UniformConfig",
     "UniformSampler",
+    "VDSConfig",
+    "VDSSampler",
     "make_sampler",
 ]

@@ -17,7 +17,8 @@ are recomputed with the current ``phi`` at every proposal, since ``phi`` keeps
 learning.
 
 ``value_weight = 0`` gives the paper's diversity-only ablation and ``beta = 0`` its
-feasibility-only one.
+feasibility-only one; :class:`DiversityOnlySampler` and :class:`FeasibilityOnlySampler`
+are ATR with those defaults, under their own names.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import numpy as np
 import torch
 
 from atr_tamp.samplers.base import Experience, TaskSampler
+from atr_tamp.samplers.history import TaskHistory, check_skill, check_state, seeded_encoder
 from atr_tamp.scene_graph import TaskVectorLayout
 from atr_tamp.task import PriorConfig, TaskParams, TaskPrior, to_vectors
 from atr_tamp.task_encoder import EncoderConfig, TaskEncoder
@@ -97,24 +99,17 @@ class ATRSampler(TaskSampler):
     ) -> None:
         self.skill = skill
         self.rng = rng
-        self.config = ATRConfig() if config is None else config
+        self.config = self.Config() if config is None else config
         self.prior = TaskPrior(rng, self.config.prior, layout)
         self.layout = self.prior.layout
-        if skill not in self.layout.skills:
-            raise KeyError(
-                f"unknown skill {skill!r}; known skills: {', '.join(self.layout.skills)}"
-            )
+        check_skill(skill, self.layout)
         if encoder is None:
-            with torch.random.fork_rng(devices=[]):
-                torch.manual_seed(int(rng.integers(2**63 - 1)))
-                encoder = TaskEncoder(self.layout, self.config.encoder)
+            encoder = seeded_encoder(self.layout, self.config.encoder, rng)
         if encoder.layout != self.layout:
             raise ValueError("the encoder was built for another task-vector layout")
         self.encoder = encoder
         self.optimizer = torch.optim.Adam(encoder.parameters(), lr=self.config.learning_rate)
-        self._vectors = np.zeros((0, self.layout.length), dtype=np.float64)
-        self._rewards = np.zeros(0, dtype=np.float64)
-        self._count = 0
+        self.history = TaskHistory(self.layout.length)
         #: For each task of the last :meth:`propose`: whether it came straight from the prior.
         self.last_from_prior: tuple[bool, ...] = ()
         #: The loss of the last gradient step of :meth:`update` (``None`` before any).
@@ -125,37 +120,23 @@ class ATRSampler(TaskSampler):
     @property
     def num_stored(self) -> int:
         """Return the number of stored (task, reward) pairs."""
-        return self._count
+        return self.history.count
 
     def stored(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the stored task vectors ``(M, length)`` and rewards ``(M,)`` (views)."""
-        return self._vectors[: self._count], self._rewards[: self._count]
-
-    def _store(self, vectors: np.ndarray, rewards: np.ndarray) -> None:
-        needed = self._count + len(vectors)
-        if needed > len(self._vectors):
-            # Grow geometrically so that storing one task per iteration stays cheap.
-            capacity = max(needed, 2 * len(self._vectors), 64)
-            grown = np.zeros((capacity, self.layout.length), dtype=np.float64)
-            grown[: self._count] = self._vectors[: self._count]
-            self._vectors = grown
-            grown_rewards = np.zeros(capacity, dtype=np.float64)
-            grown_rewards[: self._count] = self._rewards[: self._count]
-            self._rewards = grown_rewards
-        self._vectors[self._count : needed] = vectors
-        self._rewards[self._count : needed] = rewards
-        self._count = needed
+        return self.history.vectors(), self.history.rewards()
 
     # -- scoring -----------------------------------------------------------------------
 
     @torch.no_grad()
     def diversity_of(self, embeddings: torch.Tensor) -> torch.Tensor:
         """Return ``d(phi(w), phi(w_K))`` for embeddings ``(B, D)``; see the module docstring."""
-        if self._count == 0:
+        count = self.history.count
+        if count == 0:
             return torch.zeros(embeddings.shape[0], device=embeddings.device)
-        size = min(self._count, self.config.neighbour_subset)
-        subset = self.rng.choice(self._count, size=size, replace=False)
-        reference = self.encoder.embed(self._vectors[subset])
+        size = min(count, self.config.neighbour_subset)
+        subset = self.rng.choice(count, size=size, replace=False)
+        reference = self.encoder.embed(self.history.vectors()[subset])
         distances = torch.cdist(embeddings, reference)  # (B, size)
         if size < self.config.k_nearest:
             return distances.max(dim=1).values
@@ -207,26 +188,21 @@ class ATRSampler(TaskSampler):
             return
         tasks = [task for task, _ in experience]
         rewards = np.asarray([float(reward) for _, reward in experience], dtype=np.float64)
-        self._store(to_vectors(tasks, self.layout), rewards)
-        vectors, stored_rewards = self.stored()
+        self.history.add(to_vectors(tasks, self.layout), rewards)
         for _ in range(self.config.gradient_steps):
-            batch = self.rng.integers(self._count, size=self.config.train_batch_size)
-            self.last_loss = self.encoder.fit_step(
-                vectors[batch], stored_rewards[batch], self.optimizer
-            )
+            vectors, targets = self.history.minibatch(self.rng, self.config.train_batch_size)
+            self.last_loss = self.encoder.fit_step(vectors, targets, self.optimizer)
 
     # -- checkpoints -------------------------------------------------------------------
 
     def state_dict(self) -> dict[str, Any]:
         """Return everything needed to resume: encoder, optimizer and the stored pairs."""
-        vectors, rewards = self.stored()
         return {
             "skill": self.skill,
             "layout": self.layout,
             "encoder": self.encoder.state_dict(),
             "optimizer": self.optimizer.state_dict(),
-            "vectors": vectors.copy(),
-            "rewards": rewards.copy(),
+            **self.history.state_dict(),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -235,12 +211,37 @@ class ATRSampler(TaskSampler):
         Raises:
             ValueError: If the state belongs to another skill or task-vector layout.
         """
-        if state["skill"] != self.skill or state["layout"] != self.layout:
-            raise ValueError(
-                f"the sampler state is for skill {state['skill']!r} with layout "
-                f"{state['layout']!r}; this sampler is for {self.skill!r} with {self.layout!r}"
-            )
+        check_state(state, self.skill, self.layout)
         self.encoder.load_state_dict(state["encoder"])
         self.optimizer.load_state_dict(state["optimizer"])
-        self._count = 0
-        self._store(np.asarray(state["vectors"]), np.asarray(state["rewards"]))
+        self.history.load_state_dict(state)
+
+
+@dataclass
+class FeasibilityOnlyConfig(ATRConfig):
+    """ATR's hyperparameters with no diversity term (``beta = 0``)."""
+
+    beta: float = 0.0
+
+
+@dataclass
+class DiversityOnlyConfig(ATRConfig):
+    """ATR's hyperparameters with no feasibility term (``value_weight = 0``)."""
+
+    value_weight: float = 0.0
+
+
+class FeasibilityOnlySampler(ATRSampler):
+    """The paper's feasibility-only ablation: candidates scored by ``V(phi(w))`` alone."""
+
+    Config = FeasibilityOnlyConfig
+
+
+class DiversityOnlySampler(ATRSampler):
+    """The paper's diversity-only ablation: candidates scored by the k-NN distance alone.
+
+    ``phi`` still learns through ``V``'s loss, so the distances are measured in the
+    same learned embedding as ATR's.
+    """
+
+    Config = DiversityOnlyConfig

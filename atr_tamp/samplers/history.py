@@ -1,0 +1,87 @@
+"""What the learning samplers share: the tasks seen with their rewards, and seeded encoders."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from atr_tamp.scene_graph import TaskVectorLayout
+from atr_tamp.task_encoder import EncoderConfig, TaskEncoder
+
+
+class TaskHistory:
+    """Every (task vector, reward) pair a sampler was told about, in the order it was told.
+
+    The arrays grow geometrically, so storing one task per training iteration stays cheap.
+    """
+
+    def __init__(self, length: int) -> None:
+        self._vectors = np.zeros((0, length), dtype=np.float64)
+        self._rewards = np.zeros(0, dtype=np.float64)
+        self.count = 0
+
+    def vectors(self) -> np.ndarray:
+        """Return the stored task vectors, shape ``(count, length)`` (a view)."""
+        return self._vectors[: self.count]
+
+    def rewards(self) -> np.ndarray:
+        """Return the stored rewards, shape ``(count,)`` (a view)."""
+        return self._rewards[: self.count]
+
+    def add(self, vectors: np.ndarray, rewards: np.ndarray) -> None:
+        """Append task vectors ``(n, length)`` with their rewards ``(n,)``."""
+        needed = self.count + len(vectors)
+        if needed > len(self._vectors):
+            capacity = max(needed, 2 * len(self._vectors), 64)
+            grown = np.zeros((capacity, self._vectors.shape[1]), dtype=np.float64)
+            grown[: self.count] = self._vectors[: self.count]
+            self._vectors = grown
+            grown_rewards = np.zeros(capacity, dtype=np.float64)
+            grown_rewards[: self.count] = self._rewards[: self.count]
+            self._rewards = grown_rewards
+        self._vectors[self.count : needed] = vectors
+        self._rewards[self.count : needed] = rewards
+        self.count = needed
+
+    def minibatch(self, rng: np.random.Generator, size: int) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``size`` stored pairs drawn with replacement: vectors and rewards."""
+        batch = rng.integers(self.count, size=size)
+        return self._vectors[batch], self._rewards[batch]
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Return copies of the stored vectors and rewards."""
+        return {"vectors": self.vectors().copy(), "rewards": self.rewards().copy()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Replace the stored pairs with those of a :meth:`state_dict`."""
+        self.count = 0
+        self.add(np.asarray(state["vectors"]), np.asarray(state["rewards"]))
+
+
+def seeded_encoder(layout: TaskVectorLayout, config: EncoderConfig,
+                   rng: np.random.Generator) -> TaskEncoder:
+    """Return a new task encoder whose initial weights come from ``rng``.
+
+    Torch's global generator is left as it was, so a seeded ``rng`` makes the sampler
+    reproducible on its own.
+    """
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(int(rng.integers(2**63 - 1)))
+        return TaskEncoder(layout, config)
+
+
+def check_skill(skill: str, layout: TaskVectorLayout) -> None:
+    """Raise ``KeyError`` naming the known skills if ``layout`` has no ``skill``."""
+    if skill not in layout.skills:
+        raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(layout.skills)}")
+
+
+def check_state(state: dict[str, Any], skill: str, layout: TaskVectorLayout) -> None:
+    """Raise ``ValueError`` if a sampler state belongs to another skill or layout."""
+    if state["skill"] != skill or state["layout"] != layout:
+        raise ValueError(
+            f"the sampler state is for skill {state['skill']!r} with layout "
+            f"{state['layout']!r}; this sampler is for {skill!r} with {layout!r}"
+        )
