@@ -75,17 +75,26 @@ LEARNING = {"learning_starts": 1, "scripted_warmup_iterations": 6, "scripted_fra
 SEEDS_WITH_A_SUCCESS = {"atr": 4, "uniform": 1}
 
 
-@pytest.mark.parametrize("sampler", ["atr", "uniform"])
-def test_resume_gives_the_same_policy(tmp_path, sampler):
-    run = {"sampler": sampler, "seed": SEEDS_WITH_A_SUCCESS[sampler], **LEARNING}
+def _straight_and_resumed(tmp_path, run):
+    """Train six tiny iterations straight and as 3 + 3 resumed; the two policies must agree.
+
+    Returns both results and both final checkpoints.
+    """
     straight = train(_tiny(**run), tmp_path / "straight")
-    assert straight.train_successes > 0
     train(_tiny(iterations=3, **run), tmp_path / "split")
     resumed = train(_tiny(**run), tmp_path / "split", resume=True)
     a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)
     b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)
     for key, value in a["policy"].items():
         torch.testing.assert_close(value, b["policy"][key], rtol=0, atol=0)
+    return straight, resumed, a, b
+
+
+@pytest.mark.parametrize("sampler", ["atr", "uniform"])
+def test_resume_gives_the_same_policy(tmp_path, sampler):
+    run = {"sampler": sampler, "seed": SEEDS_WITH_A_SUCCESS[sampler], **LEARNING}
+    straight, resumed, a, b = _straight_and_resumed(tmp_path, run)
+    assert straight.train_successes > 0
     assert (a["replay"]["reward"] == b["replay"]["reward"]).all()
     assert straight.curve == [
         {**row, "seconds": straight.curve[k]["seconds"]} for k, row in enumerate(resumed.curve)]
@@ -110,13 +119,7 @@ def test_policy_learns_only_once_the_buffer_holds_learning_starts_successes(tmp_
                                               ("plr", {"min_replayable": 2})])
 def test_the_baseline_samplers_train_and_resume_exactly(tmp_path, sampler, options):
     run = {"sampler": sampler, "sampler_options": options, **LEARNING}
-    straight = train(_tiny(**run), tmp_path / "straight")
-    train(_tiny(iterations=3, **run), tmp_path / "split")
-    resumed = train(_tiny(**run), tmp_path / "split", resume=True)
-    a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)
-    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)
-    for key, value in a["policy"].items():
-        torch.testing.assert_close(value, b["policy"][key], rtol=0, atol=0)
+    straight, resumed, a, b = _straight_and_resumed(tmp_path, run)
     assert np.array_equal(a["sampler"]["vectors"], b["sampler"]["vectors"])
     assert [row["problem_success"] for row in straight.curve] == \
         [row["problem_success"] for row in resumed.curve]

@@ -29,9 +29,15 @@ import numpy as np
 import torch
 
 from atr_tamp.samplers.base import Experience, TaskSampler
-from atr_tamp.samplers.history import TaskHistory, check_skill, check_state, seeded_encoder
+from atr_tamp.samplers.common import (
+    TaskHistory,
+    check_state,
+    experience_arrays,
+    seeded_encoder,
+    skill_prior,
+)
 from atr_tamp.scene_graph import TaskVectorLayout
-from atr_tamp.task import PriorConfig, TaskParams, TaskPrior, to_vectors
+from atr_tamp.task import PriorConfig, TaskParams
 from atr_tamp.task_encoder import EncoderConfig
 
 #: How a run task's score follows from its reward and the value predicted for it.
@@ -93,9 +99,8 @@ class PLRSampler(TaskSampler):
         self.skill = skill
         self.rng = rng
         self.config = PLRConfig() if config is None else config
-        self.prior = TaskPrior(rng, self.config.prior, layout)
+        self.prior = skill_prior(skill, rng, self.config.prior, layout)
         self.layout = self.prior.layout
-        check_skill(skill, self.layout)
         self.encoder = seeded_encoder(self.layout, self.config.encoder, rng)
         self.optimizer = torch.optim.Adam(self.encoder.parameters(),
                                           lr=self.config.learning_rate)
@@ -172,11 +177,9 @@ class PLRSampler(TaskSampler):
 
     def update(self, experience: Experience) -> None:
         """Score the tasks just run, buffer them, store their rewards and train ``V``."""
-        experience = list(experience)
-        if not experience:
+        vectors, rewards = experience_arrays(experience, self.layout)
+        if not len(rewards):
             return
-        vectors = to_vectors([task for task, _ in experience], self.layout)
-        rewards = np.asarray([float(reward) for _, reward in experience], dtype=np.float64)
         self.encoder.eval()
         scores = SCORES[self.config.score](rewards, self.encoder.predict(vectors))
         for vector, score in zip(vectors, scores, strict=True):

@@ -7,8 +7,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from atr_tamp.samplers.base import Experience, TaskSampler
+from atr_tamp.samplers.common import skill_prior
 from atr_tamp.scene_graph import TaskVectorLayout
-from atr_tamp.task import PriorConfig, TaskParams, TaskPrior
+from atr_tamp.task import PriorConfig, TaskParams
 
 
 @dataclass
@@ -33,11 +34,7 @@ class UniformSampler(TaskSampler):
     ) -> None:
         self.skill = skill
         self.config = UniformConfig() if config is None else config
-        self.prior = TaskPrior(rng, self.config.prior, layout)
-        if skill not in self.prior.layout.skills:
-            raise KeyError(
-                f"unknown skill {skill!r}; known skills: {', '.join(self.prior.layout.skills)}"
-            )
+        self.prior = skill_prior(skill, rng, self.config.prior, layout)
 
     def propose(self, n: int) -> list[TaskParams]:
         """Return ``n`` tasks drawn from the prior."""

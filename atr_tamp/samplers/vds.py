@@ -23,9 +23,15 @@ import numpy as np
 import torch
 
 from atr_tamp.samplers.base import Experience, TaskSampler
-from atr_tamp.samplers.history import TaskHistory, check_skill, check_state, seeded_encoder
+from atr_tamp.samplers.common import (
+    TaskHistory,
+    check_state,
+    experience_arrays,
+    seeded_encoder,
+    skill_prior,
+)
 from atr_tamp.scene_graph import TaskVectorLayout
-from atr_tamp.task import PriorConfig, TaskParams, TaskPrior, to_vectors
+from atr_tamp.task import PriorConfig, TaskParams
 from atr_tamp.task_encoder import EncoderConfig
 
 
@@ -69,9 +75,8 @@ class VDSSampler(TaskSampler):
         self.skill = skill
         self.rng = rng
         self.config = VDSConfig() if config is None else config
-        self.prior = TaskPrior(rng, self.config.prior, layout)
+        self.prior = skill_prior(skill, rng, self.config.prior, layout)
         self.layout = self.prior.layout
-        check_skill(skill, self.layout)
         self.members = [seeded_encoder(self.layout, self.config.encoder, rng)
                         for _ in range(self.config.ensemble_size)]
         self.optimizers = [torch.optim.Adam(member.parameters(), lr=self.config.learning_rate)
@@ -112,12 +117,10 @@ class VDSSampler(TaskSampler):
 
     def update(self, experience: Experience) -> None:
         """Store the tasks just run with their rewards, then train every member."""
-        experience = list(experience)
-        if not experience:
+        vectors, rewards = experience_arrays(experience, self.layout)
+        if not len(rewards):
             return
-        tasks = [task for task, _ in experience]
-        rewards = np.asarray([float(reward) for _, reward in experience], dtype=np.float64)
-        self.history.add(to_vectors(tasks, self.layout), rewards)
+        self.history.add(vectors, rewards)
         for _ in range(self.config.gradient_steps):
             losses = []
             for member, optimizer in zip(self.members, self.optimizers, strict=True):

@@ -1,4 +1,4 @@
-"""What the learning samplers share: the tasks seen with their rewards, and seeded encoders."""
+"""What the samplers share: a skill's prior, the tasks seen with their rewards, encoders."""
 
 from __future__ import annotations
 
@@ -7,7 +7,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from atr_tamp.samplers.base import Experience
 from atr_tamp.scene_graph import TaskVectorLayout
+from atr_tamp.task import PriorConfig, TaskPrior, to_vectors
 from atr_tamp.task_encoder import EncoderConfig, TaskEncoder
 
 
@@ -72,10 +74,26 @@ def seeded_encoder(layout: TaskVectorLayout, config: EncoderConfig,
         return TaskEncoder(layout, config)
 
 
-def check_skill(skill: str, layout: TaskVectorLayout) -> None:
-    """Raise ``KeyError`` naming the known skills if ``layout`` has no ``skill``."""
-    if skill not in layout.skills:
-        raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(layout.skills)}")
+def skill_prior(skill: str, rng: np.random.Generator, config: PriorConfig,
+                layout: TaskVectorLayout | None) -> TaskPrior:
+    """Return the prior a sampler for ``skill`` draws from.
+
+    Raises:
+        KeyError: naming the known skills, if the layout has no ``skill``.
+    """
+    prior = TaskPrior(rng, config, layout)
+    if skill not in prior.layout.skills:
+        raise KeyError(f"unknown skill {skill!r}; known skills: "
+                       f"{', '.join(prior.layout.skills)}")
+    return prior
+
+
+def experience_arrays(experience: Experience, layout: TaskVectorLayout
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Return the task vectors ``(n, length)`` and rewards ``(n,)`` of ``experience``."""
+    pairs = list(experience)
+    vectors = to_vectors([task for task, _ in pairs], layout)
+    return vectors, np.asarray([float(reward) for _, reward in pairs], dtype=np.float64)
 
 
 def check_state(state: dict[str, Any], skill: str, layout: TaskVectorLayout) -> None:
