@@ -359,6 +359,48 @@ def test_the_grasp_leaves_the_hand_room_where_it_lets_go() -> None:
         world.close()
 
 
+def test_a_container_is_gripped_across_the_wall_nearest_the_grasp_point() -> None:
+    world = World()
+    try:
+        yaw = 0.3
+        create_object(world, "bin", "container", (0.20, 0.26, 0.08), (0.45, 0.0, 0.04), yaw)
+        x_axis, y_axis = np.array([math.cos(yaw), math.sin(yaw)]), np.array(
+            [-math.sin(yaw), math.cos(yaw)])
+        for wall, closing in ((0.095 * x_axis, x_axis), (-0.125 * y_axis, y_axis)):
+            grasp = np.array([0.45 + wall[0], wall[1], 0.06])
+            gripper = grasp_yaw(world, "bin", grasp)
+            # The fingers close along the gripper's y axis: across the wall.
+            assert abs(np.dot([-math.sin(gripper), math.cos(gripper)], closing)) == \
+                pytest.approx(1.0, abs=1e-6)
+    finally:
+        world.close()
+
+
+@pytest.mark.parametrize("skill", ["place-nextto", "place-onto"])
+def test_a_container_carried_by_its_wall_lands_where_the_action_puts_it(skill: str) -> None:
+    # Wider than the open gripper, the container is gripped by a wall's rim and carried
+    # without a half turn: a turn would swing it about the grasp point to the other side.
+    world = World()
+    try:
+        create_object(world, "bin", "container", (0.18, 0.24, 0.08), (0.45, 0.25, 0.04), 0.2)
+        create_object(world, "box", "box", (0.06, 0.06, 0.08), (0.45, -0.30, 0.04), 0.0)
+        target = "box" if skill == "place-nextto" else "table"
+        action = SCRIPTED_POLICIES[skill](world, "bin", target)
+        assert np.linalg.norm(action[:2]) > primitives.OFF_CENTRE_GRASP  # at a wall
+        start, start_yaw = reference_point(world, "bin"), primitives.object_yaw(world, "bin")
+        outcome = PRIMITIVES[skill](world, Panda(world), "bin", target, action)
+        assert outcome.completed and outcome.grasped, outcome.message
+        end = reference_point(world, "bin")
+        assert np.linalg.norm(end[:2] - start[:2]) > 0.1
+        expected = reference_point(world, target)[:2] + action[3:5] - action[:2]
+        assert np.linalg.norm(end[:2] - expected) < 0.03
+        turned = math.remainder(primitives.object_yaw(world, "bin") - start_yaw, 2 * math.pi)
+        assert abs(turned) < 0.15
+        assert check(world, skill, "bin", target).success
+    finally:
+        world.close()
+
+
 def test_scripted_place_nextto_picks_the_end_of_the_side_of_j_nearer_i() -> None:
     # Every side of the box in the open has room: i goes on the one it stands beyond, at
     # that side's end nearer i, its footprint ending where j's does.

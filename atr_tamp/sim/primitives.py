@@ -22,7 +22,7 @@ them is clipped and the outcome says so.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +55,8 @@ HOOK_CLEARANCE = 0.06
 MAX_GRIP_WIDTH = 0.07
 #: Height of the hand's underside above the grasp point, m (measured on the Panda).
 HAND_CLEARANCE = 0.035
+#: A grasp this far from i's reference point horizontally carries i without half turns, m.
+OFF_CENTRE_GRASP = 0.02
 #: Room around the hand beyond which more room does not matter, m.
 HAND_ROOM = 0.03
 #: Speed of pushes, pulls and the last part of lowering an object onto another, m/s.
@@ -133,7 +135,9 @@ def grasp_yaw(world: World, name: str, point: np.ndarray | None = None,
     leaves the hand more room from its neighbours, where it grips the object and where
     it lets go of it: the hand is much longer along its closing axis than the object,
     and beside a rack or a tall box the narrow-side grasp can bring it down on them.
-    A hook is gripped across its handle, which runs along its x axis.
+    A hook is gripped across its handle, which runs along its x axis, and a container,
+    wider than the open gripper, across the wall nearest the grasp point (one finger
+    inside it, one outside).
 
     Args:
         world: the world.
@@ -146,6 +150,8 @@ def grasp_yaw(world: World, name: str, point: np.ndarray | None = None,
     yaw = object_yaw(world, name)
     if obj.type == "hook":
         return yaw
+    if obj.type == "container":
+        return yaw + math.pi / 2 if nearest_wall(world, name, point)[0] == 0 else yaw
     narrow, wide = (yaw, yaw + math.pi / 2) if obj.size[1] <= obj.size[0] else (
         yaw + math.pi / 2, yaw)
     if max(obj.size[:2]) > MAX_GRIP_WIDTH:
@@ -156,6 +162,22 @@ def grasp_yaw(world: World, name: str, point: np.ndarray | None = None,
     room_narrow, room_wide = (min(min(hand_room(world, name, p, y) for p in points), HAND_ROOM)
                               for y in (narrow, wide))
     return wide if room_wide > room_narrow else narrow
+
+
+def nearest_wall(world: World, name: str, point: np.ndarray | None = None
+                 ) -> tuple[int, float]:
+    """Return the container wall nearest ``point`` (its centre when omitted).
+
+    Returns:
+        The container's axis the wall is across (0: a wall at its x = +-x/2, 1: at
+        +-y/2) and the wall's side along it (+1 or -1).
+    """
+    centre, rotation = bbox_pose(world, name)
+    local = np.zeros(3) if point is None else rotation.T @ (np.asarray(point) - centre)
+    half = np.asarray(world.objects[name].size[:2]) / 2
+    gaps = half - np.abs(local[:2])
+    axis = int(np.argmin(gaps))
+    return axis, 1.0 if local[axis] >= 0 else -1.0
 
 
 def hand_room(world: World, name: str, point: np.ndarray, yaw: float) -> float:
@@ -290,24 +312,49 @@ def _place(world: World, arm: Panda, i: str, j: str, action: np.ndarray,
     run = _Run(world, arm, action, clipped)
     grasp_point = reference_point(world, i) + action[:3]
     release_point = reference_point(world, j) + action[3:]
-    error = _pick(run, i, grasp_point, grasp_yaw(world, i, grasp_point, release_point))
+    yaw = grasp_yaw(world, i, grasp_point, release_point)
+    # i is carried without turning: where it lands beside or on j is then its box there.
+    # A half turn of the hand serves a grasp at i's centre as well, and the controller
+    # takes one to spare the wrist; but one off the centre (a container's wall) would
+    # swing i about the grasp point to the other side, so such a grasp takes the half
+    # turn up front, where it leaves the wrist room for the whole carry.
+    steady = float(np.linalg.norm(action[:2])) > OFF_CENTRE_GRASP
+    if steady:
+        yaw = _carry_yaw(arm, yaw, (grasp_point, release_point))
+    error = _pick(run, i, grasp_point, yaw, symmetric=not steady)
     if error:
         return run.outcome(False, error)
     lift = max(max(grasp_point[2], release_point[2]) + APPROACH_HEIGHT,
                _carry_height(world, i, grasp_point, release_point))
-    if not arm.move_linear(np.array([*grasp_point[:2], lift])):
+    if not arm.move_linear(np.array([*grasp_point[:2], lift]), symmetric=not steady):
         return run.outcome(False, f"could not lift {i}")
-    # Carry i without turning it: where it lands beside or on j is then its box there.
-    if not arm.move_to(np.array([*release_point[:2], lift]), arm.grasp_yaw()):
+    if not arm.move_to(np.array([*release_point[:2], lift]), arm.grasp_yaw(),
+                       symmetric=not steady):
         return run.outcome(False, f"could not carry {i} to {j}")
     # Lower quickly to just above the release point, then gently: lowering stops early
     # when i touches down on j, and that is fine, i is let go there.
     if release_point[2] + SOFT_LANDING < lift:
-        arm.move_linear(release_point + np.array([0.0, 0.0, SOFT_LANDING]))
-    arm.move_linear(release_point, speed=CONTACT_SPEED)
+        arm.move_linear(release_point + np.array([0.0, 0.0, SOFT_LANDING]),
+                        symmetric=not steady)
+    arm.move_linear(release_point, speed=CONTACT_SPEED, symmetric=not steady)
     arm.release()
     arm.move_linear(_above(arm.grasp_pose()[0]))
     return run.outcome(True)
+
+
+def _carry_yaw(arm: Panda, yaw: float, points: Sequence[np.ndarray]) -> float:
+    """Return ``yaw`` or ``yaw + pi``: the one that keeps the wrist nearest its middle.
+
+    The worst wrist angle over the hand above each of ``points``, turned exactly to the
+    candidate, decides.
+    """
+    middle = arm.wrist_middle()
+
+    def worst(candidate: float) -> float:
+        return max(abs(arm.wrist_after(_above(point), candidate, symmetric=False) - middle)
+                   for point in points)
+
+    return min((yaw, yaw + math.pi), key=worst)
 
 
 def place_onto(world: World, arm: Panda, i: str, j: str, action: np.ndarray) -> Outcome:

@@ -17,6 +17,7 @@ from atr_tamp.sim import layout
 from atr_tamp.sim.objects import bbox_pose, footprint_distance
 from atr_tamp.sim.primitives import (
     FINGER_REACH,
+    HAND_ROOM,
     MIN_PUSH_HEIGHT,
     PULL_END_RADIUS,
     TABLE_REFERENCE,
@@ -104,13 +105,41 @@ def _support_top(world: World, name: str) -> float:
 
 
 def _grip_height(world: World, name: str) -> float:
-    """Return the height below the object's top at which to grip it."""
-    return min(GRIP_DEPTH, world.objects[name].size[2] / 2)
+    """Return the height below the object's top at which to grip it.
+
+    A container is gripped by a wall, its inner finger above the floor.
+    """
+    obj = world.objects[name]
+    if obj.type == "container":
+        return min(GRIP_DEPTH, (obj.size[2] - obj.properties["floor_thickness"]) / 2)
+    return min(GRIP_DEPTH, obj.size[2] / 2)
 
 
 def _pick_offset(world: World, name: str) -> np.ndarray:
-    """Return p for grasping an object just below its top, at its centre."""
-    return np.array([0.0, 0.0, world.objects[name].size[2] / 2 - _grip_height(world, name)])
+    """Return p for grasping an object just below its top, at its centre.
+
+    A container, wider than the open gripper, is gripped at the middle of a wall's rim:
+    the wall where the hand has the most room (up to ``HAND_ROOM``), then the one deepest
+    in the workspace (the wall nearest the base can be too near for the arm to reach down).
+    """
+    obj = world.objects[name]
+    height = obj.size[2] / 2 - _grip_height(world, name)
+    if obj.type != "container":
+        return np.array([0.0, 0.0, height])
+    centre, rotation = bbox_pose(world, name)
+    inset = np.asarray(obj.size[:2]) / 2 - obj.properties["wall_thickness"] / 2
+    best, best_key = None, None
+    for axis, side in itertools.product((0, 1), (-1.0, 1.0)):
+        local = np.zeros(3)
+        local[axis] = side * inset[axis]
+        offset = rotation @ local
+        offset[2] = height
+        point = centre + offset
+        room = min(hand_room(world, name, point, grasp_yaw(world, name, point)), HAND_ROOM)
+        key = (room, _workspace_depth(point))
+        if best_key is None or key > best_key:
+            best, best_key = offset, key
+    return best
 
 
 def _release_height(world: World, held: str) -> float:
@@ -119,7 +148,11 @@ def _release_height(world: World, held: str) -> float:
 
 
 def place_onto(world: World, i: str, j: str) -> np.ndarray:
-    """Grip i at the top of its centre and release it centred on j."""
+    """Grip i at the top of its centre (a container by a wall) and release it centred on j.
+
+    i is carried without turning, so the grasp point lets go where i's centre lands plus
+    the grasp's offset from that centre.
+    """
     p_i = _pick_offset(world, i)
     reference = reference_point(world, j)
     if j == "table":
@@ -127,6 +160,7 @@ def place_onto(world: World, i: str, j: str) -> np.ndarray:
         p_j = np.array([spot[0] - reference[0], spot[1] - reference[1], 0.0])
     else:
         p_j = np.zeros(3)
+    p_j[:2] += p_i[:2]
     p_j[2] = _support_top(world, j) + _release_height(world, i) - reference[2]
     return np.concatenate([p_i, p_j])
 
@@ -178,7 +212,7 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         # facing i wins: measured on 100 generated tasks (the spots then by the middle of
         # a side, by the leg nearer i beside a rack), that side took 0.71 of the
         # successes, at the same success rate.
-        release = np.array([spot[0], spot[1], release_height])
+        release = np.array([spot[0] + p_i[0], spot[1] + p_i[1], release_height])
         yaw = grasp_yaw(world, i, grasp, release)
         room = (hand_room(world, i, release, yaw) > 0.0,
                 min(clearance(world, spot, ignore={i, j}), NEXTTO_ROOM),
@@ -189,6 +223,7 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     if best is None:
         side = rotation_j[:, 1]
         best = side * (half_j[1] + object_reach(world, i, side) + NEXTTO_GAP)
+    best[:2] += p_i[:2]  # i's centre lands at the spot: the grasp point is off it by p_i
     best[2] = _release_height(world, i) - reference[2]
     return np.concatenate([p_i, best])
 
