@@ -14,7 +14,7 @@ import numpy as np
 import pybullet
 
 from atr_tamp.sim import layout
-from atr_tamp.sim.objects import bbox_pose, footprint_distance
+from atr_tamp.sim.objects import bbox_pose, footprint_distance, footprint_excess
 from atr_tamp.sim.primitives import (
     FINGER_REACH,
     HAND_ROOM,
@@ -173,9 +173,11 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     rack goes through (beside the middle of a side, the learned place-nextto blocked the
     push of unstack_and_store; with i flush with the rack's end instead of on its leg, the
     scripted closed loop reached that goal on 81 of 100 seeds, on the leg 91). Of them,
-    the one where the lowered hand touches nothing, then the one with the most room (up to
-    ``NEXTTO_ROOM``), then the one deepest in the workspace (up to ``NEXTTO_DEPTH``), then
-    the one on the side of j that faces i, at its end nearer i: near where a learned
+    the one where the lowered hand touches nothing, then one where i's footprint lands
+    clear of every other object (only a large i, a container, misses that where its
+    centre has room), then the one with the most room (up to ``NEXTTO_ROOM``), then the
+    one deepest in the workspace (up to ``NEXTTO_DEPTH``), then the one on the side of
+    j that faces i, at its end nearer i: near where a learned
     policy's ``"corner"`` frame puts i, so that the successes it learns from are mostly
     one constant there.
 
@@ -191,7 +193,7 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     leg = world.objects[j].properties["leg_width"] if world.objects[j].type == "rack" else None
     toward = reference_point(world, i)[:2] - reference[:2]
     toward = toward / max(float(np.linalg.norm(toward)), 1e-9)
-    best, best_room = None, (False, -math.inf, -math.inf, -math.inf, -math.inf)
+    best, best_room = None, (False, False, -math.inf, -math.inf, -math.inf, -math.inf)
     for (axis, sign), along in itertools.product(
             ((1, 1.0), (1, -1.0), (0, -1.0), (0, 1.0)), (-1.0, 1.0)):
         direction = sign * rotation_j[:, axis]
@@ -214,7 +216,7 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
         # successes, at the same success rate.
         release = np.array([spot[0] + p_i[0], spot[1] + p_i[1], release_height])
         yaw = grasp_yaw(world, i, grasp, release)
-        room = (hand_room(world, i, release, yaw) > 0.0,
+        room = (hand_room(world, i, release, yaw) > 0.0, _landing_room(world, i, j, spot) > 0.0,
                 min(clearance(world, spot, ignore={i, j}), NEXTTO_ROOM),
                 min(_workspace_depth(spot), NEXTTO_DEPTH), float(direction[:2] @ toward),
                 along * float(side[:2] @ toward))
@@ -226,6 +228,23 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     best[:2] += p_i[:2]  # i's centre lands at the spot: the grasp point is off it by p_i
     best[2] = _release_height(world, i) - reference[2]
     return np.concatenate([p_i, best])
+
+
+def _landing_room(world: World, i: str, j: str, spot: np.ndarray) -> float:
+    """Return the room between i's footprint, moved to ``spot`` with its heading, and the rest.
+
+    The footprint is sampled on a 7 x 7 grid; every object but i and j counts.
+    """
+    _, rotation = bbox_pose(world, i)
+    half = np.asarray(world.objects[i].size[:2]) / 2
+    grid = np.array([(a, b) for a in np.linspace(-1, 1, 7) for b in np.linspace(-1, 1, 7)])
+    points = np.asarray(spot)[:2] + (grid * half) @ rotation[:2, :2].T
+    room = math.inf
+    for other in world.objects:
+        if other not in (i, j):
+            excess = np.maximum(footprint_excess(world, other, points), 0.0)
+            room = min(room, float(np.min(np.linalg.norm(excess, axis=1))))
+    return room
 
 
 def _workspace_depth(point: np.ndarray) -> float:
