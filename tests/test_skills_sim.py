@@ -401,6 +401,25 @@ def test_a_container_carried_by_its_wall_lands_where_the_action_puts_it(skill: s
         world.close()
 
 
+def test_scripted_place_nextto_puts_a_large_object_where_all_of_it_lands_clear() -> None:
+    # A container to go beside a box. On the box's side that faces it, the spot has room
+    # at the container's centre, but the container's footprint would cover the cream.
+    world = World()
+    try:
+        create_object(world, "bin", "container", (0.18, 0.24, 0.08), (0.45, 0.40, 0.04), 0.0)
+        create_object(world, "box", "box", (0.06, 0.06, 0.08), (0.45, 0.0, 0.04), 0.0)
+        create_object(world, "cream", "box", (0.05, 0.05, 0.08), (0.54, 0.17, 0.04), 0.0)
+        facing = np.array([0.45, 0.165, 0.0])
+        assert primitives.clearance(world, facing, {"bin", "box"}) > scripted.NEXTTO_ROOM
+        assert scripted._landing_room(world, "bin", "box", facing) == 0.0
+        action = scripted.place_nextto(world, "bin", "box")
+        spot = reference_point(world, "box")[:2] + action[3:5] - action[:2]
+        assert np.linalg.norm(spot - facing[:2]) > 0.05
+        assert scripted._landing_room(world, "bin", "box", spot) > 0.0
+    finally:
+        world.close()
+
+
 def test_scripted_place_nextto_picks_the_end_of_the_side_of_j_nearer_i() -> None:
     # Every side of the box in the open has room: i goes on the one it stands beyond, at
     # that side's end nearer i, its footprint ending where j's does.
