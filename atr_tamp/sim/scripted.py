@@ -16,6 +16,7 @@ import pybullet
 from atr_tamp.sim import layout
 from atr_tamp.sim.objects import bbox_pose, footprint_distance, footprint_excess
 from atr_tamp.sim.primitives import (
+    ACTION_BOUNDS,
     FINGER_REACH,
     HAND_ROOM,
     MIN_PUSH_HEIGHT,
@@ -115,12 +116,13 @@ def _grip_height(world: World, name: str) -> float:
     return min(GRIP_DEPTH, obj.size[2] / 2)
 
 
-def _pick_offset(world: World, name: str) -> np.ndarray:
+def _pick_offset(world: World, name: str, skill: str) -> np.ndarray:
     """Return p for grasping an object just below its top, at its centre.
 
     A container, wider than the open gripper, is gripped at the middle of a wall's rim:
-    the wall where the hand has the most room (up to ``HAND_ROOM``), then the one deepest
-    in the workspace (the wall nearest the base can be too near for the arm to reach down).
+    a wall within reach of the skill's action bounds, then the one where the hand has the
+    most room (up to ``HAND_ROOM``), then the one deepest in the workspace (the wall
+    nearest the base can be too near for the arm to reach down).
     """
     obj = world.objects[name]
     height = obj.size[2] / 2 - _grip_height(world, name)
@@ -136,7 +138,9 @@ def _pick_offset(world: World, name: str) -> np.ndarray:
         offset[2] = height
         point = centre + offset
         room = min(hand_room(world, name, point, grasp_yaw(world, name, point)), HAND_ROOM)
-        key = (room, _workspace_depth(point))
+        bounds = ACTION_BOUNDS[skill]
+        within = bool(np.all(offset >= bounds.low[:3]) and np.all(offset <= bounds.high[:3]))
+        key = (within, room, _workspace_depth(point))
         if best_key is None or key > best_key:
             best, best_key = offset, key
     return best
@@ -153,7 +157,7 @@ def place_onto(world: World, i: str, j: str) -> np.ndarray:
     i is carried without turning, so the grasp point lets go where i's centre lands plus
     the grasp's offset from that centre.
     """
-    p_i = _pick_offset(world, i)
+    p_i = _pick_offset(world, i, "place-onto")
     reference = reference_point(world, j)
     if j == "table":
         spot = _free_table_spot(world, i)
@@ -184,7 +188,7 @@ def place_nextto(world: World, i: str, j: str) -> np.ndarray:
     The sides are j's own (a turned object's world bounding box overstates its reach),
     and i keeps its heading while carried, so its reach toward j is that of its box.
     """
-    p_i = _pick_offset(world, i)
+    p_i = _pick_offset(world, i, "place-nextto")
     grasp = reference_point(world, i) + p_i
     release_height = _release_height(world, i)
     reference = reference_point(world, j)
