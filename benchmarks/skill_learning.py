@@ -322,8 +322,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.keep is not None:
         for run in runs:
             keep(run, args)
-    plot(runs, args)
-    text = section(runs, args, log)
+    # Only finished runs are reported: a run still going would pull every band back to
+    # the iterations it has reached.
+    finished = [run for run in runs if done_iterations(run.folder(args.runs)) >= args.iterations]
+    unfinished = [f"{run.skill}/{run.sampler}/seed {run.seed} "
+                  f"({done_iterations(run.folder(args.runs))} of {args.iterations} steps)"
+                  for run in runs if run not in finished]
+    if unfinished:
+        log.append("not reported, unfinished: " + ", ".join(unfinished))
+    plot(finished, args)
+    text = section(finished, args, log)
     print(text)
     write_section(args.out, text, START_MARKER, END_MARKER)
     return 1 if failed else 0
