@@ -193,8 +193,8 @@ class ATRSampler(TaskSampler):
             return
         self.history.add(vectors, rewards)
         for _ in range(self.config.gradient_steps):
-            vectors, targets = self.history.minibatch(self.rng, self.config.train_batch_size)
-            self.last_loss = self.encoder.fit_step(vectors, targets, self.optimizer)
+            batch, targets = self.history.minibatch(self.rng, self.config.train_batch_size)
+            self.last_loss = self.encoder.fit_step(batch, targets, self.optimizer)
 
     # -- checkpoints -------------------------------------------------------------------
 

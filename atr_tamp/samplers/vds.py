@@ -124,9 +124,9 @@ class VDSSampler(TaskSampler):
         for _ in range(self.config.gradient_steps):
             losses = []
             for member, optimizer in zip(self.members, self.optimizers, strict=True):
-                vectors, targets = self.history.minibatch(self.rng,
-                                                          self.config.train_batch_size)
-                losses.append(member.fit_step(vectors, targets, optimizer))
+                batch, targets = self.history.minibatch(self.rng,
+                                                        self.config.train_batch_size)
+                losses.append(member.fit_step(batch, targets, optimizer))
             self.last_loss = float(np.mean(losses))
 
     def state_dict(self) -> dict[str, Any]:
