@@ -292,13 +292,17 @@ class TrainConfig:
                                  f"{error}") from error
             *parents, name = key.strip().split(".")
             target = data
+            # The sampler's options (``sampler_options.encoder.edge_dim``) are checked
+            # against its config when the run starts; here they may name new keys.
+            open_keys = parents[:1] == ["sampler_options"]
             for parent in parents:
+                if open_keys and parent not in target:
+                    target[parent] = {}
                 if not isinstance(target.get(parent), dict):
                     raise ValueError(f"setting {setting!r}: {parent!r} is not a nested "
                                      f"config of TrainConfig")
                 target = target[parent]
-            # The sampler's options are checked against its config when the run starts.
-            if name not in target and parents[:1] != ["sampler_options"]:
+            if name not in target and not open_keys:
                 raise ValueError(f"setting {setting!r}: unknown field {name!r}; known: "
                                  f"{', '.join(target)}")
             target[name] = value

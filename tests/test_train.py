@@ -146,6 +146,10 @@ def test_sampler_options_are_checked_against_the_sampler(tmp_path):
     with pytest.raises(ValueError, match="replay_probability"):
         _tiny(sampler="plr", sampler_options={"replay_probability": 2.0}).validate()
     assert _tiny().with_settings(["sampler_options.epsilon=0.2"]).sampler_config().epsilon == 0.2
+    nested = _tiny().with_settings(["sampler_options.encoder.relation_dim=32"])
+    assert nested.sampler_config().encoder.relation_dim == 32
+    with pytest.raises(ValueError, match="relation_dimm"):
+        _tiny().with_settings(["sampler_options.encoder.relation_dimm=32"]).validate()
 
 
 def test_resume_refuses_another_config(tmp_path):
