@@ -3,7 +3,8 @@
     python benchmarks/skill_learning.py [--skills place-onto pull-with] [--samplers atr uniform]
         [--seeds 0 1 2] [--iterations N] [--eval-every E] [--eval-episodes N]
         [--jobs J] [--runs runs/skill_learning] [--config FILE] [--report-only]
-        [--out docs/benchmarks.md] [--plot docs/skill_learning.png]
+        [--keep DIR] [--out docs/benchmarks.md] [--plot docs/skill_learning.png]
+        [--section NAME] [--title TEXT]
 
 Every (skill, sampler, seed) is one ``atr-train`` run in its own folder under ``--runs``,
 with the same budget, evaluation schedule and config file, run ``--jobs`` at a time as
@@ -14,8 +15,10 @@ parts by calling the script again with the same arguments; a finished run is ski
 Then, from every run's ``learning_curve.csv``, it plots the mean and standard deviation
 over seeds of the deterministic success rate on feasible sampled tasks and on the
 skill's single-step problems against environment steps (one per training iteration),
-like the paper's Figure 3, and writes the final numbers between the markers below in
-``docs/benchmarks.md``, whatever they show. ``--report-only`` trains nothing and reports
+like the paper's Figure 3, and writes the final numbers between the markers
+``<!-- NAME:start -->`` and ``<!-- NAME:end -->`` of ``docs/benchmarks.md`` (``NAME`` is
+``--section``, ``skill-learning-benchmark`` by default), whatever they show. Runs that
+have not reached ``--iterations`` are named, not reported. ``--report-only`` trains nothing and reports
 what the run folders hold. ``--keep DIR`` copies each finished run's small files (its
 learning curve, summary and config) into ``DIR`` in the same layout, so that a report
 spread over sittings survives its run folders: ``--report-only --runs DIR`` rebuilds it.
@@ -42,8 +45,13 @@ import numpy as np
 import yaml
 from _markdown import write_section
 
-START_MARKER = "<!-- skill-learning-benchmark:start -->"
-END_MARKER = "<!-- skill-learning-benchmark:end -->"
+#: The section of ``--out`` written by default; ``--section`` names another.
+DEFAULT_SECTION = "skill-learning-benchmark"
+
+
+def markers(section: str) -> tuple[str, str]:
+    """Return the start and end markers of a section of ``docs/benchmarks.md``."""
+    return f"<!-- {section}:start -->", f"<!-- {section}:end -->"
 REPO = Path(__file__).resolve().parents[1]
 #: The files of a run folder that ``--keep`` copies: enough for ``--report-only``.
 KEPT_FILES = ("learning_curve.csv", "summary.json", "config.yaml")
@@ -245,8 +253,8 @@ def section(runs: Sequence[Run], args: argparse.Namespace, log: list[str]) -> st
               "Problems: start", "Problems: final (mean ± std)", "Seeds", "Steps",
               "Training successes (mean)", "Minutes per run (mean)"]
     lines = [
-        START_MARKER,
-        "## Skill learning: ATR against Uniform",
+        markers(args.section)[0],
+        f"## {args.title}",
         "",
         (f"Runs made with `python benchmarks/skill_learning.py {flags}`; reported from the "
          "files they left (`--report-only`)" if args.report_only else
@@ -269,7 +277,7 @@ def section(runs: Sequence[Run], args: argparse.Namespace, log: list[str]) -> st
         "",
         "This sitting: " + "; ".join(log) + ".",
         "",
-        END_MARKER,
+        markers(args.section)[1],
     ]
     return "\n".join(lines) + "\n"
 
@@ -292,6 +300,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help="train nothing; plot and report what the run folders hold")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
     parser.add_argument("--plot", type=Path, default=REPO / "docs" / "skill_learning.png")
+    parser.add_argument("--section", default=DEFAULT_SECTION,
+                        help="the marker name of the section of --out to write "
+                             f"(default {DEFAULT_SECTION})")
+    parser.add_argument("--title", default="Skill learning: ATR against Uniform",
+                        help="the section's heading")
     args = parser.parse_args(argv)
     for name in ("iterations", "eval_every", "eval_episodes", "jobs"):
         if getattr(args, name) < 1:
@@ -333,7 +346,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     plot(finished, args)
     text = section(finished, args, log)
     print(text)
-    write_section(args.out, text, START_MARKER, END_MARKER)
+    write_section(args.out, text, *markers(args.section))
     return 1 if failed else 0
 
 
