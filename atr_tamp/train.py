@@ -228,6 +228,12 @@ class TrainConfig:
                              + "; ".join(f"{name} comes from {SAMPLER_FIELDS_SET_HERE[name]}"
                                          for name in set_here))
         config_class = SAMPLERS[self.sampler].Config  # type: ignore[attr-defined]
+        known = [f.name for f in dataclasses.fields(config_class)
+                 if f.name not in SAMPLER_FIELDS_SET_HERE]
+        unknown = sorted(set(self.sampler_options) - set(known))
+        if unknown:
+            raise ValueError(f"sampler_options of {self.sampler}: unknown field(s) "
+                             f"{', '.join(unknown)}; known: {', '.join(known)}")
         options = _from_dict(config_class, self.sampler_options,
                              f"sampler_options of {self.sampler}")
         prior = PriorConfig(typed_targets=self.typed_targets, p_generator=self.p_generator,

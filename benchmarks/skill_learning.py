@@ -18,10 +18,11 @@ skill's single-step problems against environment steps (one per training iterati
 like the paper's Figure 3, and writes the final numbers between the markers
 ``<!-- NAME:start -->`` and ``<!-- NAME:end -->`` of ``docs/benchmarks.md`` (``NAME`` is
 ``--section``, ``skill-learning-benchmark`` by default), whatever they show. Runs that
-have not reached ``--iterations`` are named, not reported. ``--report-only`` trains nothing and reports
-what the run folders hold. ``--keep DIR`` copies each finished run's small files (its
-learning curve, summary and config) into ``DIR`` in the same layout, so that a report
-spread over sittings survives its run folders: ``--report-only --runs DIR`` rebuilds it.
+have not reached ``--iterations`` are named, not reported. ``--report-only`` trains
+nothing and reports what the run folders hold. ``--keep DIR`` copies each finished
+run's small files (its learning curve, summary and config) into ``DIR`` in the same
+layout, so that a report spread over sittings survives its run folders:
+``--report-only --runs DIR`` rebuilds it.
 """
 
 from __future__ import annotations
