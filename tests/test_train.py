@@ -137,7 +137,7 @@ def test_sampler_options_are_checked_against_the_sampler(tmp_path):
     assert (built.beta, built.k_nearest, built.batch_size) == (0.0, 3, 8)
     assert config.resolved().sampler_options["neighbour_subset"] == 256
     assert config.resolved().resolved() == config.resolved()
-    for options, message in (({"replay_probability": 0.5}, "unknown field.*known: beta"),
+    for options, message in (({"replay_probability": 0.5}, "unknown field.*known: .*beta"),
                              ({"batch_size": 4}, "sampler_batch"),
                              ({"prior": {}}, "typed_targets"),
                              ([1, 2], "mapping")):

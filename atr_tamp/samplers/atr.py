@@ -23,27 +23,28 @@ are ATR with those defaults, under their own names.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 import torch
 
-from atr_tamp.samplers.base import Experience, TaskSampler
+from atr_tamp.samplers.base import Experience
 from atr_tamp.samplers.common import (
+    PriorSampler,
     TaskHistory,
+    ValueLearningConfig,
     check_state,
     experience_arrays,
     seeded_encoder,
-    skill_prior,
 )
 from atr_tamp.scene_graph import TaskVectorLayout
-from atr_tamp.task import PriorConfig, TaskParams
-from atr_tamp.task_encoder import EncoderConfig, TaskEncoder
+from atr_tamp.task import TaskParams
+from atr_tamp.task_encoder import TaskEncoder
 
 
 @dataclass
-class ATRConfig:
+class ATRConfig(ValueLearningConfig):
     """Hyperparameters of :class:`ATRSampler` (the paper's values are the defaults)."""
 
     batch_size: int = 64
@@ -60,18 +61,6 @@ class ATRConfig:
     """Temperature of the softmax over the scores."""
     epsilon: float = 0.1
     """Chance of taking a task straight from the prior instead of the scored batch."""
-    gradient_steps: int = 1
-    """Gradient steps on phi and V per call of update(), i.e. per trained task, like the
-    policy's one step per iteration (5 steps made the sampler's update 35 ms of an
-    iteration, measured)."""
-    learning_rate: float = 3e-4
-    """Adam learning rate of phi and V."""
-    train_batch_size: int = 128
-    """Minibatch size, drawn with replacement from all stored (task, reward) pairs."""
-    prior: PriorConfig = field(default_factory=PriorConfig)
-    """The prior p(w) the candidates are drawn from."""
-    encoder: EncoderConfig = field(default_factory=EncoderConfig)
-    """Layer widths of the task encoder phi and value head V."""
 
 
 class Scores(NamedTuple):
@@ -85,7 +74,7 @@ class Scores(NamedTuple):
     """d(phi(w), phi(w_K)), the distance to the K-th nearest stored task."""
 
 
-class ATRSampler(TaskSampler):
+class ATRSampler(PriorSampler):
     """The ATR task sampler for one skill.
 
     All randomness (candidates, the epsilon coin, the softmax draw, neighbour subsets,
@@ -103,11 +92,7 @@ class ATRSampler(TaskSampler):
         layout: TaskVectorLayout | None = None,
         encoder: TaskEncoder | None = None,
     ) -> None:
-        self.skill = skill
-        self.rng = rng
-        self.config = self.Config() if config is None else config
-        self.prior = skill_prior(skill, rng, self.config.prior, layout)
-        self.layout = self.prior.layout
+        super().__init__(skill, rng, config, layout)
         if encoder is None:
             encoder = seeded_encoder(self.layout, self.config.encoder, rng)
         if encoder.layout != self.layout:

@@ -2,15 +2,37 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import torch
 
-from atr_tamp.samplers.base import Experience
+from atr_tamp.samplers.base import Experience, TaskSampler
 from atr_tamp.scene_graph import TaskVectorLayout
 from atr_tamp.task import PriorConfig, TaskPrior, to_vectors
 from atr_tamp.task_encoder import EncoderConfig, TaskEncoder
+
+
+@dataclass
+class ValueLearningConfig:
+    """How a sampler's task encoder and value head learn, and the prior it draws from.
+
+    The fields every learning sampler (ATR, its ablations, VDS, PLR) shares; ATR's values.
+    """
+
+    gradient_steps: int = 1
+    """Gradient steps on phi and V per call of update(), i.e. per trained task, like the
+    policy's one step per iteration (5 steps made ATR's update 35 ms of an iteration,
+    measured). VDS takes them for each of its networks."""
+    learning_rate: float = 3e-4
+    """Adam learning rate of phi and V."""
+    train_batch_size: int = 128
+    """Minibatch size, drawn with replacement from all stored (task, reward) pairs."""
+    prior: PriorConfig = field(default_factory=PriorConfig)
+    """The prior p(w) the tasks are drawn from."""
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    """Layer widths of the task encoder phi and value head V."""
 
 
 class TaskHistory:
@@ -103,3 +125,24 @@ def check_state(state: dict[str, Any], skill: str, layout: TaskVectorLayout) -> 
             f"the sampler state is for skill {state['skill']!r} with layout "
             f"{state['layout']!r}; this sampler is for {skill!r} with {layout!r}"
         )
+
+
+class PriorSampler(TaskSampler):
+    """A sampler whose tasks come from the prior of one skill; subclasses set ``Config``.
+
+    It keeps ``skill``, ``rng`` (all of the sampler's randomness), ``config`` (the
+    ``Config`` defaults when None), ``prior`` and its task-vector ``layout``.
+
+    Raises:
+        KeyError: naming the known skills, if the layout has no ``skill``.
+    """
+
+    Config: type
+
+    def __init__(self, skill: str, rng: np.random.Generator, config: Any = None,
+                 layout: TaskVectorLayout | None = None) -> None:
+        self.skill = skill
+        self.rng = rng
+        self.config = self.Config() if config is None else config
+        self.prior = skill_prior(skill, rng, self.config.prior, layout)
+        self.layout = self.prior.layout

@@ -22,23 +22,23 @@ lowest-scoring one, and only if the new one scores higher.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 
-from atr_tamp.samplers.base import Experience, TaskSampler
+from atr_tamp.samplers.base import Experience
 from atr_tamp.samplers.common import (
+    PriorSampler,
     TaskHistory,
+    ValueLearningConfig,
     check_state,
     experience_arrays,
     seeded_encoder,
-    skill_prior,
 )
 from atr_tamp.scene_graph import TaskVectorLayout
-from atr_tamp.task import PriorConfig, TaskParams
-from atr_tamp.task_encoder import EncoderConfig
+from atr_tamp.task import TaskParams
 
 #: How a run task's score follows from its reward and the value predicted for it.
 SCORES = {
@@ -48,7 +48,7 @@ SCORES = {
 
 
 @dataclass
-class PLRConfig:
+class PLRConfig(ValueLearningConfig):
     """Hyperparameters of :class:`PLRSampler` (PLR's published values by default)."""
 
     replay_probability: float = 0.5
@@ -63,16 +63,6 @@ class PLRConfig:
     """Weight of the staleness distribution P_C in the replay distribution."""
     score: str = "positive_value_loss"
     """The learning-potential score, a key of ``SCORES``."""
-    gradient_steps: int = 1
-    """Gradient steps on phi and V per call of update(), as ATR's one."""
-    learning_rate: float = 3e-4
-    """Adam learning rate of phi and V."""
-    train_batch_size: int = 128
-    """Minibatch size, drawn with replacement from all stored (task, reward) pairs."""
-    prior: PriorConfig = field(default_factory=PriorConfig)
-    """The prior p(w) new tasks are drawn from."""
-    encoder: EncoderConfig = field(default_factory=EncoderConfig)
-    """Layer widths of the task encoder phi and value head V."""
 
     def __post_init__(self) -> None:
         if self.score not in SCORES:
@@ -84,7 +74,7 @@ class PLRConfig:
                              "min_replayable at least 1")
 
 
-class PLRSampler(TaskSampler):
+class PLRSampler(PriorSampler):
     """The PLR task sampler for one skill; all randomness comes from ``rng``."""
 
     Config = PLRConfig
@@ -96,11 +86,7 @@ class PLRSampler(TaskSampler):
         config: PLRConfig | None = None,
         layout: TaskVectorLayout | None = None,
     ) -> None:
-        self.skill = skill
-        self.rng = rng
-        self.config = PLRConfig() if config is None else config
-        self.prior = skill_prior(skill, rng, self.config.prior, layout)
-        self.layout = self.prior.layout
+        super().__init__(skill, rng, config, layout)
         self.encoder = seeded_encoder(self.layout, self.config.encoder, rng)
         self.optimizer = torch.optim.Adam(self.encoder.parameters(),
                                           lr=self.config.learning_rate)

@@ -16,43 +16,33 @@ where the data does not pin them down.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 
-from atr_tamp.samplers.base import Experience, TaskSampler
+from atr_tamp.samplers.base import Experience
 from atr_tamp.samplers.common import (
+    PriorSampler,
     TaskHistory,
+    ValueLearningConfig,
     check_state,
     experience_arrays,
     seeded_encoder,
-    skill_prior,
 )
 from atr_tamp.scene_graph import TaskVectorLayout
-from atr_tamp.task import PriorConfig, TaskParams
-from atr_tamp.task_encoder import EncoderConfig
+from atr_tamp.task import TaskParams
 
 
 @dataclass
-class VDSConfig:
+class VDSConfig(ValueLearningConfig):
     """Hyperparameters of :class:`VDSSampler` (VDS's ensemble of three by default)."""
 
     batch_size: int = 64
     """Candidate tasks drawn from the prior and scored for each proposed task."""
     ensemble_size: int = 3
     """Value networks whose disagreement scores a candidate."""
-    gradient_steps: int = 1
-    """Gradient steps per member per call of update(), as ATR's one."""
-    learning_rate: float = 3e-4
-    """Adam learning rate of every member."""
-    train_batch_size: int = 128
-    """Minibatch size of each member's step, drawn with replacement from all stored pairs."""
-    prior: PriorConfig = field(default_factory=PriorConfig)
-    """The prior p(w) the candidates are drawn from."""
-    encoder: EncoderConfig = field(default_factory=EncoderConfig)
-    """Layer widths of each member's task encoder and value head."""
 
     def __post_init__(self) -> None:
         if self.ensemble_size < 2:
@@ -60,7 +50,7 @@ class VDSConfig:
                              f"got ensemble_size={self.ensemble_size}")
 
 
-class VDSSampler(TaskSampler):
+class VDSSampler(PriorSampler):
     """The VDS task sampler for one skill; all randomness comes from ``rng``."""
 
     Config = VDSConfig
@@ -72,11 +62,7 @@ class VDSSampler(TaskSampler):
         config: VDSConfig | None = None,
         layout: TaskVectorLayout | None = None,
     ) -> None:
-        self.skill = skill
-        self.rng = rng
-        self.config = VDSConfig() if config is None else config
-        self.prior = skill_prior(skill, rng, self.config.prior, layout)
-        self.layout = self.prior.layout
+        super().__init__(skill, rng, config, layout)
         self.members = [seeded_encoder(self.layout, self.config.encoder, rng)
                         for _ in range(self.config.ensemble_size)]
         self.optimizers = [torch.optim.Adam(member.parameters(), lr=self.config.learning_rate)
