@@ -197,7 +197,7 @@ def plot(runs: Sequence[Run], args: argparse.Namespace) -> Path:
                     continue
                 line, = axis.plot(steps, mean, marker="o", markersize=3,
                                   label=f"{sampler.upper() if sampler == 'atr' else sampler} "
-                                        f"({seeds} seeds)")
+                                        f"({seeds} seed{'' if seeds == 1 else 's'})")
                 axis.fill_between(steps, np.clip(mean - std, 0, 1), np.clip(mean + std, 0, 1),
                                   color=line.get_color(), alpha=0.2)
             axis.set_title(f"{skill}: {label}", fontsize=10)
