@@ -190,9 +190,19 @@ def hand_room(world: World, name: str, point: np.ndarray, yaw: float) -> float:
     axes = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
     grid = np.array([(a, b) for a in np.linspace(-1, 1, 3) for b in np.linspace(-1, 1, 9)])
     points = np.asarray(point)[:2] + (grid * np.asarray(HAND_HALF_EXTENTS)) @ axes
+    return footprint_room(world, points, {name}, above=point[2] + HAND_CLEARANCE)
+
+
+def footprint_room(world: World, points: np.ndarray, ignore: set[str],
+                   above: float | None = None) -> float:
+    """Return the least horizontal distance from table points to the other objects' footprints.
+
+    It is 0 when a point lies in a footprint. Objects in ``ignore`` do not count, nor,
+    when ``above`` is given, objects whose top is lower than that height.
+    """
     room = math.inf
     for other in world.objects:
-        if other == name or world.aabb(other)[1][2] < point[2] + HAND_CLEARANCE:
+        if other in ignore or (above is not None and world.aabb(other)[1][2] < above):
             continue
         excess = np.maximum(footprint_excess(world, other, points), 0.0)
         room = min(room, float(np.min(np.linalg.norm(excess, axis=1))))

@@ -14,7 +14,7 @@ import numpy as np
 import pybullet
 
 from atr_tamp.sim import layout
-from atr_tamp.sim.objects import bbox_pose, footprint_distance, footprint_excess
+from atr_tamp.sim.objects import bbox_pose, footprint_distance
 from atr_tamp.sim.primitives import (
     ACTION_BOUNDS,
     FINGER_REACH,
@@ -23,6 +23,7 @@ from atr_tamp.sim.primitives import (
     PULL_END_RADIUS,
     TABLE_REFERENCE,
     clearance,
+    footprint_room,
     grasp_yaw,
     hand_room,
     object_reach,
@@ -130,6 +131,7 @@ def _pick_offset(world: World, name: str, skill: str) -> np.ndarray:
         return np.array([0.0, 0.0, height])
     centre, rotation = bbox_pose(world, name)
     inset = np.asarray(obj.size[:2]) / 2 - obj.properties["wall_thickness"] / 2
+    bounds = ACTION_BOUNDS[skill]
     best, best_key = None, None
     for axis, side in itertools.product((0, 1), (-1.0, 1.0)):
         local = np.zeros(3)
@@ -138,7 +140,6 @@ def _pick_offset(world: World, name: str, skill: str) -> np.ndarray:
         offset[2] = height
         point = centre + offset
         room = min(hand_room(world, name, point, grasp_yaw(world, name, point)), HAND_ROOM)
-        bounds = ACTION_BOUNDS[skill]
         within = bool(np.all(offset >= bounds.low[:3]) and np.all(offset <= bounds.high[:3]))
         key = (within, room, _workspace_depth(point))
         if best_key is None or key > best_key:
@@ -243,12 +244,7 @@ def _landing_room(world: World, i: str, j: str, spot: np.ndarray) -> float:
     half = np.asarray(world.objects[i].size[:2]) / 2
     grid = np.array([(a, b) for a in np.linspace(-1, 1, 7) for b in np.linspace(-1, 1, 7)])
     points = np.asarray(spot)[:2] + (grid * half) @ rotation[:2, :2].T
-    room = math.inf
-    for other in world.objects:
-        if other not in (i, j):
-            excess = np.maximum(footprint_excess(world, other, points), 0.0)
-            room = min(room, float(np.min(np.linalg.norm(excess, axis=1))))
-    return room
+    return footprint_room(world, points, {i, j})
 
 
 def _workspace_depth(point: np.ndarray) -> float:
