@@ -338,9 +338,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             keep(run, args)
     # Only finished runs are reported: a run still going would pull every band back to
     # the iterations it has reached.
-    finished = [run for run in runs if done_iterations(run.folder(args.runs)) >= args.iterations]
+    reached = {run: done_iterations(run.folder(args.runs)) for run in runs}
+    finished = [run for run in runs if reached[run] >= args.iterations]
     unfinished = [f"{run.skill}/{run.sampler}/seed {run.seed} "
-                  f"({done_iterations(run.folder(args.runs))} of {args.iterations} steps)"
+                  f"({reached[run]} of {args.iterations} steps)"
                   for run in runs if run not in finished]
     if unfinished:
         log.append("not reported, unfinished: " + ", ".join(unfinished))
