@@ -249,17 +249,27 @@ def test_infinity_is_returned_for_relaxed_dead_ends():
 
 @needs_fd
 @pytest.mark.skipif(BENCHMARKS is None, reason="IPC benchmarks not found beside the repo")
-def test_fast_downward_time_out_leaves_no_process_behind():
+def test_fast_downward_time_out_leaves_no_process_behind(tmp_path):
     import subprocess as sp
 
-    # Blind search on logistics takes Fast Downward many seconds: cut it off mid-search.
-    domain = BENCHMARKS / "logistics00" / "domain.pddl"
-    problem = BENCHMARKS / "logistics00" / "probLOGISTICS-6-0.pddl"
-    result = fast_downward.solve_files(domain, problem, search="astar(blind())", time_limit=1.0)
+    # Gripper with 30 balls: translated in a moment, but blind search would take Fast
+    # Downward hours, so it is cut off mid-search on any machine (logistics-6-0, used
+    # before, was solved within the second on a fast one).
+    balls = [f"ball{k}" for k in range(1, 31)]
+    problem = tmp_path / "gripper-30-balls.pddl"
+    problem.write_text(
+        "(define (problem gripper-30-balls) (:domain gripper-strips)\n"
+        f" (:objects rooma roomb left right {' '.join(balls)})\n"
+        " (:init (room rooma) (room roomb) (at-robby rooma) (free left) (free right)"
+        " (gripper left) (gripper right)"
+        + "".join(f" (ball {b}) (at {b} rooma)" for b in balls) + ")\n"
+        " (:goal (and" + "".join(f" (at {b} roomb)" for b in balls) + ")))\n")
+    result = fast_downward.solve_files(BENCHMARKS / "gripper" / "domain.pddl", problem,
+                                       search="astar(blind())", time_limit=1.0)
     assert result.status == "timeout"
     time.sleep(0.2)
     running = sp.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
-    assert "probLOGISTICS-6-0" not in running and "--internal-plan-file" not in running
+    assert "gripper-30-balls" not in running and "--internal-plan-file" not in running
 
 
 def test_applicable_groundings_match_the_full_grounding_on_random_scenes():
