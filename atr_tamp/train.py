@@ -39,7 +39,6 @@ import dataclasses
 import io
 import json
 import random
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -59,6 +58,7 @@ from atr_tamp.policy import (
     PolicyConfig,
     atomic_torch_save,
 )
+from atr_tamp.progress import Status, TrainingProgress
 from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.vocabulary import MAX_OBJECTS
 
@@ -149,7 +149,8 @@ class TrainConfig:
     problems_dir: str | None = None
     """Folder of single-step problems to evaluate on; None means problems/single_step/<skill>."""
     log_every: int = 10
-    """Print a progress line every this many iterations (0 prints none)."""
+    """Refresh the progress bar's success rate and counts every this many iterations (0
+    shows no bar, only the evaluations' lines)."""
     collect_workers: int = 0
     """Worker processes that collect episodes beside learning: 0 collects in the training
     process, one step after the other, as the paper's loop does; 1 collects the next
@@ -395,45 +396,25 @@ def write_curve_csv(path: str | Path, rows: list[dict[str, Any]]) -> Path:
 
 
 def write_curve_png(path: str | Path, rows: list[dict[str, Any]], title: str) -> Path:
-    """Plot the evaluation success rates against iterations as a PNG, atomically.
+    """Plot the evaluation success rates against iterations as a PNG, atomically."""
+    from matplotlib.figure import Figure
 
-    Drawn with Pillow (already a dependency for GIFs) rather than matplotlib, to keep
-    the install small: axes, a 0..1 grid and one polyline per evaluation set.
-    """
-    from PIL import Image, ImageDraw
-
-    width, height, margin = 640, 400, 50
-    image = Image.new("RGB", (width, height), "white")
-    draw = ImageDraw.Draw(image)
-    left, top, right, bottom = margin + 10, 30, width - 20, height - margin
-    last = max([int(row["iteration"]) for row in rows] + [1])
-
-    def xy(iteration: float, rate: float) -> tuple[float, float]:
-        return (left + (right - left) * iteration / last, bottom - (bottom - top) * rate)
-
-    for tick in range(6):
-        rate = tick / 5
-        _, y = xy(0, rate)
-        draw.line([(left, y), (right, y)], fill=(225, 225, 225))
-        draw.text((8, y - 6), f"{rate:.1f}", fill="black")
-    draw.rectangle([left, top, right, bottom], outline="black")
-    draw.text((left, bottom + 8), "0", fill="black")
-    draw.text((right - 40, bottom + 8), str(last), fill="black")
-    draw.text(((left + right) / 2 - 30, bottom + 24), "iteration", fill="black")
-    draw.text((left, 8), title, fill="black")
-    series = (("problem_success", (31, 119, 180), "single-step problems"),
-              ("sampled_success", (255, 127, 14), "sampled tasks"),
-              ("train_success", (44, 160, 44), "training (recent)"))
-    for index, (key, colour, label) in enumerate(series):
-        points = [xy(int(row["iteration"]), float(row[key])) for row in rows
+    figure = Figure(figsize=(6.4, 4.0), dpi=100, layout="constrained")
+    axes = figure.subplots()
+    series = (("problem_success", "single-step problems"),
+              ("sampled_success", "sampled tasks"),
+              ("train_success", "training (last 100 episodes)"))
+    for key, label in series:
+        points = [(int(row["iteration"]), float(row[key])) for row in rows
                   if row.get(key) not in (None, "")]
-        if len(points) > 1:
-            draw.line(points, fill=colour, width=2)
-        for x, y in points:
-            draw.ellipse([x - 3, y - 3, x + 3, y + 3], fill=colour)
-        draw.text((right - 170, top + 8 + 14 * index), label, fill=colour)
+        if points:
+            iterations, rates = zip(*points, strict=True)
+            axes.plot(iterations, rates, marker="o", markersize=3, label=label)
+    axes.set(xlabel="iteration", ylabel="success rate", ylim=(-0.02, 1.02), title=title)
+    axes.grid(alpha=0.3)
+    axes.legend(loc="lower right")
     buffer = io.BytesIO()
-    image.save(buffer, format="PNG")
+    figure.savefig(buffer, format="png")
     return _atomic_write_bytes(path, buffer.getvalue())
 
 
@@ -604,7 +585,9 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         config: The run's hyperparameters.
         out_dir: The output folder (created if missing).
         resume: Continue from ``out_dir/checkpoint.pt`` up to ``config.iterations``.
-        progress: Where progress lines go; ``None`` prints them to stderr.
+        progress: Where progress lines go (a status line every ``config.log_every``
+            iterations, and the evaluations); ``None`` draws a progress bar on stderr
+            instead, with the evaluations printed above it.
 
     Raises:
         ValueError: If the config is invalid or does not match the run being resumed.
@@ -619,7 +602,6 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     keep_freed_memory()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    say = progress or (lambda line: print(line, file=sys.stderr, flush=True))
     seed_everything(config.seed)
 
     # Named generators, each checkpointed: the sampler's, the collection loop's (env
@@ -693,6 +675,9 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     timings = {"env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0, "eval": 0.0,
                "wait": 0.0}
     checkpoint_every = config.checkpoint_every or config.eval_every
+    label = f"{config.skill}/{config.sampler}"
+    bar = TrainingProgress(label, config.iterations, start, config.log_every, progress)
+    say = bar.say
     began = time.perf_counter()
     # The curve's seconds count the whole run, across resumptions (up to its last row).
     seconds_before = float(curve[-1]["seconds"]) if curve else 0.0
@@ -709,7 +694,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                       "seconds": round(seconds_before + time.perf_counter() - began, 2)})
         write_curve_csv(out / CURVE_CSV, curve)
         write_curve_png(out / CURVE_PNG, curve, f"{config.skill}, {config.sampler}")
-        say(f"[{config.skill}/{config.sampler}] eval at {iteration}: problems "
+        say(f"[{label}] eval at {iteration}: problems "
             f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}")
 
     def absorb(iteration: int, task: Any, episode: Episode) -> None:
@@ -800,18 +785,17 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                     absorb(*pending)
                     pending = None
 
-            if config.log_every and iteration % config.log_every == 0:
-                rate = (iteration - start) / max(time.perf_counter() - began, 1e-9)
-                say(f"[{config.skill}/{config.sampler}] {iteration}/{config.iterations} "
-                    f"success(last {len(recent)}) {np.mean(recent):.2f} | "
-                    f"{train_successes} successes, {infeasible} infeasible | "
-                    f"nll {loss:.2f} | {rate:.2f} it/s")
+            rate = (iteration - start) / max(time.perf_counter() - began, 1e-9)
+            bar.advance(iteration, Status(float(np.mean(recent)) if recent else 0.0,
+                                          len(recent), train_successes, infeasible, loss),
+                        rate)
 
             if iteration % config.eval_every == 0 or last:
                 evaluate(iteration)
             if iteration % checkpoint_every == 0 or last:
                 save_checkpoint(iteration)
     finally:
+        bar.close()
         if collector is not None:
             collector.close()
             torch.set_num_threads(threads)

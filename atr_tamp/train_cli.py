@@ -59,7 +59,8 @@ def _parser() -> argparse.ArgumentParser:
                              "(default 240, the rate of every shipped checkpoint)")
     parser.add_argument("--resume", action="store_true",
                         help="continue the run in --out from its checkpoint")
-    parser.add_argument("--quiet", action="store_true", help="print no progress lines")
+    parser.add_argument("--quiet", action="store_true",
+                        help="show no progress bar (each evaluation still prints a line)")
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object as the last line of stdout")
     return parser

@@ -43,6 +43,45 @@ def test_cli_smoke_writes_curve_config_and_checkpoint(tmp_path, capsys):
     assert load_policy(out / "policy.pt", "place-onto").points_per_object == 16
 
 
+def test_progress_bar_shows_the_live_success_rate_and_the_evaluations(tmp_path, capsys):
+    train(_tiny(log_every=2), tmp_path / "run")
+    err = capsys.readouterr().err
+    # tqdm's bar: label, count, rate, and the run's own status beside it.
+    assert "place-onto/atr" in err and "6/6" in err and "it/s" in err
+    assert "success=" in err and "(last 6)" in err and "infeasible=" in err
+    assert "[place-onto/atr] eval at 6: problems" in err
+
+
+def test_progress_lines_go_to_a_callback_instead_of_a_bar(tmp_path, capsys):
+    lines: list[str] = []
+    train(_tiny(log_every=3), tmp_path / "run", progress=lines.append)
+    status = [line for line in lines if " it/s" in line]
+    assert [line.split()[1] for line in status] == ["3/6", "6/6"]
+    assert all("success " in line and "successes " in line for line in status)
+    assert sum("eval at" in line for line in lines) == 3
+    assert capsys.readouterr().err.count("it/s") == 0
+
+
+def test_learning_curve_png_plots_every_evaluation_set(tmp_path):
+    from PIL import Image
+
+    from atr_tamp.train import write_curve_png
+
+    rows = [{"iteration": 0, "problem_success": 0.2, "sampled_success": 0.9,
+             "train_success": None},
+            {"iteration": 50, "problem_success": 0.6, "sampled_success": 0.4,
+             "train_success": 0.1},
+            {"iteration": 100, "problem_success": 0.7, "sampled_success": 0.5,
+             "train_success": 0.3}]
+    path = write_curve_png(tmp_path / "curve.png", rows, "place-onto, atr")
+    image = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    assert image.shape == (400, 640, 3)
+    # matplotlib's first three colours: problems, sampled tasks, training.
+    for colour in ((31, 119, 180), (255, 127, 14), (44, 160, 44)):
+        assert (np.abs(image - colour).sum(axis=2) < 30).sum() > 100, colour
+    assert not list(tmp_path.glob("*.tmp*"))
+
+
 def test_cli_bad_input_exits_2(tmp_path, capsys):
     assert train_main(["--skill", "fly", "--out", str(tmp_path)]) == 2
     assert "unknown skill 'fly'" in capsys.readouterr().err
