@@ -15,7 +15,7 @@ feasible ones; telling them apart is the task sampler's job. (For evaluation,
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -224,6 +224,27 @@ class PriorConfig:
     there (docs/benchmarks.md), and no shipped recipe uses it."""
 
 
+class DrawnTasks(Sequence[TaskParams]):
+    """The tasks of one batch of prior draws; those drawn as vectors are decoded when read."""
+
+    def __init__(self, tasks: list[TaskParams | None], vectors: np.ndarray,
+                 decode: Callable[[np.ndarray], TaskParams]) -> None:
+        self._tasks = tasks
+        self._vectors = vectors
+        self._decode = decode
+
+    def __len__(self) -> int:
+        return len(self._tasks)
+
+    def __getitem__(self, index):  # type: ignore[override]
+        if isinstance(index, slice):
+            return [self[k] for k in range(*index.indices(len(self)))]
+        task = self._tasks[index]
+        if task is None:
+            task = self._tasks[index] = self._decode(self._vectors[index])
+        return task
+
+
 class TaskPrior:
     """The prior ``p(w)`` over single-step tasks of one skill.
 
@@ -287,17 +308,21 @@ class TaskPrior:
         Raises:
             KeyError: If the layout does not know the skill.
         """
-        return self._draw(skill)[0]
+        task, vector = self._draw(skill)
+        return self._decoded(vector) if task is None else task
 
-    def _draw(self, skill: str) -> tuple[TaskParams, np.ndarray | None]:
-        """Return a task of ``sample`` and, when the draw computed it, its vector."""
+    def _draw(self, skill: str) -> tuple[TaskParams | None, np.ndarray | None]:
+        """Return a task of ``sample`` and, when the draw computed it, its vector.
+
+        A generator draw returns its vector alone (the task is ``_decoded`` from it).
+        """
         if skill not in self.layout.skills:
             raise KeyError(
                 f"unknown skill {skill!r}; known skills: {', '.join(self.layout.skills)}"
             )
         rng, cfg = self.rng, self.config
         if cfg.p_generator and rng.random() < cfg.p_generator:
-            return self._generated(skill)
+            return None, self._generated(skill)
         count = int(rng.integers(cfg.min_objects, self._max_objects + 1))
         drawn = [PRIOR_TYPES[k] for k in rng.integers(len(PRIOR_TYPES), size=count - 1)]
         # Slot order is type code order; canonical names then sort in slot order too.
@@ -335,10 +360,11 @@ class TaskPrior:
         i, j = self._targets(skill, names, types)
         return TaskParams._adopt(scene, ((skill, i, j),), self._env_context()), None
 
-    def _generated(self, skill: str) -> tuple[TaskParams, np.ndarray]:
-        """Draw a feasible task from ``sample_task``, named as the layout names objects.
+    def _generated(self, skill: str) -> np.ndarray:
+        """Return the vector of a feasible task from ``sample_task``.
 
-        Returns the task and its vector (renaming does not change the vector).
+        Decoded (``_decoded``), the vector gives the task with its objects named as the
+        layout names them (table, box_1, ...); renaming does not change the vector.
         """
         from atr_tamp.sim.tasks import BESIDE_RACK_CHANCE, CONTAINER_CHANCE, sample_task
 
@@ -349,10 +375,11 @@ class TaskPrior:
                            beside_rack_chance=_or(cfg.generator_beside_rack_chance,
                                                   BESIDE_RACK_CHANCE))
         drawn = TaskParams._adopt(task.scene, ((skill, task.i, task.j),), task.env_context)
-        # Through the vector: it renames the objects canonically (table, box_1, ...). The
-        # decoded scene is new, so the task adopts it.
-        vector = drawn.to_vector(self.layout)
-        return TaskParams._adopt(*self.layout.decode(vector)), vector
+        return drawn.to_vector(self.layout)
+
+    def _decoded(self, vector: np.ndarray) -> TaskParams:
+        """Return the task of a vector the layout encoded (its scene is new, so adopted)."""
+        return TaskParams._adopt(*self.layout.decode(vector))
 
     def _targets(self, skill: str, names: list[str], types: list[str]) -> tuple[str, str]:
         """Draw the skill's two targets (see ``PriorConfig.typed_targets``)."""
@@ -379,21 +406,24 @@ class TaskPrior:
         """Return ``n`` independent tasks for ``skill`` drawn from the prior."""
         return [self.sample(skill) for _ in range(n)]
 
-    def sample_batch_vectors(self, skill: str, n: int) -> tuple[list[TaskParams], np.ndarray]:
+    def sample_batch_vectors(self, skill: str, n: int) -> tuple[DrawnTasks, np.ndarray]:
         """Return the tasks of ``sample_batch`` and their vectors ``(n, length)``.
 
-        The same draws as ``sample_batch``; the generator's tasks come with the vector
-        that renaming them computed (a third of their encoding cost saved).
+        The same draws as ``sample_batch``, for scoring candidates by their vectors: the
+        generator's tasks come as the vector that renaming them computed, and are
+        decoded only when read from the returned sequence (a sampler reads the one it
+        picks).
 
         Raises:
             KeyError: If the layout does not know the skill.
         """
-        tasks, vectors = [], np.zeros((n, self.layout.length), dtype=np.float64)
+        tasks: list[TaskParams | None] = []
+        vectors = np.zeros((n, self.layout.length), dtype=np.float64)
         for row in range(n):
             task, vector = self._draw(skill)
             tasks.append(task)
             vectors[row] = task.to_vector(self.layout) if vector is None else vector
-        return tasks, vectors
+        return DrawnTasks(tasks, vectors, self._decoded), vectors
 
     def _env_context(self) -> EnvironmentContext:
         rng, cfg = self.rng, self.config

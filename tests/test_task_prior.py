@@ -133,7 +133,7 @@ def test_batch_vectors_are_the_batchs_draws_and_their_vectors():
     tasks = TaskPrior(np.random.default_rng(8), config).sample_batch("push-under", 40)
     again, vectors = TaskPrior(np.random.default_rng(8), config).sample_batch_vectors(
         "push-under", 40)
-    assert again == tasks
+    assert list(again) == tasks and again[1:3] == tasks[1:3] and len(again) == 40
     np.testing.assert_array_equal(vectors, to_vectors(tasks))
     assert 5 < sum(_feasible(task) for task in tasks) < 40  # both kinds of draw
     with pytest.raises(KeyError, match="unknown skill"):
