@@ -59,8 +59,11 @@ def test_empty_slots_do_not_change_the_output():
 
 def test_pooled_features_have_the_dense_max_pools_values_and_gradients():
     """The learning step back-propagates through each feature's winning point only."""
-    policy = _policy()
-    clouds = torch.randn(7, 16, 6, generator=torch.Generator().manual_seed(4))
+    # In float64: the two backward passes sum the same terms in another order, which in
+    # float32 differs by up to 1e-5 relative on some CPUs (seen on an AMD EPYC).
+    policy = _policy().double()
+    clouds = torch.randn(7, 16, 6, generator=torch.Generator().manual_seed(4),
+                         dtype=torch.float64)
 
     def dense() -> torch.Tensor:
         return policy.point_mlp(clouds).max(dim=1).values
