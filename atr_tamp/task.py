@@ -227,21 +227,20 @@ class PriorConfig:
 class DrawnTasks(Sequence[TaskParams]):
     """The tasks of one batch of prior draws; those drawn as vectors are decoded when read."""
 
-    def __init__(self, tasks: list[TaskParams | None], vectors: np.ndarray,
+    def __init__(self, drawn: list[TaskParams | np.ndarray],
                  decode: Callable[[np.ndarray], TaskParams]) -> None:
-        self._tasks = tasks
-        self._vectors = vectors
+        self._drawn = drawn
         self._decode = decode
 
     def __len__(self) -> int:
-        return len(self._tasks)
+        return len(self._drawn)
 
     def __getitem__(self, index):  # type: ignore[override]
         if isinstance(index, slice):
             return [self[k] for k in range(*index.indices(len(self)))]
-        task = self._tasks[index]
-        if task is None:
-            task = self._tasks[index] = self._decode(self._vectors[index])
+        task = self._drawn[index]
+        if isinstance(task, np.ndarray):
+            task = self._drawn[index] = self._decode(task)
         return task
 
 
@@ -417,13 +416,13 @@ class TaskPrior:
         Raises:
             KeyError: If the layout does not know the skill.
         """
-        tasks: list[TaskParams | None] = []
+        drawn: list[TaskParams | np.ndarray] = []
         vectors = np.zeros((n, self.layout.length), dtype=np.float64)
         for row in range(n):
             task, vector = self._draw(skill)
-            tasks.append(task)
+            drawn.append(vector if task is None else task)
             vectors[row] = task.to_vector(self.layout) if vector is None else vector
-        return DrawnTasks(tasks, vectors, self._decoded), vectors
+        return DrawnTasks(drawn, self._decoded), vectors
 
     def _env_context(self) -> EnvironmentContext:
         rng, cfg = self.rng, self.config
