@@ -58,6 +58,8 @@ REPO = Path(__file__).resolve().parents[1]
 KEPT_FILES = ("learning_curve.csv", "summary.json", "config.yaml")
 METRICS = (("sampled_success", "feasible sampled tasks"),
            ("problem_success", "single-step problems"))
+#: The share of a run's steps whose evaluations make the *early* range of the range table.
+EARLY_SHARE = 0.3
 
 
 @dataclass(frozen=True)
@@ -242,6 +244,36 @@ def summary_rows(runs: Sequence[Run], root: Path) -> list[list[str]]:
     return rows
 
 
+def range_rows(runs: Sequence[Run], root: Path) -> tuple[list[str], list[list[str]]]:
+    """Return the header and rows of the range table: mean rates early and late in the runs.
+
+    Each cell averages over seeds and over the evaluations in its range of steps (the
+    first ``EARLY_SHARE`` of the steps, the untrained policy left out, then the rest),
+    which resolves more than a single evaluation's 20-50 episodes do.
+    """
+    header, rows = ["Skill", "Sampler"], []
+    for skill in dict.fromkeys(run.skill for run in runs):
+        for sampler in dict.fromkeys(run.sampler for run in runs):
+            cells = [f"`{skill}`", sampler]
+            for metric, _ in METRICS:
+                steps, mean, _, seeds = aggregate(runs, root, skill, sampler, metric)
+                if not seeds:
+                    cells += ["–", "–"]
+                    continue
+                early = (steps > 0) & (steps <= EARLY_SHARE * steps[-1])
+                late = steps > EARLY_SHARE * steps[-1]
+                for chosen in (early, late):
+                    cells.append(f"{mean[chosen].mean():.2f} ({int(chosen.sum())})"
+                                 if chosen.any() else "–")
+                if len(header) < 2 + 2 * len(METRICS):
+                    bound = int(steps[early][-1]) if early.any() else 0
+                    name = "Sampled" if metric == "sampled_success" else "Problems"
+                    header += [f"{name}: steps 1-{bound}",
+                               f"{name}: steps {bound + 1}-{int(steps[-1])}"]
+            rows.append(cells)
+    return header, rows
+
+
 def section(runs: Sequence[Run], args: argparse.Namespace, log: list[str]) -> str:
     """Return the Markdown section of the benchmark."""
     flags = " ".join([f"--skills {' '.join(args.skills)}", f"--samplers {' '.join(args.samplers)}",
@@ -272,15 +304,24 @@ def section(runs: Sequence[Run], args: argparse.Namespace, log: list[str]) -> st
         "",
         f"![ATR against Uniform]({plot_path})",
         "",
-        "| " + " | ".join(header) + " |",
-        "|" + "---|" * len(header),
-        *("| " + " | ".join(row) + " |" for row in summary_rows(runs, args.runs)),
+        *markdown_table(header, summary_rows(runs, args.runs)),
+        "",
+        "Mean over seeds and over the evaluations in a range of steps (how many in "
+        "brackets):",
+        "",
+        *markdown_table(*range_rows(runs, args.runs)),
         "",
         "This sitting: " + "; ".join(log) + ".",
         "",
         markers(args.section)[1],
     ]
     return "\n".join(lines) + "\n"
+
+
+def markdown_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """Return the lines of a Markdown table."""
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header),
+            *("| " + " | ".join(row) + " |" for row in rows)]
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
