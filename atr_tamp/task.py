@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -235,7 +236,7 @@ class DrawnTasks(Sequence[TaskParams]):
     def __len__(self) -> int:
         return len(self._drawn)
 
-    def __getitem__(self, index):  # type: ignore[override]
+    def __getitem__(self, index: int | slice) -> Any:  # type: ignore[override]
         if isinstance(index, slice):
             return [self[k] for k in range(*index.indices(len(self)))]
         task = self._drawn[index]
