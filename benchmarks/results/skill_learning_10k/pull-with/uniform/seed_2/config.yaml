@@ -1,0 +1,43 @@
+skill: pull-with
+sampler: uniform
+iterations: 10000
+learning_rate: 0.0003
+batch_size: 128
+gradient_steps: 1
+learning_starts: 16
+updates_per_success: 2
+eval_every: 500
+eval_episodes: 20
+eval_sampled_episodes: 20
+checkpoint_every: null
+sampler_batch: 64
+sampler_options: {}
+typed_targets: true
+p_generator: 0.5
+generator_container_chance: null
+generator_beside_rack_chance: null
+seed: 2
+points_per_object: 128
+physics_hz: 240
+scripted_warmup_iterations: 300
+scripted_fraction: 0.5
+replay_capacity: null
+problems_dir: null
+log_every: 0
+collect_workers: 0
+winner_search: float32
+policy:
+  point_widths:
+  - 64
+  - 128
+  object_width: 128
+  scene_width: 64
+  head_widths:
+  - 256
+  - 128
+  min_log_std: -4.0
+  max_log_std: 0.0
+  action_frame: objects
+  heights: reference
+  components: 1
+  initial_std: 0.01
