@@ -412,7 +412,8 @@ def write_curve_png(path: str | Path, rows: list[dict[str, Any]], title: str) ->
             axes.plot(iterations, rates, marker="o", markersize=3, label=label)
     axes.set(xlabel="iteration", ylabel="success rate", ylim=(-0.02, 1.02), title=title)
     axes.grid(alpha=0.3)
-    axes.legend(loc="lower right")
+    if axes.get_lines():
+        axes.legend(loc="lower right")
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png")
     return _atomic_write_bytes(path, buffer.getvalue())
