@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -59,6 +60,8 @@ class TrainingProgress:
         self.total = total
         self.every = every
         self._lines = lines
+        self._initial = initial
+        self._began = time.perf_counter()
         self._bar = None
         if lines is None and every:
             from tqdm import tqdm
@@ -69,13 +72,18 @@ class TrainingProgress:
                              file=sys.stderr, mininterval=refresh, dynamic_ncols=True,
                              leave=True)
 
-    def advance(self, iteration: int, status: Status, rate: float) -> None:
-        """Record that ``iteration`` is done; ``rate`` is iterations per second so far."""
+    def due(self, iteration: int) -> bool:
+        """Return whether ``iteration`` is one whose status is shown."""
+        return bool(self.every) and iteration % self.every == 0
+
+    def advance(self, iteration: int, status: Status | None = None) -> None:
+        """Record that ``iteration`` is done and show ``status`` if given (see ``due``)."""
         if self._bar is not None:
             self._bar.update(iteration - self._bar.n)
-            if iteration % self.every == 0:
+            if status is not None:
                 self._bar.set_postfix(status.fields(), refresh=False)
-        elif self._lines is not None and self.every and iteration % self.every == 0:
+        elif self._lines is not None and status is not None:
+            rate = (iteration - self._initial) / max(time.perf_counter() - self._began, 1e-9)
             shown = " | ".join(f"{name} {value}" for name, value in status.fields().items())
             self._lines(f"[{self.label}] {iteration}/{self.total} {shown} | {rate:.2f} it/s")
 

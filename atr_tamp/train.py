@@ -786,10 +786,9 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                     absorb(*pending)
                     pending = None
 
-            rate = (iteration - start) / max(time.perf_counter() - began, 1e-9)
             bar.advance(iteration, Status(float(np.mean(recent)) if recent else 0.0,
-                                          len(recent), train_successes, infeasible, loss),
-                        rate)
+                                          len(recent), train_successes, infeasible, loss)
+                        if bar.due(iteration) else None)
 
             if iteration % config.eval_every == 0 or last:
                 evaluate(iteration)
