@@ -160,6 +160,18 @@ def _mlp(widths: Sequence[int]) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def _last_axis_argmax(values: torch.Tensor) -> torch.Tensor:
+    """Return the index of each row's maximum along the last axis (the first, on ties).
+
+    A float32 CPU tensor goes through numpy, whose argmax runs in SIMD registers: for the
+    winner search's (590, 128, 128) scores it took 4 ms against 13.5 for ``torch.max``
+    with indices (one core, AVX2), with the same indices.
+    """
+    if values.device.type == "cpu" and values.dtype == torch.float32:
+        return torch.from_numpy(values.numpy().argmax(axis=-1))
+    return values.argmax(dim=-1)
+
+
 def _package_version() -> str:
     from atr_tamp import __version__
 
@@ -316,16 +328,21 @@ class PointCloudPolicy(nn.Module):
         """
         *body, last, _ = self.point_mlp  # the hidden layers, the last Linear, its ReLU
         hidden_layers = nn.Sequential(*body)
-        low_precision = torch.is_grad_enabled() and self.winner_search == "bfloat16"
+        learning = torch.is_grad_enabled()
+        low_precision = learning and self.winner_search == "bfloat16"
         with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16,
                                              enabled=low_precision):
             # (M, F, P): features before points, so the max runs along contiguous memory
             # (along the middle axis it costs more than the network itself). The bias is
-            # the same for every point and does not change which one wins.
-            scores = torch.matmul(last.weight, hidden_layers(inputs).transpose(1, 2))
-            best, winners = scores.max(dim=-1)  # (M, F)
-        if not torch.is_grad_enabled():
-            return torch.relu(best + last.bias)
+            # the same for every point and does not change which one wins. The weight is
+            # detached: ``matmul`` broadcasts a weight that requires gradients as M
+            # separate products even where no gradient is recorded, and one folded
+            # product is twice as fast (590 clouds: 25 ms against 47, one core).
+            scores = torch.matmul(last.weight.detach(),
+                                  hidden_layers(inputs).transpose(1, 2))
+            if not learning:
+                return torch.relu(scores.amax(dim=-1) + last.bias)
+            winners = _last_axis_argmax(scores)  # (M, F)
         clouds, count = inputs.shape[:2]
         offsets = torch.arange(clouds, device=inputs.device)[:, None] * count
         chosen, where = torch.unique(winners + offsets, return_inverse=True)
