@@ -509,9 +509,11 @@ class TrainResult:
     infeasible: int
     """Proposed tasks whose scene could not be built."""
     timings: dict[str, float]
-    """Seconds spent this session in env (reset+step), policy acting, learning, sampler,
-    evaluation, and waiting for the collector process (with ``collect_workers``; env and
-    acting then run in the worker, overlapping the rest)."""
+    """Seconds spent this session in setup (from the call to the first iteration: the
+    world, the sampler, the networks, the checkpoint of a resumed run), env (reset+step),
+    policy acting, learning, sampler, evaluation, and waiting for the collector process
+    (with ``collect_workers``; env and acting then run in the worker, overlapping the
+    rest)."""
     out_dir: Path
     """Where the files are."""
 
@@ -598,6 +600,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     from atr_tamp.scene_graph import TaskVectorLayout
     from atr_tamp.sim.env import SkillEnv
 
+    entered = time.perf_counter()
     config.validate()
     config = config.resolved()
     keep_freed_memory()
@@ -673,8 +676,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     env = SkillEnv(config.skill, points_per_object=config.points_per_object,
                    physics_hz=config.physics_hz)
     problems = _problem_tasks(config)
-    timings = {"env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0, "eval": 0.0,
-               "wait": 0.0}
+    timings = {"setup": 0.0, "env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0,
+               "eval": 0.0, "wait": 0.0}
     checkpoint_every = config.checkpoint_every or config.eval_every
     label = f"{config.skill}/{config.sampler}"
     bar = TrainingProgress(label, config.iterations, start, config.log_every, progress)
@@ -757,6 +760,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     prepared: tuple[Any, Job] | None = None
     pending: tuple[int, Any, Episode] | None = None
     sent_updates = -1
+    timings["setup"] = time.perf_counter() - entered
     try:
         if start == 0:
             # The untrained policy's rates: where the learning curve starts from.

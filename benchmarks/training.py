@@ -9,7 +9,10 @@ Runs ``atr_tamp.train.train`` for each sampler with the same config, seed and bu
 in the training process and once in a collector process beside it
 (``collect_workers``), and reports:
 
-* iterations per second over the whole run (wall clock);
+* iterations per second from the first iteration to the last (wall clock), the rate
+  of a long run, and over the whole call with its setup (building the world, the
+  sampler and the networks, and writing the learning curve at the start and the end:
+  2-4 s, a tenth of a 300-iteration run and 0.3% of a 10,000-iteration one);
 * the split of an iteration between the environment (reset and primitive), acting,
   learning (policy gradient steps) and the sampler (proposing and updating);
 * within the sampler, the time of scoring proper: ``V(phi(w))`` and the k-NN diversity
@@ -85,12 +88,16 @@ def measure(skill: str, sampler: str, iterations: int, config_path: Path | None,
         result = train(config, folder, progress=lambda line: None)
         wall = time.perf_counter() - clock
     timings = dict(result.timings)
-    timings.pop("eval", None)
-    row = {"rate": iterations / wall, "wall": wall, "scoring": inner.get("scoring", 0.0)}
+    # Evaluations are off, but the curve's first and last rows are still written (two
+    # PNGs, about 0.7 s each): not the iterations' time.
+    setup = timings.pop("setup") + timings.pop("eval")
+    looped = wall - setup
+    row = {"rate": iterations / looped, "whole_rate": iterations / wall, "wall": looped,
+           "setup": setup, "scoring": inner.get("scoring", 0.0)}
     row.update(timings)
     # The training process's own time: the worker's env and acting overlap with it.
     own = ("learn", "sampler", "wait") + (("env", "act") if not workers else ())
-    row["other"] = wall - sum(timings[key] for key in own)
+    row["other"] = looped - sum(timings[key] for key in own)
     return row
 
 
@@ -112,21 +119,26 @@ def report(rows: dict[str, dict[str, float]], skill: str, iterations: int,
         f"{TARGET_SCORING_SHARE:.0%} of an iteration. Scoring is `V(phi(w))` and the k-NN "
         "term of the candidates, part of the sampler's time.",
         "",
-        "| sampler | collection | iterations/s | "
+        "| sampler | collection | iterations/s | with setup | setup s | "
         + " | ".join(f"{p} ms (share)" for p in parts) + " |",
-        "|---|---|---|" + "---|" * len(parts),
+        "|---|---|---|---|---|" + "---|" * len(parts),
     ]
     for (name, workers), row in rows.items():
         cells = [f"{1e3 * row[p] / iterations:.1f} ({row[p] / row['wall']:.0%})" for p in parts]
         collection = "in process" if not workers else "1 worker process"
-        lines.append(f"| {name} | {collection} | {row['rate']:.2f} | " + " | ".join(cells)
+        lines.append(f"| {name} | {collection} | {row['rate']:.2f} | "
+                     f"{row['whole_rate']:.2f} | {row['setup']:.1f} | " + " | ".join(cells)
                      + " |")
-    lines += ["", "Per iteration, milliseconds of wall clock; shares of the whole run. With "
-              "a worker process (`collect_workers: 1`) the environment and acting run in "
-              "it, beside learning and the sampler, so the shares add up to more than "
-              "100%; `wait` is the training process's time waiting for an episode. "
-              "`other`: checkpoints, the replay buffer and bookkeeping (the training "
-              "process's time outside the named parts).", END_MARKER]
+    lines += ["", "`iterations/s`: from the first iteration to the last; `with setup`: "
+              "over the whole call, with the `setup` seconds before the first iteration "
+              "(the world, the sampler, the networks) and in writing the curve's first "
+              "and last rows. Per iteration, milliseconds of wall clock; shares of the "
+              "iterations' time. With a worker process (`collect_workers: 1`) the "
+              "environment and acting run in it, beside learning and the sampler, so "
+              "the shares add up to more than 100%; `wait` is the training process's "
+              "time waiting for an episode. `other`: checkpoints, the replay buffer and "
+              "bookkeeping (the training process's time outside the named parts).",
+              END_MARKER]
     return "\n".join(lines) + "\n"
 
 
@@ -154,7 +166,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for workers in args.workers:
             rows[sampler, workers] = row = measure(args.skill, sampler, args.iterations,
                                                    config_path, args.seed, workers)
-            print(f"{sampler}, {workers} workers: {row['rate']:.2f} iterations/s", flush=True)
+            print(f"{sampler}, {workers} workers: {row['rate']:.2f} iterations/s "
+                  f"({row['whole_rate']:.2f} with {row['setup']:.1f} s of setup)", flush=True)
     section = report(rows, args.skill, args.iterations, config_path, args.seed)
     print(section)
     write_section(args.out, section, START_MARKER, END_MARKER)
