@@ -9,6 +9,8 @@ import numpy as np
 import pybullet
 import pytest
 
+from atr_tamp.grounding import applicable_groundings
+from atr_tamp.pddl import load_domain, make_problem
 from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim import primitives, scripted
 from atr_tamp.sim.control import Panda
@@ -26,6 +28,7 @@ from atr_tamp.sim.primitives import (
 from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.success import check, fallen, goal_atom
 from atr_tamp.sim.tasks import (
+    _random_scene,
     applicable,
     applicable_actions,
     fits_under,
@@ -33,7 +36,7 @@ from atr_tamp.sim.tasks import (
     task_from_problem,
 )
 from atr_tamp.sim.world import ARM_JOINTS, World
-from atr_tamp.vocabulary import BUILTIN_SKILLS
+from atr_tamp.vocabulary import BUILTIN_SKILLS, default_domain_path
 
 
 def run(env: SkillEnv, seed: int, action: np.ndarray | None = None) -> tuple[float, dict]:
@@ -71,6 +74,21 @@ def test_applicable_actions_follow_the_scene_as_it_changes() -> None:
     answer.clear()
     assert applicable_actions(graph, "place-onto")
 
+
+
+@pytest.mark.parametrize("skill", BUILTIN_SKILLS)
+def test_applicable_actions_renamed_for_the_cache_are_the_groundings_of_the_scene(
+        skill: str) -> None:
+    """The cache answers per structure, renamed back: the direct grounding's answer."""
+    domain = load_domain(default_domain_path())
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        graph = _random_scene(rng, skill, beside_rack_chance=0.3)
+        facts = graph.to_propositions()
+        problem = make_problem(domain, graph.objects(), facts, sorted(facts)[:1])
+        direct = [(args[0], args[1])
+                  for args in applicable_groundings(domain, problem, skill)]
+        assert applicable_actions(graph, skill) == direct
 
 @pytest.mark.parametrize("skill", BUILTIN_SKILLS)
 def test_sampled_tasks_are_symbolically_applicable(skill: str) -> None:

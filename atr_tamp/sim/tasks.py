@@ -52,7 +52,8 @@ CONTAINER_CHANCE = 0.15
 #: Chance that an object of a scene with a rack stands next to the rack. The evaluation
 #: distribution's is 0: its one ``nextto`` fact joins two objects on the table.
 BESIDE_RACK_CHANCE = 0.0
-#: Scenes (objects and facts) whose applicable actions ``applicable_actions`` remembers.
+#: Scene structures (typed objects and facts, canonically renamed) whose applicable
+#: actions ``applicable_actions`` remembers.
 APPLICABLE_CACHE_SIZE = 1 << 15
 #: Products a random scene draws its boxes and cans from.
 _PRODUCTS = ("sugar", "yogurt", "cream", "milk", "icecream", "pasta", "salt")
@@ -88,13 +89,47 @@ def _domain() -> Domain:
 
 
 def applicable_actions(graph: SceneGraph, skill: str) -> list[tuple[str, str]]:
-    """Return every ``(i, j)`` for which the PDDL action ``(skill i j)`` applies in ``graph``.
+    """Return, sorted, every ``(i, j)`` for which the PDDL action ``(skill i j)`` applies.
 
-    Applicability depends on the objects and facts alone, not on sizes, and random scenes
-    repeat them often (60-70% of 3000 draws per skill), so answers are cached.
+    Applicability depends on the objects' types and the facts alone, not on names or
+    sizes, so answers are cached per scene structure: the scene is renamed canonically
+    (:func:`_canonical_renaming`) before the cache is asked, and the answer renamed back.
+    Random scenes repeat their structure far more often than their names (of 4000
+    place-onto scenes, 276 structures against 2644 named scenes), and a place-onto draw
+    took 0.10 ms against 0.45 when the cache was keyed by names.
     """
-    objects = tuple(graph.objects().items())
-    return list(_applicable_actions(skill, objects, graph.to_propositions()))
+    objects = graph.objects()
+    facts = graph.to_propositions()
+    # A domain constant keeps its name (the shipped domain has none).
+    renaming = (_canonical_renaming(objects, facts) if not _domain().constants
+                else {name: name for name in objects})
+    key_objects = tuple(sorted((renaming[name], type_) for name, type_ in objects.items()))
+    key_facts = frozenset((fact[0], *(renaming[name] for name in fact[1:])) for fact in facts)
+    original = {new: old for old, new in renaming.items()}
+    return sorted((original[i], original[j])
+                  for i, j in _applicable_actions(skill, key_objects, key_facts))
+
+
+def _canonical_renaming(objects: dict[str, str],
+                        facts: frozenset[tuple[str, ...]]) -> dict[str, str]:
+    """Return a renaming of the objects to ``o0, o1, ...`` that follows the scene's structure.
+
+    Objects are ordered by their type and, twice refined, by the facts that mention them
+    (each fact's predicate, the object's place in it and its objects' labels), ties by
+    name. The renaming keeps types, so an action applies in the renamed scene exactly
+    where it applies in the scene; two scenes that differ only in which names their
+    objects carry are mostly renamed to one and the same scene.
+    """
+    label: dict[str, tuple] = {name: (type_,) for name, type_ in objects.items()}
+    for _ in range(2):
+        mentions: dict[str, list[tuple]] = {name: [] for name in objects}
+        for fact in facts:
+            labels = tuple(label[name] for name in fact[1:])
+            for place, name in enumerate(fact[1:]):
+                mentions[name].append((fact[0], place, labels))
+        label = {name: (label[name], tuple(sorted(mentions[name]))) for name in objects}
+    order = sorted(objects, key=lambda name: (label[name], name))
+    return {name: f"o{index}" for index, name in enumerate(order)}
 
 
 @functools.lru_cache(maxsize=APPLICABLE_CACHE_SIZE)
