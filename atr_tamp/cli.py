@@ -358,7 +358,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
             task = reset_info["task"]
             policies.reseed(args.seed + episode)
             action = policies(skill, env.world, task.i, task.j, task.env_context)
-            _, reward, _, _, info = env.step(action)
+            reward, info = env.execute(action)
             successes += reward > 0
             verdict = "success" if reward > 0 else "failure: " + "; ".join(
                 filter(None, [info["message"], *info["reasons"]]))

@@ -88,7 +88,7 @@ def run_episode(env: Any, policy: PointCloudPolicy, job: Job,
     clock = time.perf_counter()
     error = ""
     try:
-        _, reward, *_ = env.step(action)
+        reward, _ = env.execute(action)
     except (KeyError, ValueError) as failure:
         reward = 0.0
         error = (f"the primitive failed on ({env.task.i}, {env.task.j}): "

@@ -555,7 +555,7 @@ def _evaluate(env: Any, policy: PointCloudPolicy, config: TrainConfig,
             obs, _ = env.reset(seed=seed, options={"task": task} if task is not None else None)
         except (InfeasibleScene, RuntimeError):
             return 0.0
-        _, reward, *_ = env.step(policy.act(obs, deterministic=True))
+        reward, _ = env.execute(policy.act(obs, deterministic=True))
         return float(reward)
 
     problem_rate = sampled_rate = None

@@ -51,6 +51,20 @@ def test_step_terminates_with_a_binary_reward_and_the_outcome(env: SkillEnv) -> 
     assert env.observation_space.contains(obs)
 
 
+def test_execute_is_step_without_the_final_observation(env: SkillEnv) -> None:
+    """Same reward and outcome; the next episode of the same seed is the same too."""
+    outcomes = []
+    for run in (env.step, env.execute):
+        env.reset(seed=11)
+        action = SCRIPTED_POLICIES[env.skill](env.world, env.task.i, env.task.j)
+        result = run(action.astype(np.float32))
+        reward, info = (result[1], result[4]) if len(result) == 5 else result
+        obs, _ = env.reset(seed=12)
+        outcomes.append((reward, info["steps"], info["success"], obs["points"].sum()))
+    assert outcomes[0] == outcomes[1]
+    assert outcomes[0][1] > 100
+
+
 def test_out_of_bounds_action_is_reported_as_clipped() -> None:
     env = SkillEnv("place-onto", points_per_object=16)
     try:

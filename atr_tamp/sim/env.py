@@ -116,6 +116,16 @@ class SkillEnv(gymnasium.Env):
         ``info`` holds ``clipped``, ``message``, ``steps``, ``completed``, ``success`` and
         ``reasons`` (why the success check failed).
         """
+        reward, info = self.execute(action)
+        return self._observation(), reward, True, False, info
+
+    def execute(self, action: np.ndarray) -> tuple[float, dict]:
+        """Run the primitive once and check success; return the reward and ``info``.
+
+        :meth:`step` without the final observation, which a one-step episode's learner
+        never reads (rendering and segmenting it took 5.5 ms of a 110-ms place-onto
+        episode at 120 Hz).
+        """
         if self.task is None:
             raise RuntimeError("call reset() before step()")
         task = self.task
@@ -133,7 +143,7 @@ class SkillEnv(gymnasium.Env):
         info = {"clipped": outcome.clipped, "message": outcome.message,
                 "steps": outcome.steps, "completed": outcome.completed,
                 "success": verdict.success, "reasons": verdict.reasons}
-        return self._observation(), float(verdict.success), True, False, info
+        return float(verdict.success), info
 
     def render(self) -> np.ndarray | None:
         """Return an RGB frame (height, width, 3) uint8 from the viewer camera."""
