@@ -14,6 +14,7 @@ import multiprocessing
 import time
 import traceback
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,11 @@ import torch
 
 from atr_tamp.policy import PointCloudPolicy, PolicyConfig
 from atr_tamp.sim.layout import PHYSICS_HZ
+
+try:
+    import fcntl
+except ImportError:  # Windows has no fcntl; pipes keep their size there
+    fcntl = None  # type: ignore[assignment]
 
 
 @dataclass
@@ -104,79 +110,105 @@ def policy_weights(policy: PointCloudPolicy) -> dict[str, np.ndarray]:
             for name, value in policy.state_dict().items()}
 
 
-def _serve(connection: Any, skill: str, points_per_object: int,
+def _serve(jobs: Any, results: Any, skill: str, points_per_object: int,
            config: PolicyConfig, physics_hz: int) -> None:
-    """The worker: run the jobs that arrive on ``connection`` until it sends None."""
+    """The worker: run the jobs arriving on ``jobs`` until None; send episodes on ``results``."""
     from atr_tamp.sim.env import SkillEnv
 
     torch.set_num_threads(1)
     env = SkillEnv(skill, points_per_object=points_per_object, physics_hz=physics_hz)
     policy = PointCloudPolicy(skill, points_per_object, config)
     try:
-        while (message := connection.recv()) is not None:
+        while (message := jobs.recv()) is not None:
             job, weights = message
             try:
                 if weights is not None:
                     policy.load_state_dict({name: torch.from_numpy(value)
                                             for name, value in weights.items()})
                 generator = torch.Generator().manual_seed(int(job.action_seed or 0))
-                connection.send(("episode", run_episode(env, policy, job, generator)))
+                results.send(("episode", run_episode(env, policy, job, generator)))
             except Exception:  # noqa: BLE001 - the parent re-raises it with the traceback
-                connection.send(("error", traceback.format_exc()))
+                results.send(("error", traceback.format_exc()))
     finally:
         env.close()
 
 
+def _enlarge_pipe(connection: Any) -> None:
+    """Make the pipe under ``connection`` hold as much as the system lets one pipe hold.
+
+    A job with the policy's weights is some 700 kB, more than a pipe's default 64 kB:
+    sent while the worker runs an episode, it would block its sender until the episode
+    ends. Linux lets a pipe grow to ``/proc/sys/fs/pipe-max-size`` (1 MB by default);
+    elsewhere, or where that is less, a send blocks until the worker reads.
+    """
+    try:
+        limit = int(Path("/proc/sys/fs/pipe-max-size").read_text())
+        fcntl.fcntl(connection.fileno(), fcntl.F_SETPIPE_SZ, limit)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
 class CollectorProcess:
-    """A worker process that collects one episode at a time with a copy of the policy.
+    """A worker process that collects episodes, in the order submitted, with a copy of the policy.
 
     Submit a job (with the policy's weights when they changed since the last job), do
-    other work, then take its :class:`Episode` with :meth:`result`. Jobs are served in
-    order and one at a time, so a run that submits the same jobs with the same weights
-    gets the same episodes. Use it as a context manager, or call :meth:`close`.
+    other work, then take its :class:`Episode` with :meth:`result`. Up to ``depth`` jobs
+    may be in flight: the worker starts the next one as soon as it finishes the last,
+    and each job runs with the weights sent with it or before it, so a run that submits
+    the same jobs with the same weights gets the same episodes. Use it as a context
+    manager, or call :meth:`close`.
 
     Args:
         skill: the skill whose episodes it collects.
         points_per_object: points in each object's cloud.
         config: the policy's architecture (its weights come with the jobs).
         physics_hz: the physics rate of the worker's world.
+        depth: the most jobs submitted and not yet taken.
     """
 
     def __init__(self, skill: str, points_per_object: int, config: PolicyConfig,
-                 physics_hz: int = PHYSICS_HZ) -> None:
+                 physics_hz: int = PHYSICS_HZ, depth: int = 2) -> None:
+        if depth < 1:
+            raise ValueError(f"depth must be at least 1, got {depth}")
         context = multiprocessing.get_context("spawn")
-        self._connection, child = context.Pipe()
+        worker_jobs, self._jobs = context.Pipe(duplex=False)
+        self._results, worker_results = context.Pipe(duplex=False)
+        _enlarge_pipe(self._jobs)
         self._process = context.Process(target=_serve, daemon=True,
-                                         args=(child, skill, points_per_object, config,
-                                               physics_hz))
+                                         args=(worker_jobs, worker_results, skill,
+                                               points_per_object, config, physics_hz))
         self._process.start()
-        child.close()
-        self._in_flight = False
+        worker_jobs.close()
+        worker_results.close()
+        self.depth = depth
+        self.in_flight = 0
+        """Jobs submitted whose episodes were not taken yet."""
 
     def submit(self, job: Job, weights: dict[str, np.ndarray] | None = None) -> None:
-        """Start collecting ``job``; ``weights`` replace the worker's policy first."""
-        if self._in_flight:
-            raise RuntimeError("take the last job's result() before submitting another")
+        """Queue ``job``; ``weights`` replace the worker's policy before it runs."""
+        if self.in_flight >= self.depth:
+            raise RuntimeError(f"{self.depth} jobs are in flight; take a result() before "
+                               f"submitting another")
         try:
-            self._connection.send((job, weights))
+            self._jobs.send((job, weights))
         except (BrokenPipeError, OSError) as error:
             raise RuntimeError(
                 f"the collector process died (exit code {self._process.exitcode}); a "
                 f"script that trains with collect_workers must guard its entry point with "
                 f"'if __name__ == \"__main__\":' (workers are spawned)") from error
-        self._in_flight = True
+        self.in_flight += 1
 
     def result(self) -> Episode:
-        """Wait for the submitted job's episode.
+        """Wait for the episode of the oldest job in flight.
 
         Raises:
             RuntimeError: if no job is in flight, or the worker failed or died.
         """
-        if not self._in_flight:
+        if not self.in_flight:
             raise RuntimeError("no job was submitted")
-        self._in_flight = False
+        self.in_flight -= 1
         try:
-            kind, payload = self._connection.recv()
+            kind, payload = self._results.recv()
         except EOFError as error:
             raise RuntimeError(f"the collector process died (exit code "
                                f"{self._process.exitcode})") from error
@@ -188,16 +220,18 @@ class CollectorProcess:
         """Stop the worker and wait for it."""
         if self._process.is_alive():
             try:
-                if self._in_flight:
-                    self._connection.recv()
-                self._connection.send(None)
+                for _ in range(self.in_flight):
+                    self._results.recv()
+                self.in_flight = 0
+                self._jobs.send(None)
             except (BrokenPipeError, EOFError, OSError):
                 pass
             self._process.join(timeout=10)
         if self._process.is_alive():
             self._process.terminate()
             self._process.join()
-        self._connection.close()
+        self._jobs.close()
+        self._results.close()
 
     def __enter__(self) -> CollectorProcess:
         return self

@@ -40,6 +40,7 @@ import io
 import json
 import random
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -153,11 +154,12 @@ class TrainConfig:
     shows no bar, only the evaluations' lines)."""
     collect_workers: int = 0
     """Worker processes that collect episodes beside learning: 0 collects in the training
-    process, one step after the other, as the paper's loop does; 1 collects the next
-    episode in a second process while this one learns from the last (two cores). The
-    acting policy and the sampler's proposals then lag one iteration behind the
-    learning, so a run's result depends on this setting (and not on anything else: the
-    worker's episodes are as seeded as the loop's)."""
+    process, one step after the other, as the paper's loop does; 1 collects in a second
+    process while this one learns from the last episode and proposes the next task (two
+    cores). The sampler's proposals then lag one iteration behind the episodes and the
+    acting policy two (the next job is queued before the last episode is learned from, so
+    that the worker never waits for it), so a run's result depends on this setting (and
+    not on anything else: the worker's episodes are as seeded as the loop's)."""
     winner_search: str = "float32"
     """Precision of the learning step's search for each max-pool's winning point
     (``PointCloudPolicy.winner_search``): ``"float32"``, which every shipped checkpoint
@@ -701,9 +703,9 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         say(f"[{label}] eval at {iteration}: problems "
             f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}")
 
-    def absorb(iteration: int, task: Any, episode: Episode) -> None:
-        """Store an episode, learn from the successes, and update the sampler."""
-        nonlocal train_successes, infeasible, step_errors, updates, loss, recent
+    def record(iteration: int, task: Any, episode: Episode) -> None:
+        """Store an episode and count it."""
+        nonlocal train_successes, infeasible, step_errors, recent
         timings["env"] += episode.env_seconds
         timings["act"] += episode.act_seconds
         if episode.obs is None:
@@ -715,7 +717,11 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                     say(f"[{config.skill}] iteration {iteration}: {episode.error}")
             replay.add(episode.obs, episode.action, episode.reward, task.to_vector(layout))
             train_successes += int(episode.reward > 0.5)
+        recent = (recent + [episode.reward])[-100:]
 
+    def learn() -> None:
+        """Take the iteration's gradient steps on the stored successes."""
+        nonlocal updates, loss
         clock = time.perf_counter()
         wins = replay.successes()
         if len(wins) >= config.learning_starts:
@@ -730,10 +736,16 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                 updates += 1
         timings["learn"] += time.perf_counter() - clock
 
+    def update_sampler(task: Any, episode: Episode) -> None:
         clock = time.perf_counter()
         sampler.update([(task, episode.reward)])
         timings["sampler"] += time.perf_counter() - clock
-        recent = (recent + [episode.reward])[-100:]
+
+    def absorb(iteration: int, task: Any, episode: Episode) -> None:
+        """Store an episode, learn from the successes, and update the sampler."""
+        record(iteration, task, episode)
+        learn()
+        update_sampler(task, episode)
 
     collector = (CollectorProcess(config.skill, config.points_per_object, config.policy,
                                   config.physics_hz)
@@ -755,34 +767,46 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             job.action_seed = int(loop_rng.integers(2**31))
         return task, job
 
-    # With a worker: the next iteration's task, proposed while the worker collects, and
-    # the episode collected while the last one is learned from.
-    prepared: tuple[Any, Job] | None = None
-    pending: tuple[int, Any, Episode] | None = None
+    # With a worker, two jobs are in flight: while the worker collects an iteration's
+    # episode, the next job waits in its queue, so that it starts as soon as the episode
+    # ends, and this process learns from the last episode. The next job is proposed with
+    # the sampler updated on the last episode, and carries the weights learned before it.
+    in_flight: deque[Any] = deque()  # the tasks of the jobs submitted, oldest first
+    pending: tuple[int, Any, Episode] | None = None  # collected, not yet learned from
     sent_updates = -1
+
+    def submit(iteration: int) -> None:
+        nonlocal sent_updates
+        task, job = prepare(iteration)
+        collector.submit(job, policy_weights(policy) if updates != sent_updates else None)
+        sent_updates = updates
+        in_flight.append(task)
+
     timings["setup"] = time.perf_counter() - entered
     try:
         if start == 0:
             # The untrained policy's rates: where the learning curve starts from.
             evaluate(0)
         for iteration in range(start + 1, config.iterations + 1):
-            task, job = prepared if prepared is not None else prepare(iteration)
-            prepared = None
             last = iteration == config.iterations
             boundary = (iteration % config.eval_every == 0 or last
                         or iteration % checkpoint_every == 0)
             if collector is None:
+                task, job = prepare(iteration)
                 absorb(iteration, task, run_episode(env, policy, job, action_gen))
             else:
-                collector.submit(job, policy_weights(policy) if updates != sent_updates
-                                 else None)
-                sent_updates = updates
+                if not in_flight:  # the run's first iteration, or the first after a boundary
+                    submit(iteration)
                 if pending is not None:
-                    absorb(*pending)
+                    record(*pending)
+                    update_sampler(*pending[1:])
                 if not boundary:
-                    prepared = prepare(iteration + 1)
+                    submit(iteration + 1)
+                if pending is not None:
+                    learn()
+                    pending = None
                 clock = time.perf_counter()
-                pending = (iteration, task, collector.result())
+                pending = (iteration, in_flight.popleft(), collector.result())
                 timings["wait"] += time.perf_counter() - clock
                 if boundary:
                     # Nothing is in flight at an evaluation or a checkpoint, so that a

@@ -241,21 +241,30 @@ def test_a_collector_process_collects_the_episode_this_process_would(tmp_path):
     from atr_tamp.sim.tasks import sample_task
 
     torch.manual_seed(0)
-    policy = PointCloudPolicy("place-onto", 16, PolicyConfig())
+    policies = [PointCloudPolicy("place-onto", 16, PolicyConfig()) for _ in range(2)]
     rng = np.random.default_rng(5)
     jobs = [Job(sample_task("place-onto", rng), env_seed=11 + k, warm=k == 0, action_seed=7 + k)
-            for k in range(2)]
+            for k in range(3)]
+    acting = [policies[0], policies[1], policies[1]]  # the last job sends no weights
     env = SkillEnv("place-onto", points_per_object=16)
     try:
         here = [run_episode(env, policy, job, torch.Generator().manual_seed(job.action_seed))
-                for job in jobs]
+                for policy, job in zip(acting, jobs, strict=True)]
+        # The two policies act differently: an episode run with the wrong one would show.
+        other = run_episode(env, policies[0], jobs[1], torch.Generator().manual_seed(8))
+        assert not np.array_equal(other.action, here[1].action)
     finally:
         env.close()
     with CollectorProcess("place-onto", 16, PolicyConfig()) as collector:
-        there = []
-        for k, job in enumerate(jobs):
-            collector.submit(job, policy_weights(policy) if k == 0 else None)
-            there.append(collector.result())
+        # Two jobs in flight, each with its own weights, the second sent while the first
+        # runs; a third waits for a result.
+        collector.submit(jobs[0], policy_weights(policies[0]))
+        collector.submit(jobs[1], policy_weights(policies[1]))
+        with pytest.raises(RuntimeError, match="in flight"):
+            collector.submit(jobs[2])
+        there = [collector.result()]
+        collector.submit(jobs[2])
+        there += [collector.result(), collector.result()]
     for a, b in zip(here, there, strict=True):
         assert a.reward == b.reward and a.error == b.error
         np.testing.assert_array_equal(a.action, b.action)
