@@ -141,10 +141,12 @@ def _enlarge_pipe(connection: Any) -> None:
     ends. Linux lets a pipe grow to ``/proc/sys/fs/pipe-max-size`` (1 MB by default);
     elsewhere, or where that is less, a send blocks until the worker reads.
     """
+    if fcntl is None or not hasattr(fcntl, "F_SETPIPE_SZ"):
+        return
     try:
         limit = int(Path("/proc/sys/fs/pipe-max-size").read_text())
         fcntl.fcntl(connection.fileno(), fcntl.F_SETPIPE_SZ, limit)
-    except (OSError, ValueError, AttributeError):
+    except (OSError, ValueError):
         pass
 
 

@@ -335,9 +335,10 @@ class PointCloudPolicy(nn.Module):
             # (M, F, P): features before points, so the max runs along contiguous memory
             # (along the middle axis it costs more than the network itself). The bias is
             # the same for every point and does not change which one wins. The weight is
-            # detached: ``matmul`` broadcasts a weight that requires gradients as M
-            # separate products even where no gradient is recorded, and one folded
-            # product is twice as fast (590 clouds: 25 ms against 47, one core).
+            # detached: for a weight that requires gradients, ``matmul`` folds the clouds
+            # into one product and copies its result into this layout, even where no
+            # gradient is recorded; detached, it runs one batched product, twice as fast
+            # (590 clouds: 23 ms against 47, one core).
             scores = torch.matmul(last.weight.detach(),
                                   hidden_layers(inputs).transpose(1, 2))
             if not learning:

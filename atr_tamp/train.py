@@ -158,7 +158,7 @@ class TrainConfig:
     process while this one learns from the last episode and proposes the next task (two
     cores). The sampler's proposals then lag one iteration behind the episodes and the
     acting policy two (the next job is queued before the last episode is learned from, so
-    that the worker never waits for it), so a run's result depends on this setting (and
+    that the worker need not wait for that learning), so a run's result depends on this setting (and
     not on anything else: the worker's episodes are as seeded as the loop's)."""
     winner_search: str = "float32"
     """Precision of the learning step's search for each max-pool's winning point
