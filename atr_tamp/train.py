@@ -160,6 +160,12 @@ class TrainConfig:
     acting policy two (the next job is queued before the last episode is learned from, so
     that the worker need not wait for that learning), so a run's result depends on this setting (and
     not on anything else: the worker's episodes are as seeded as the loop's)."""
+    collect_ahead: bool = True
+    """With a collector, queue the next job before learning from the last episode, so
+    that the worker need not wait for that learning (the acting policy lags two
+    iterations); False queues it after, as runs before 2026-12-18 did (a lag of one).
+    The shipped push-under recipe keeps False, so that its command still reproduces its
+    checkpoint."""
     winner_search: str = "float32"
     """Precision of the learning step's search for each max-pool's winning point
     (``PointCloudPolicy.winner_search``): ``"float32"``, which every shipped checkpoint
@@ -775,9 +781,10 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     pending: tuple[int, Any, Episode] | None = None  # collected, not yet learned from
     sent_updates = -1
 
-    def submit(iteration: int) -> None:
+    prepared: tuple[Any, Job] | None = None  # the next job, when not collect_ahead
+
+    def send(task: Any, job: Job) -> None:
         nonlocal sent_updates
-        task, job = prepare(iteration)
         collector.submit(job, policy_weights(policy) if updates != sent_updates else None)
         sent_updates = updates
         in_flight.append(task)
@@ -795,15 +802,24 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                 task, job = prepare(iteration)
                 absorb(iteration, task, run_episode(env, policy, job, action_gen))
             else:
-                if not in_flight:  # the run's first iteration, or the first after a boundary
-                    submit(iteration)
+                if prepared is not None:  # proposed last iteration (not collect_ahead)
+                    send(*prepared)
+                    prepared = None
+                elif not in_flight:  # the run's first iteration, or the first after a boundary
+                    send(*prepare(iteration))
                 if pending is not None:
                     record(*pending)
+                    if not config.collect_ahead:
+                        learn()
                     update_sampler(*pending[1:])
                 if not boundary:
-                    submit(iteration + 1)
+                    if config.collect_ahead:
+                        send(*prepare(iteration + 1))
+                    else:
+                        prepared = prepare(iteration + 1)
                 if pending is not None:
-                    learn()
+                    if config.collect_ahead:
+                        learn()
                     pending = None
                 clock = time.perf_counter()
                 pending = (iteration, in_flight.popleft(), collector.result())

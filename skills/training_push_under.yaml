@@ -30,6 +30,9 @@ updates_per_success: 2
 scripted_warmup_iterations: 6000
 scripted_fraction: 0.5
 collect_workers: 1
+# Queue each job after learning from the last episode, as when this checkpoint was
+# trained, so that this file still reproduces it (see TrainConfig.collect_ahead).
+collect_ahead: false
 policy:
   action_frame: edge
   heights: level

@@ -274,10 +274,11 @@ def test_a_collector_process_collects_the_episode_this_process_would(tmp_path):
     assert not np.array_equal(here[0].action, here[1].action)
 
 
-def test_resume_with_a_collector_process_gives_the_same_policy(tmp_path):
+@pytest.mark.parametrize("ahead", [True, False])
+def test_resume_with_a_collector_process_gives_the_same_policy(tmp_path, ahead):
     # Seed 6 is one whose six tiny iterations include a success with a collector (its
     # tasks differ from those of the same seed without one: the lag changes proposals).
-    run = {**LEARNING, "seed": 6, "collect_workers": 1}
+    run = {**LEARNING, "seed": 6, "collect_workers": 1, "collect_ahead": ahead}
     straight = train(_tiny(**run), tmp_path / "straight")
     assert straight.train_successes > 0 and straight.timings["wait"] > 0
     train(_tiny(iterations=3, **run), tmp_path / "split")
