@@ -157,9 +157,9 @@ class TrainConfig:
     process, one step after the other, as the paper's loop does; 1 collects in a second
     process while this one learns from the last episode and proposes the next task (two
     cores). The sampler's proposals then lag one iteration behind the episodes and the
-    acting policy two (the next job is queued before the last episode is learned from, so
-    that the worker need not wait for that learning), so a run's result depends on this setting (and
-    not on anything else: the worker's episodes are as seeded as the loop's)."""
+    acting policy two (one without ``collect_ahead``), so a run's result depends on this
+    setting (and not on anything else: the worker's episodes are as seeded as the
+    loop's)."""
     collect_ahead: bool = True
     """With a collector, queue the next job before learning from the last episode, so
     that the worker need not wait for that learning (the acting policy lags two
@@ -773,15 +773,15 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             job.action_seed = int(loop_rng.integers(2**31))
         return task, job
 
-    # With a worker, two jobs are in flight: while the worker collects an iteration's
-    # episode, the next job waits in its queue, so that it starts as soon as the episode
-    # ends, and this process learns from the last episode. The next job is proposed with
-    # the sampler updated on the last episode, and carries the weights learned before it.
+    # With a worker, while it collects an iteration's episode this process learns from
+    # the last one and proposes the next task, with the sampler updated on the last
+    # episode. With collect_ahead the next job is sent at once, carrying the weights
+    # learned before the last episode, and waits in the worker's queue (two jobs in
+    # flight); without, it is sent at the next iteration, after that learning.
     in_flight: deque[Any] = deque()  # the tasks of the jobs submitted, oldest first
     pending: tuple[int, Any, Episode] | None = None  # collected, not yet learned from
+    prepared: tuple[Any, Job] | None = None  # proposed, not yet sent (not collect_ahead)
     sent_updates = -1
-
-    prepared: tuple[Any, Job] | None = None  # the next job, when not collect_ahead
 
     def send(task: Any, job: Job) -> None:
         nonlocal sent_updates
@@ -813,14 +813,13 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                         learn()
                     update_sampler(*pending[1:])
                 if not boundary:
+                    upcoming = prepare(iteration + 1)
                     if config.collect_ahead:
-                        send(*prepare(iteration + 1))
+                        send(*upcoming)
                     else:
-                        prepared = prepare(iteration + 1)
-                if pending is not None:
-                    if config.collect_ahead:
-                        learn()
-                    pending = None
+                        prepared = upcoming
+                if pending is not None and config.collect_ahead:
+                    learn()
                 clock = time.perf_counter()
                 pending = (iteration, in_flight.popleft(), collector.result())
                 timings["wait"] += time.perf_counter() - clock
