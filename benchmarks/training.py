@@ -12,7 +12,7 @@ in the training process and once in a collector process beside it
 * iterations per second from the first iteration to the last (wall clock), the rate
   of a long run, and over the whole call with its setup (building the world, the
   sampler and the networks, and writing the learning curve at the start and the end:
-  2-4 s, a tenth of a 300-iteration run and 0.3% of a 10,000-iteration one);
+  up to 3 s, a tenth of a 300-iteration run and 0.3% of a 10,000-iteration one);
 * the split of an iteration between the environment (reset and primitive), acting,
   learning (policy gradient steps) and the sampler (proposing and updating);
 * within the sampler, the time of scoring proper: ``V(phi(w))`` and the k-NN diversity
@@ -92,7 +92,7 @@ def measure(skill: str, sampler: str, iterations: int, config_path: Path | None,
     # PNGs, about 0.7 s each): not the iterations' time.
     setup = timings.pop("setup") + timings.pop("eval")
     looped = wall - setup
-    row = {"rate": iterations / looped, "whole_rate": iterations / wall, "wall": looped,
+    row = {"rate": iterations / looped, "whole_rate": iterations / wall, "looped": looped,
            "setup": setup, "scoring": inner.get("scoring", 0.0)}
     row.update(timings)
     # The training process's own time: the worker's env and acting overlap with it.
@@ -124,7 +124,7 @@ def report(rows: dict[str, dict[str, float]], skill: str, iterations: int,
         "|---|---|---|---|---|" + "---|" * len(parts),
     ]
     for (name, workers), row in rows.items():
-        cells = [f"{1e3 * row[p] / iterations:.1f} ({row[p] / row['wall']:.0%})" for p in parts]
+        cells = [f"{1e3 * row[p] / iterations:.1f} ({row[p] / row['looped']:.0%})" for p in parts]
         collection = "in process" if not workers else "1 worker process"
         lines.append(f"| {name} | {collection} | {row['rate']:.2f} | "
                      f"{row['whole_rate']:.2f} | {row['setup']:.1f} | " + " | ".join(cells)
