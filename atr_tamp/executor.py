@@ -125,12 +125,14 @@ class Executor:
                 return execution
             result = plan(self.domain, self._problem(graph, execution.goal),
                           search=self.planner)
+            off_table = fallen(self.world)
             if not result.solved:
                 execution.reason = ("no plan reaches the goal from the perceived state "
                                     f"({result.status})")
+                if off_table:
+                    execution.reason += f"; {', '.join(off_table)} fell off the table"
                 return execution
             name, i, j = result.plan[0]
-            off_table = fallen(self.world)
             lost = [obj for obj in (i, j) if obj in off_table]
             if lost:
                 # Nothing off the table is in the arm's reach: acting on it only spends

@@ -96,18 +96,19 @@ def test_unreachable_goal_stops_without_acting(world):
     assert "no plan" in execution.reason
 
 
-def test_the_loop_stops_when_the_next_skill_needs_an_object_that_fell_off_the_table(world):
+def test_the_loop_stops_without_acting_when_the_goal_needs_an_object_that_fell_off(world):
     import pybullet
 
     problem = _problem([("on", "sugar", "container")])
     _world_with_scene(world, problem)
     pybullet.resetBasePositionAndOrientation(world.objects["sugar"].body, [0.5, 0.0, -2.0],
                                              [0, 0, 0, 1], physicsClientId=world.client)
-    # Perception still reads the sugar in the workspace, so a plan exists that needs it.
+    # Below the workspace the sugar is perceived beyond it and on nothing: no skill
+    # applies to it, and the reason says why.
     execution = Executor(world, DOMAIN, policy="scripted").run(goal_atoms(problem))
     assert not execution.success and execution.skills_used == 0
-    assert "sugar fell off the table" in execution.reason
-    assert "place-onto(sugar, container)" in execution.reason
+    assert execution.final.workspace("sugar") == "beyondworkspace"
+    assert "no plan" in execution.reason and "sugar fell off the table" in execution.reason
 
 
 def test_learned_policy_without_checkpoint_is_refused(world):

@@ -22,6 +22,7 @@ from atr_tamp.sim.perception import (
     beyondworkspace,
     inworkspace,
     nextto,
+    off_table,
     on,
     perceive,
     scene_mismatches,
@@ -340,6 +341,18 @@ def test_classifiers_read_a_hand_built_scene(world: World) -> None:
     graph = perceive(world)
     assert graph.workspace("rack") is None and graph.size("table") == TABLE_SIZE
     assert graph.targets("on", "cream") == ("sugar",)
+
+
+def test_an_object_fallen_below_the_workspace_is_beyond_it(world: World) -> None:
+    # The table is a slab with nothing under it, so what falls off keeps falling; straight
+    # below the workspace it is still out of the arm's reach.
+    world.reset(seed=0)
+    create_object(world, "salt", "can", None, (0.45, 0.05, 0.051))
+    create_object(world, "milk", "box", None, (0.45, -0.2, -0.4))
+    assert not off_table(world, "salt") and off_table(world, "milk")
+    assert inworkspace(world, "salt")
+    assert beyondworkspace(world, "milk") and not inworkspace(world, "milk")
+    assert perceive(world).workspace("milk") == "beyondworkspace"
 
 
 def test_scene_mismatches_names_what_differs() -> None:

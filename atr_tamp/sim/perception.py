@@ -20,9 +20,11 @@ bounding boxes and closest-point distances. Object names are those of
   neither is ``under`` a rack, and the closest distance between their shapes is at
   most :data:`NEXTTO_DISTANCE`. The classifier is symmetric: a scene read by
   :func:`perceive` holds ``(nextto a b)`` and ``(nextto b a)`` together.
-* ``inworkspace(a)``: ``a`` is movable and its bounding-box centre lies in
-  ``layout.WORKSPACE``; ``beyondworkspace(a)``: ``a`` is movable and not in the
-  workspace, so that every movable object has exactly one workspace fact.
+* ``inworkspace(a)``: ``a`` is movable, still on the table top (see
+  :func:`off_table`) and its bounding-box centre lies in ``layout.WORKSPACE``;
+  ``beyondworkspace(a)``: ``a`` is movable and not in the workspace, so that every
+  movable object has exactly one workspace fact. An object that fell off the table is
+  beyond the workspace, whatever lies under it: the arm cannot reach below the top.
 
 :func:`perceive` assembles these into a :class:`SceneGraph`; when an object rests on
 several supports it keeps the one whose surface is nearest its bottom, so every
@@ -63,6 +65,8 @@ UNDER_TOLERANCE = 0.002
 NEXTTO_DISTANCE = 0.05
 #: Margin by which a centre may lie outside a support's footprint, metres.
 _FOOTPRINT_MARGIN = 0.005
+#: An object whose lowest point is this far below the table top has fallen off, m.
+FALL_DEPTH = 0.02
 
 TABLE = "table"
 
@@ -177,12 +181,25 @@ def nextto(world: World, a: str, b: str) -> bool:
     return distance(world, a, b, NEXTTO_DISTANCE) <= NEXTTO_DISTANCE
 
 
+def off_table(world: World, a: str) -> bool:
+    """Return whether object ``a`` left the table top: it fell off or was flung.
+
+    Its lowest point lies more than ``FALL_DEPTH`` below the top, or its bounding-box
+    centre is no longer over the table.
+    """
+    low, high = world.aabb(a)
+    centre = (low + high) / 2
+    (x0, x1), (y0, y1) = layout.TABLE_X, layout.TABLE_Y
+    return bool(low[2] < -FALL_DEPTH or not (x0 <= centre[0] <= x1 and y0 <= centre[1] <= y1))
+
+
 def inworkspace(world: World, a: str) -> bool:
-    """Return whether movable ``a``'s bounding-box centre lies in the workspace."""
+    """Return whether movable ``a`` is on the table top with its centre in the workspace."""
     if a not in world.objects or world.objects[a].type not in MOVABLE_TYPES:
         return False
     center, _ = bbox_pose(world, a)
-    return layout.WORKSPACE.contains(float(center[0]), float(center[1]))
+    return (layout.WORKSPACE.contains(float(center[0]), float(center[1]))
+            and not off_table(world, a))
 
 
 def beyondworkspace(world: World, a: str) -> bool:

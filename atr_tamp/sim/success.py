@@ -9,7 +9,7 @@ skill's goal atom and the physical checks pass:
 * ``pull-with(i, j)``: ``(inworkspace i)``;
 * every skill: every object upright (the scene graph cannot say that a can lies on its
   side, but the next skill fails on it), and none fell off the table (its lowest point
-  above ``-FALL_DEPTH`` and its bounding-box centre over the table top).
+  above ``-perception.FALL_DEPTH`` and its bounding-box centre over the table top).
 """
 
 from __future__ import annotations
@@ -18,13 +18,10 @@ import math
 from dataclasses import dataclass, field
 
 from atr_tamp.scene_graph import SceneGraph
-from atr_tamp.sim import layout
 from atr_tamp.sim.objects import bbox_pose
-from atr_tamp.sim.perception import TABLE, perceive
+from atr_tamp.sim.perception import TABLE, off_table, perceive
 from atr_tamp.sim.world import World
 
-#: An object whose lowest point is this far below the table top has fallen off, m.
-FALL_DEPTH = 0.02
 #: Largest tilt of an object's z axis from vertical that still counts as upright, degrees.
 UPRIGHT_TILT = 15.0
 #: Speed (see ``World.object_speeds``) below which an object is at rest, m/s.
@@ -67,15 +64,8 @@ def upright(world: World, name: str, tilt: float = UPRIGHT_TILT) -> bool:
 
 
 def fallen(world: World) -> list[str]:
-    """Return the objects that are no longer on the table top (fell off or were flung)."""
-    out = []
-    (x0, x1), (y0, y1) = layout.TABLE_X, layout.TABLE_Y
-    for name in world.objects:
-        low, high = world.aabb(name)
-        centre = (low + high) / 2
-        if low[2] < -FALL_DEPTH or not (x0 <= centre[0] <= x1 and y0 <= centre[1] <= y1):
-            out.append(name)
-    return out
+    """Return the objects that are no longer on the table top (see ``perception.off_table``)."""
+    return [name for name in world.objects if off_table(world, name)]
 
 
 def check(world: World, skill: str, i: str, j: str, settle: bool = True,
