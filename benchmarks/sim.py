@@ -9,9 +9,11 @@ same (shared, noisy) machine at the same time:
 
 1. **Episodes** of every skill's ``atr_tamp.sim.env.SkillEnv``: one episode is ``reset`` (a
    feasible task drawn with ``atr_tamp.sim.tasks.sample_task``, its scene generated, the
-   observation rendered and perceived) and one ``step`` with the scripted policy's action
-   (the primitive, the success check, the final observation). The scripted policy's own
-   call is not part of the episode's time. The wall time is split by phase (sampling,
+   observation rendered and perceived) and one ``execute`` with the scripted policy's
+   action (the primitive and the success check): the issue's generate, observe, primitive,
+   success check, and what training, its evaluations and ``atr-eval`` run (``step`` adds a
+   final observation that none of them reads). The scripted policy's own call is not
+   part of the episode's time. The wall time is split by phase (sampling,
    generation, observation, primitive, success check) and, across phases, into physics
    (time inside ``World.step``, i.e. ``pybullet.stepSimulation``), rendering (time inside
    ``Camera.render``: ``getCameraImage`` and the back-projection) and the rest: control
@@ -21,7 +23,11 @@ same (shared, noisy) machine at the same time:
    a freshly generated scene of the skill loaded (the arm holding its home pose), and the
    camera's ``getCameraImage`` time for that scene, drawn as ``Camera.render`` draws it
    (without the robot). An episode's floor is
-   ``steps / raw steps per second + renders * render time``.
+   ``steps / raw steps per second + renders * render time``. Beside it the report gives
+   the episode against its *own* physics: the time its ``stepSimulation`` calls took in
+   the episode (the moving arm's and the held objects' contacts included) plus its renders
+   at the floor's render time, so that the share of everything that is not PyBullet shows
+   apart from how much dearer a step with contacts is than an idle one.
 3. **The round trip** generate -> perceive -> compare (``scene_mismatches``) on feasible
    scene graphs: the random feasible graphs of ``tests/test_generate_perceive.py``
    (``random_feasible_graph``, drawn and generated exactly as its at-scale test does), and
@@ -249,6 +255,11 @@ class SkillRow:
         return sum(values) / len(values)
 
     @property
+    def own_physics_time(self) -> float:
+        """The mean episode's own physics: its ``stepSimulation`` time plus its renders."""
+        return self.phase_mean("physics") + self.mean("renders") * self.floor.render
+
+    @property
     def floor_time(self) -> float:
         """The mean episode's floor: its steps at the raw rate plus its renders."""
         return (self.mean("steps") / self.floor.steps_per_second
@@ -267,7 +278,7 @@ def run_episode(env: SkillEnv, meter: Meter, seed: int) -> Episode:
     assert env.task is not None
     action = SCRIPTED_POLICIES[env.skill](env.world, env.task.i, env.task.j)
     start, start_cpu = time.perf_counter(), time.process_time()
-    _, reward, _, _, _ = env.step(action)
+    reward, _ = env.execute(action)
     wall += time.perf_counter() - start
     cpu += time.process_time() - start_cpu
     phases = {phase: meter.wall[phase] for phase in PHASES[:-1]}
@@ -335,7 +346,7 @@ def profile_episodes(seed: int, top: int) -> str:
             profile.enable()
             env.reset(seed=seed)
             assert env.task is not None
-            env.step(SCRIPTED_POLICIES[skill](env.world, env.task.i, env.task.j))
+            env.execute(SCRIPTED_POLICIES[skill](env.world, env.task.i, env.task.j))
             profile.disable()
         finally:
             env.close()
@@ -475,12 +486,16 @@ def _targets(rows: Sequence[SkillRow], trips: Sequence[RoundTrip]) -> list[str]:
         for t in trips) or "not measured"
     worst_rate = min((row.rate for row in rows), default=0.0)
     worst_factor = max((row.mean("wall") / row.floor_time for row in rows), default=0.0)
+    worst_own = max((row.mean("wall") / row.own_physics_time for row in rows), default=0.0)
     return _table(["Target", "Result"], [
         [f"at least {EPISODE_RATE_TARGET:g} episodes per second per core, every skill",
          marks(lambda r: r.rate >= EPISODE_RATE_TARGET) + f" (slowest {worst_rate:.2f}/s)"],
         [f"an episode within {FLOOR_FACTOR_TARGET:g}x of its physical floor, every skill",
          marks(lambda r: r.mean("wall") <= FLOOR_FACTOR_TARGET * r.floor_time)
          + f" (worst {worst_factor:.2f}x)"],
+        ["(the same, against the episode's own physics; see *Own physics*)",
+         marks(lambda r: r.mean("wall") <= FLOOR_FACTOR_TARGET * r.own_physics_time)
+         + f" (worst {worst_own:.2f}x)"],
         [f"round trip holds on at least {ROUND_TRIP_TARGET:.0%} of feasible graphs", trip_text],
     ])
 
@@ -512,9 +527,10 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
                 "the default solves it every tick)."),
         "",
         f"An *episode* is `SkillEnv.reset` (a task drawn by `sample_task`, its scene generated, "
-        "the observation perceived and rendered) plus one `SkillEnv.step` with the scripted "
-        "policy's action (the primitive, the success check with its settling, the final "
-        "observation); the scripted policy's own call is not timed. "
+        "the observation perceived and rendered) plus one `SkillEnv.execute` with the "
+        "scripted policy's action (the primitive, the success check with its settling): the "
+        "episode training, its evaluations and `atr-eval` run; the scripted policy's own "
+        "call is not timed. "
         f"{len(episodes)} seeded episodes per skill after one warm-up episode; times are means "
         "per episode and rates are episodes over total time, wall clock (CPU time beside it). "
         "*Physics* is the time inside `World.step` (`pybullet.stepSimulation`), *render* the "
@@ -523,7 +539,9 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
         f"*floor* is measured in the same run on {FLOOR_SCENES} fresh scenes per skill (arm "
         f"holding its home pose): {FLOOR_STEPS} raw `stepSimulation` calls and "
         f"{FLOOR_RENDERS} `getCameraImage` calls each, medians; an episode's floor is "
-        "*steps per episode / raw steps per second + renders per episode x render time*.",
+        "*steps per episode / raw steps per second + renders per episode x render time*. "
+        "*Own physics* is the episode's time inside `stepSimulation` plus its renders at "
+        "the floor's render time: the physics this episode needed, contacts included.",
         "",
         "### Targets",
         "",
@@ -535,13 +553,15 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
     lines += _table(
         ["Skill", "Episodes/s (wall)", "Episodes/s (CPU)", "Episode", "Scripted success",
          "Task draws", "Steps / episode", "Renders / episode", "Raw steps/s", "Render",
-         "Floor", "Episode / floor", f">= {EPISODE_RATE_TARGET:g}/s",
+         "Floor", "Episode / floor", "Own physics", "Episode / own physics",
+         f">= {EPISODE_RATE_TARGET:g}/s",
          f"<= {FLOOR_FACTOR_TARGET:g}x floor"],
         ([row.skill, f"{row.rate:.2f}", f"{row.cpu_rate:.2f}", _ms(row.mean("wall")),
           f"{sum(e.success for e in row.episodes)}/{len(row.episodes)}",
           f"{row.mean('draws'):.2f}", f"{row.mean('steps'):.0f}", f"{row.mean('renders'):g}",
           f"{row.floor.steps_per_second:.0f}", _ms(row.floor.render), _ms(row.floor_time),
-          f"{row.mean('wall') / row.floor_time:.2f}x",
+          f"{row.mean('wall') / row.floor_time:.2f}x", _ms(row.own_physics_time),
+          f"{row.mean('wall') / row.own_physics_time:.2f}x",
           PASS if row.rate >= EPISODE_RATE_TARGET else FAIL,
           PASS if row.mean("wall") <= FLOOR_FACTOR_TARGET * row.floor_time else FAIL]
          for row in rows))
@@ -555,8 +575,8 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
         "Mean milliseconds per episode by phase, and in brackets the part of it spent in "
         "physics (P) and rendering (R); the rest of a phase is Python and PyBullet queries: "
         "inverse kinematics and motor commands in the primitive, pose sampling and "
-        "perception in generation, perception and the task vector in observation (twice "
-        "per episode: after `reset` and after `step`), perception in the success check. "
+        "perception in generation, perception and the task vector in observation (once "
+        "per episode, in `reset`), perception in the success check. "
         "*Sample* is `sample_task` (symbolic: grounding the domain, `check_realisable`).",
         "",
     ]
@@ -578,7 +598,7 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
                   _ms(physics / max(row.mean("steps"), 1.0)),
                   _ms(1.0 / row.floor.steps_per_second)]
         split_rows.append(cells)
-    lines += _table(["Skill", "Sample", "Generate", "Observe (x2)", "Primitive",
+    lines += _table(["Skill", "Sample", "Generate", "Observe", "Primitive",
                      "Success check", "Other", "Episode",
                      "Physics / render / control / rest", "Physics per step",
                      "Raw step (floor)"], split_rows)

@@ -192,6 +192,11 @@ class Panda:
         self._upper = upper
         self._ranges = [hi - lo for lo, hi in zip(lower, upper, strict=True)]
         self._arm_slots = [self._dof_joints.index(joint) for joint in ARM_JOINTS]
+        self._finger_slots = [self._dof_joints.index(joint) for joint in FINGER_JOINTS]
+        # Inverse kinematics' rest pose: home for the arm, the fingers where they are.
+        self._rest = self._joint_positions_all()
+        for slot, angle in zip(self._arm_slots, HOME_CONFIGURATION, strict=True):
+            self._rest[slot] = angle
         self._lower_array, self._upper_array = np.asarray(lower), np.asarray(upper)
         self._arm_speed_limits = np.asarray(self._arm_speeds)
         self._arm_gains = [self.config.position_gain] * len(ARM_JOINTS)
@@ -396,14 +401,17 @@ class Panda:
         return max(1, math.ceil(round(seconds / self._dt, 6)))
 
     def _arrived(self, target: np.ndarray, yaw: float, tolerance: float) -> bool:
-        position, _ = self.grasp_pose()
-        if (float(np.linalg.norm(position - target)) >= tolerance
-                or abs(_wrap(self.grasp_yaw() - yaw)) >= self.config.yaw_tolerance):
+        # One query for the pose and the velocity (as grasp_pose and grasp_yaw compute them).
+        state = pybullet.getLinkState(self._robot, GRASP_LINK, computeLinkVelocity=True,
+                                      computeForwardKinematics=True,
+                                      physicsClientId=self._client)
+        matrix = pybullet.getMatrixFromQuaternion(state[5])
+        if (float(np.linalg.norm(np.asarray(state[4]) - target)) >= tolerance
+                or abs(_wrap(math.atan2(matrix[3], matrix[0]) - yaw))
+                >= self.config.yaw_tolerance):
             return False
         # Judge rest by the grasp point, not the joints: after arrival the null-space pull
         # toward the home posture may keep the elbow moving while the gripper stays put.
-        state = pybullet.getLinkState(self._robot, GRASP_LINK, computeLinkVelocity=True,
-                                      physicsClientId=self._client)
         return (float(np.linalg.norm(state[6])) < self.config.rest_linear_speed
                 and float(np.linalg.norm(state[7])) < self.config.rest_angular_speed)
 
@@ -471,9 +479,10 @@ class Panda:
         instead (``currentPositions``) leaves a steady error of centimetres, so the closed
         loop relies on re-solving from the measured state every tick.
         """
-        rest = self._joint_positions_all()
-        for slot, angle in zip(self._arm_slots, HOME_CONFIGURATION, strict=True):
-            rest[slot] = angle
+        rest = self._rest
+        for slot, state in zip(self._finger_slots, self._joint_states(FINGER_JOINTS),
+                               strict=True):
+            rest[slot] = state[0]
         solution = pybullet.calculateInverseKinematics(
             self._robot, GRASP_LINK, list(position), down_orientation(yaw),
             lowerLimits=self._lower, upperLimits=self._upper, jointRanges=self._ranges,
@@ -492,7 +501,7 @@ class Panda:
         """
         pybullet.setJointMotorControlArray(
             self._robot, ARM_JOINTS, pybullet.POSITION_CONTROL,
-            targetPositions=[float(target) for target in targets],
+            targetPositions=np.asarray(targets, dtype=float).tolist(),
             targetVelocities=np.minimum(np.maximum(velocities, -self._arm_speed_limits),
                                         self._arm_speed_limits).tolist(),
             forces=self._arm_forces, positionGains=self._arm_gains,
