@@ -278,6 +278,46 @@ def test_grasp_while_holding_is_refused(panda: Panda, world: World) -> None:
     assert panda.holding is None
 
 
+def _contacts(world: World, body: int) -> int:
+    return len(pybullet.getContactPoints(bodyA=world.robot, bodyB=body,
+                                         physicsClientId=world.client))
+
+
+def test_a_held_box_is_carried_by_the_constraint_alone(panda: Panda, world: World) -> None:
+    box = add_box(world, "box", PICK)
+    assert panda.move_to((*PICK, ABOVE_Z))
+    assert panda.move_linear((*PICK, GRASP_Z))
+    assert panda.grasp(box)
+    world.step(2)
+    assert _contacts(world, box.body) == 0  # the fingers no longer touch what they hold
+    assert panda.move_linear((*PICK, ABOVE_Z))
+    assert world.pose("box")[0][2] > BOX[2] / 2 + 0.05
+    assert panda.move_linear((*PICK, GRASP_Z + 0.002))
+    panda.release()
+    # Released, it is an obstacle like any other: the fingers grip it again.
+    assert panda.grasp(box)
+    world.step(2)
+    assert _contacts(world, box.body) == 0
+
+
+def test_an_object_removed_while_held_leaves_the_next_one_solid(panda: Panda,
+                                                                world: World) -> None:
+    box = add_box(world, "box", PICK)
+    assert panda.move_to((*PICK, ABOVE_Z))
+    assert panda.move_linear((*PICK, GRASP_Z))
+    assert panda.grasp(box)
+    world.reset()
+    # PyBullet gives the next body the freed id, and would give it the held box's
+    # switched-off collisions with it.
+    again = add_box(world, "box", PICK)
+    assert again.body == box.body and panda.holding is None
+    assert panda.move_to((*PICK, ABOVE_Z))
+    assert panda.move_linear((*PICK, GRASP_Z))
+    panda.close_gripper()
+    assert _contacts(world, again.body) > 0
+    assert panda.finger_opening() > BOX[1] - 0.005
+
+
 def test_config_is_frozen() -> None:
     config = ControlConfig()
     with pytest.raises(AttributeError):

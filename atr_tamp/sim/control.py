@@ -29,6 +29,7 @@ from atr_tamp.sim.world import (
     FINGER_JOINTS,
     FINGER_OPEN,
     GRASP_LINK,
+    GRIPPER_LINKS,
     HAND_LINK,
     HOME_CONFIGURATION,
     SimObject,
@@ -173,6 +174,7 @@ class Panda:
         self._constraint: int | None = None
         self._held: str | None = None
         self._held_body: int | None = None
+        self._held_scene = -1  # the world's scene count when the grasp was made
         self._arm_forces: list[float] = []
         self._arm_speeds: list[float] = []
         # Inverse kinematics wants one entry per movable joint (arm and fingers, in order).
@@ -227,9 +229,9 @@ class Panda:
     @property
     def holding(self) -> str | None:
         """Return the name of the object held by the grasp constraint, or None."""
-        current = self.world.objects.get(self._held) if self._held is not None else None
-        if self._held is not None and (current is None or current.body != self._held_body):
-            # The object left the world (``World.reset``), and its constraint with it.
+        if self._held is not None and self.world.scenes_removed != self._held_scene:
+            # The object left the world (``World.reset``), and its constraint with it; a
+            # new object may have its name and its body id.
             self._constraint = None
             self._held = None
             self._held_body = None
@@ -559,7 +561,11 @@ class Panda:
         The grasp holds only when each finger touches the object with a contact whose normal
         points along that finger's closing direction (a finger resting on top of an object
         too wide for the gripper does not count). A held object is then fixed to the hand
-        with a constraint at its pose relative to the hand, so carrying it is reliable.
+        with a constraint at its pose relative to the hand, so carrying it is reliable,
+        and the hand and fingers stop colliding with it until ``release``: the constraint
+        alone carries it, and the finger contacts it would otherwise fight cost a fifth of
+        every physics step of a carry (instructions counted; no measured success rate
+        changed). It still collides with everything else.
         On failure the gripper opens again.
 
         Args:
@@ -602,8 +608,10 @@ class Panda:
                                            targetPosition=state[0],
                                            force=self.config.gripper_force,
                                            physicsClientId=self._client)
+        self.world.set_robot_collisions(obj.body, GRIPPER_LINKS, enable=False)
         self._held = obj.name
         self._held_body = obj.body
+        self._held_scene = self.world.scenes_removed
         return True
 
     def release(self) -> float:
@@ -616,25 +624,15 @@ class Panda:
         self._held_body = None
         if body is None:
             return self.open_gripper()
-        # Bullet keeps a contact's normal in world coordinates for as long as the contact
-        # persists, so after the hand has turned with the object in it the finger contacts
-        # push along stale directions (after a half turn, inward) and can jam the opening
-        # fingers. Open with the gripper's collisions with the object off, then restore
-        # them; restoring them here matters, because PyBullet keeps a disabled pair even
-        # after the body is removed and applies it to the next body that reuses its id.
-        self._set_gripper_collisions(body, enable=False)
+        # The gripper's collisions with the object stay off while the fingers open, and
+        # only then come back: were they on, the fingers would start from contacts whose
+        # normals Bullet keeps in world coordinates from the grasp on, so after the hand
+        # has turned with the object they push along stale directions (after a half turn,
+        # inward) and can jam the opening fingers.
         try:
             return self.open_gripper()
         finally:
-            self._set_gripper_collisions(body, enable=True)
-
-    def _set_gripper_collisions(self, body: int, enable: bool) -> None:
-        """Switch collisions between the hand and fingers and every link of ``body``."""
-        links = range(-1, pybullet.getNumJoints(body, physicsClientId=self._client))
-        for gripper_link in (HAND_LINK, *FINGER_JOINTS):
-            for link in links:
-                pybullet.setCollisionFilterPair(self._robot, body, gripper_link, link,
-                                                int(enable), physicsClientId=self._client)
+            self.world.set_robot_collisions(body, GRIPPER_LINKS, enable=True)
 
     def _squeezes(self, obj: SimObject) -> bool:
         """Return whether both fingers press on ``obj`` from opposite sides."""

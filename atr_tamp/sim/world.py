@@ -31,9 +31,12 @@ HAND_HALF_EXTENTS = (0.036, 0.106)
 HOME_CONFIGURATION = (0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785)
 FINGER_OPEN = 0.04
 #: Constraint-solver iterations per physics step. PyBullet's default of 50 costs a quarter
-#: more per step than 20 and changed no measured scripted success rate; contacts here are
-#: few (a box on a box, fingers on a box) and the grasp is a fixed constraint.
-SOLVER_ITERATIONS = 20
+#: more per step than 20, and 20 a quarter more than 10 (instructions counted); none of
+#: them changed a measured scripted success rate (200 episodes per skill at 20 and 10):
+#: contacts here are few (a box on a box, a push) and the grasp is a fixed constraint.
+SOLVER_ITERATIONS = 10
+#: The robot's links that touch what it grasps: the hand and the two fingers.
+GRIPPER_LINKS = (HAND_LINK, *FINGER_JOINTS)
 
 
 @dataclass
@@ -65,6 +68,11 @@ class World:
         self.rng = np.random.default_rng(seed)
         self.steps = 0
         self.objects: dict[str, SimObject] = {}
+        #: How often the task objects were removed: what refers to one of them is stale
+        #: once this changes (PyBullet reuses the ids of removed bodies).
+        self.scenes_removed = 0
+        # (robot link, body, body link) pairs whose collisions are switched off.
+        self._uncollided: set[tuple[int, int, int]] = set()
         p = self.client
         pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=p)
         pybullet.setGravity(0, 0, layout.GRAVITY, physicsClientId=p)
@@ -140,10 +148,32 @@ class World:
         return obj
 
     def remove_objects(self) -> None:
-        """Remove every task object from the simulation."""
+        """Remove every task object from the simulation.
+
+        Collisions switched off with ``set_robot_collisions`` are switched back on first:
+        PyBullet keeps such a pair after the body is gone and applies it to the next body
+        that reuses its id.
+        """
+        for robot_link, body, link in sorted(self._uncollided):
+            pybullet.setCollisionFilterPair(self.robot, body, robot_link, link, 1,
+                                            physicsClientId=self.client)
+        self._uncollided.clear()
         for obj in self.objects.values():
             pybullet.removeBody(obj.body, physicsClientId=self.client)
         self.objects.clear()
+        self.scenes_removed += 1
+
+    def set_robot_collisions(self, body: int, robot_links: tuple[int, ...],
+                             enable: bool) -> None:
+        """Switch collisions between the robot's ``robot_links`` and every link of ``body``."""
+        for robot_link in robot_links:
+            for link in range(-1, pybullet.getNumJoints(body, physicsClientId=self.client)):
+                pybullet.setCollisionFilterPair(self.robot, body, robot_link, link,
+                                                int(enable), physicsClientId=self.client)
+                if enable:
+                    self._uncollided.discard((robot_link, body, link))
+                else:
+                    self._uncollided.add((robot_link, body, link))
 
     # -- physics -------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
