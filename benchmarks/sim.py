@@ -19,9 +19,10 @@ same (shared, noisy) machine at the same time:
    ``Camera.render``: ``getCameraImage`` and the back-projection) and the rest: control
    and inverse kinematics in the primitive, placement and perception in generation.
    The benchmark wraps those methods while it runs; it edits no library code.
-2. **The physical floor** of the same world: the raw ``pybullet.stepSimulation`` rate with
-   a freshly generated scene of the skill loaded (the arm holding its home pose), and the
-   camera's ``getCameraImage`` time for that scene, drawn as ``Camera.render`` draws it
+2. **The physical floor** of the same world: right after each episode its scene is rebuilt
+   in a second world (the arm holding its home pose), where the raw
+   ``pybullet.stepSimulation`` rate and the camera's ``getCameraImage`` time are taken,
+   the image drawn as ``Camera.render`` draws it
    (without the robot). An episode's floor is
    ``steps / raw steps per second + renders * render time``. Beside it the report gives
    the episode against its *own* physics: the time its ``stepSimulation`` calls took in
@@ -101,9 +102,8 @@ FLOOR_FACTOR_TARGET = 2.0
 ROUND_TRIP_TARGET = 0.99
 #: The at-scale round-trip test's seed: the benchmark draws the very graphs it checks.
 ROUND_TRIP_SEED = 11
-#: Raw physics steps timed per floor scene, and floor scenes per skill.
-FLOOR_STEPS = 1000
-FLOOR_SCENES = 3
+#: Raw physics steps timed on each episode's scene.
+FLOOR_STEPS = 500
 #: Renders timed per floor scene.
 FLOOR_RENDERS = 10
 
@@ -288,33 +288,39 @@ def run_episode(env: SkillEnv, meter: Meter, seed: int) -> Episode:
                    {p: meter.render[p] for p in PHASES})
 
 
-def measure_floor(skill: str, seed: int, physics_hz: int = PHYSICS_HZ) -> Floor:
-    """Return the raw physics rate and render time of freshly generated ``skill`` scenes."""
-    rates, renders = [], []
-    env = SkillEnv(skill, physics_hz=physics_hz)
-    try:
-        client = env.world.client
-        for scene in range(FLOOR_SCENES):
-            env.reset(seed=seed + scene)
-            assert env.task is not None
-            camera = Camera.from_context(env.task.env_context)
-            view, projection = camera.view_matrix(), camera.projection_matrix()
-            for index in range(FLOOR_RENDERS + 1):
-                start = time.perf_counter()
-                # What Camera.render draws: the scene without the robot.
-                with env.world.robot_hidden():
-                    pybullet.getCameraImage(camera.width, camera.height, view, projection,
-                                            renderer=pybullet.ER_TINY_RENDERER,
-                                            physicsClientId=client)
-                if index or scene:  # the very first render loads the meshes
-                    renders.append(time.perf_counter() - start)
-            start = time.perf_counter()
-            for _ in range(FLOOR_STEPS):
-                pybullet.stepSimulation(physicsClientId=client)
-            rates.append(FLOOR_STEPS / (time.perf_counter() - start))
-    finally:
-        env.close()
-    return Floor(statistics.median(rates), statistics.median(renders))
+def time_floor(env: SkillEnv, seed: int, samples: FloorSamples) -> None:
+    """Rebuild the scene of episode ``seed`` in ``env`` and time its raw steps and renders."""
+    env.reset(seed=seed)
+    assert env.task is not None
+    client = env.world.client
+    camera = Camera.from_context(env.task.env_context)
+    view, projection = camera.view_matrix(), camera.projection_matrix()
+    for index in range(FLOOR_RENDERS + 1):
+        start = time.perf_counter()
+        # What Camera.render draws: the scene without the robot.
+        with env.world.robot_hidden():
+            pybullet.getCameraImage(camera.width, camera.height, view, projection,
+                                    renderer=pybullet.ER_TINY_RENDERER,
+                                    physicsClientId=client)
+        if index:  # the scene's first render loads its meshes
+            samples.renders.append(time.perf_counter() - start)
+    start = time.perf_counter()
+    for _ in range(FLOOR_STEPS):
+        pybullet.stepSimulation(physicsClientId=client)
+    samples.step_seconds += time.perf_counter() - start
+    samples.steps += FLOOR_STEPS
+
+
+@dataclass
+class FloorSamples:
+    """Raw steps and renders timed beside a skill's episodes."""
+
+    steps: int = 0
+    step_seconds: float = 0.0
+    renders: list[float] = field(default_factory=list)
+
+    def floor(self) -> Floor:
+        return Floor(self.steps / self.step_seconds, statistics.median(self.renders))
 
 
 def measure_skill(skill: str, episodes: int, seed: int,
@@ -322,18 +328,27 @@ def measure_skill(skill: str, episodes: int, seed: int,
     """Time ``episodes`` episodes of ``skill`` after one warm-up, then its floor and memory."""
     meter = Meter()
     env = SkillEnv(skill, physics_hz=physics_hz, control=ControlConfig(ik_every=ik_every))
+    # The floor's own world: each episode's scene is rebuilt there right after the
+    # episode, so the two are timed seconds apart, whatever else the machine runs.
+    floor_env = SkillEnv(skill, physics_hz=physics_hz)
+    samples = FloorSamples()
+    rows = []
     try:
         with instrumented(meter):
             run_episode(env, meter, seed + episodes)  # warm-up: mesh loading, first grounding
-            rows = [run_episode(env, meter, seed + k) for k in range(episodes)]
+        time_floor(floor_env, seed + episodes, FloorSamples())
+        for k in range(episodes):
+            with instrumented(meter):
+                rows.append(run_episode(env, meter, seed + k))
+            time_floor(floor_env, seed + k, samples)
         tracemalloc.start()
         run_episode(env, meter, seed + episodes + 1)
         heap_peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
     finally:
         env.close()
-    floor = measure_floor(skill, seed + 10_000, physics_hz)
-    return SkillRow(skill, rows, floor, _max_rss_mib(), heap_peak / 2**20)
+        floor_env.close()
+    return SkillRow(skill, rows, samples.floor(), _max_rss_mib(), heap_peak / 2**20)
 
 
 def profile_episodes(seed: int, top: int) -> str:
@@ -536,9 +551,11 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
         "*Physics* is the time inside `World.step` (`pybullet.stepSimulation`), *render* the "
         "time inside `Camera.render` (`getCameraImage` with TinyRenderer at 128 x 128, then "
         "the back-projection); the benchmark wraps both, and the phases, while it runs. The "
-        f"*floor* is measured in the same run on {FLOOR_SCENES} fresh scenes per skill (arm "
-        f"holding its home pose): {FLOOR_STEPS} raw `stepSimulation` calls and "
-        f"{FLOOR_RENDERS} `getCameraImage` calls each, medians; an episode's floor is "
+        "*floor* is measured beside the episodes: right after each one, its scene is "
+        "rebuilt in a second world of the same skill (arm holding its home pose) and "
+        f"{FLOOR_STEPS} raw `stepSimulation` calls and {FLOOR_RENDERS} `getCameraImage` "
+        "calls are timed there (the rate over all of them, the render time's median); an "
+        "episode's floor is "
         "*steps per episode / raw steps per second + renders per episode x render time*. "
         "*Own physics* is the episode's time inside `stepSimulation` plus its renders at "
         "the floor's render time: the physics this episode needed, contacts included.",
