@@ -104,7 +104,7 @@ ROUND_TRIP_TARGET = 0.99
 ROUND_TRIP_SEED = 11
 #: Raw physics steps timed on each episode's scene.
 FLOOR_STEPS = 500
-#: Renders timed per floor scene.
+#: Renders timed on each episode's scene.
 FLOOR_RENDERS = 10
 
 PHASES = ("sample", "generate", "observe", "primitive", "success", "other")
@@ -288,6 +288,18 @@ def run_episode(env: SkillEnv, meter: Meter, seed: int) -> Episode:
                    {p: meter.render[p] for p in PHASES})
 
 
+@dataclass
+class FloorSamples:
+    """Raw steps and renders timed beside a skill's episodes."""
+
+    steps: int = 0
+    step_seconds: float = 0.0
+    renders: list[float] = field(default_factory=list)
+
+    def floor(self) -> Floor:
+        return Floor(self.steps / self.step_seconds, statistics.median(self.renders))
+
+
 def time_floor(env: SkillEnv, seed: int, samples: FloorSamples) -> None:
     """Rebuild the scene of episode ``seed`` in ``env`` and time its raw steps and renders."""
     env.reset(seed=seed)
@@ -309,18 +321,6 @@ def time_floor(env: SkillEnv, seed: int, samples: FloorSamples) -> None:
         pybullet.stepSimulation(physicsClientId=client)
     samples.step_seconds += time.perf_counter() - start
     samples.steps += FLOOR_STEPS
-
-
-@dataclass
-class FloorSamples:
-    """Raw steps and renders timed beside a skill's episodes."""
-
-    steps: int = 0
-    step_seconds: float = 0.0
-    renders: list[float] = field(default_factory=list)
-
-    def floor(self) -> Floor:
-        return Floor(self.steps / self.step_seconds, statistics.median(self.renders))
 
 
 def measure_skill(skill: str, episodes: int, seed: int,
@@ -621,7 +621,7 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
                      "Raw step (floor)"], split_rows)
     lines += [
         "",
-        "*Other* is `reset`'s and `step`'s own work (seeding, removing the last scene's "
+        "*Other* is `reset`'s and `execute`'s own work (seeding, removing the last scene's "
         "bodies). *Control* is the primitive's time outside physics. *Physics per step* is "
         "the in-episode cost of a step (arm moving, contacts), *Raw step* the floor's.",
         "",
