@@ -217,7 +217,7 @@ class Floor:
     """The physical floor of one skill's scenes."""
 
     steps_per_second: float
-    """Median raw ``stepSimulation`` rate over the floor scenes."""
+    """Raw ``stepSimulation`` rate over all the steps timed on the episodes' scenes."""
     render: float
     """Median ``getCameraImage`` time of the task camera, seconds."""
 
