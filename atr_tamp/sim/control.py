@@ -118,6 +118,12 @@ def down_orientation(yaw: float) -> tuple[float, float, float, float]:
     return pybullet.getQuaternionFromEuler((math.pi, 0.0, yaw))
 
 
+def _yaw(orientation: Vector) -> float:
+    """Return the yaw about the world z axis of an (x, y, z, w) quaternion's x axis."""
+    matrix = pybullet.getMatrixFromQuaternion(orientation)  # row-major 3 x 3
+    return math.atan2(matrix[3], matrix[0])
+
+
 def _wrap(angle: float) -> float:
     """Return ``angle`` wrapped into [-pi, pi)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
@@ -173,7 +179,6 @@ class Panda:
         self._dt = self._ticks / world.physics_hz
         self._constraint: int | None = None
         self._held: str | None = None
-        self._held_body: int | None = None
         self._held_scene = -1  # the world's scene count when the grasp was made
         self._arm_forces: list[float] = []
         self._arm_speeds: list[float] = []
@@ -234,7 +239,6 @@ class Panda:
             # new object may have its name and its body id.
             self._constraint = None
             self._held = None
-            self._held_body = None
         return self._held
 
     def grasp_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -246,8 +250,7 @@ class Panda:
     def grasp_yaw(self) -> float:
         """Return the gripper's current yaw about the world z axis."""
         _, orientation = self.grasp_pose()
-        matrix = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
-        return math.atan2(matrix[1, 0], matrix[0, 0])
+        return _yaw(orientation)
 
     def joint_positions(self) -> np.ndarray:
         """Return the seven arm joint angles."""
@@ -407,10 +410,8 @@ class Panda:
         state = pybullet.getLinkState(self._robot, GRASP_LINK, computeLinkVelocity=True,
                                       computeForwardKinematics=True,
                                       physicsClientId=self._client)
-        matrix = pybullet.getMatrixFromQuaternion(state[5])
         if (float(np.linalg.norm(np.asarray(state[4]) - target)) >= tolerance
-                or abs(_wrap(math.atan2(matrix[3], matrix[0]) - yaw))
-                >= self.config.yaw_tolerance):
+                or abs(_wrap(_yaw(state[5]) - yaw)) >= self.config.yaw_tolerance):
             return False
         # Judge rest by the grasp point, not the joints: after arrival the null-space pull
         # toward the home posture may keep the elbow moving while the gripper stays put.
@@ -610,18 +611,17 @@ class Panda:
                                            physicsClientId=self._client)
         self.world.set_robot_collisions(obj.body, GRIPPER_LINKS, enable=False)
         self._held = obj.name
-        self._held_body = obj.body
         self._held_scene = self.world.scenes_removed
         return True
 
     def release(self) -> float:
         """Let go of the held object (if any) and open the gripper; return the opening."""
-        body = self._held_body if self.holding is not None else None
+        held = self.holding
+        body = self.world.objects[held].body if held is not None else None
         if body is not None and self._constraint is not None:
             pybullet.removeConstraint(self._constraint, physicsClientId=self._client)
         self._constraint = None
         self._held = None
-        self._held_body = None
         if body is None:
             return self.open_gripper()
         # The gripper's collisions with the object stay off while the fingers open, and
