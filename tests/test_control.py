@@ -10,6 +10,7 @@ import pybullet
 import pytest
 
 from atr_tamp.sim.control import SHOULDER, ControlConfig, Panda
+from atr_tamp.sim.kinematics import top_down_joints
 from atr_tamp.sim.world import HOME_CONFIGURATION, SimObject, World
 
 BOX = (0.05, 0.05, 0.10)
@@ -85,7 +86,7 @@ def test_solving_inverse_kinematics_every_few_ticks_stays_on_the_segment(
     panda = Panda(world, ControlConfig(ik_every=every))
     assert panda.move_to((0.45, 0.15, ABOVE_Z))
     start, goal = np.array([0.45, 0.15, ABOVE_Z]), np.array([0.45, -0.15, ABOVE_Z])
-    solve = panda._inverse_kinematics
+    solve = panda._arm_targets
     solves = deviations = 0.0
     step = world.step
 
@@ -102,13 +103,33 @@ def test_solving_inverse_kinematics_every_few_ticks_stays_on_the_segment(
                         0.0, 1.0)
         deviations = max(deviations, np.linalg.norm(position - (start + along * (goal - start))))
 
-    monkeypatch.setattr(panda, "_inverse_kinematics", counted_solve)
+    monkeypatch.setattr(panda, "_arm_targets", counted_solve)
     monkeypatch.setattr(world, "step", traced_step)
     steps_before = world.steps
     assert panda.move_linear(goal)
     assert np.linalg.norm(panda.grasp_pose()[0] - goal) < 0.01
     assert deviations < 0.01
     assert solves == math.ceil((world.steps - steps_before) / every)
+
+
+def test_motions_within_reach_keep_the_arm_planar(panda: Panda, world: World) -> None:
+    world.reset(seed=0)
+    assert panda.move_to((0.55, 0.2, 0.1), yaw=0.7)
+    assert panda.move_linear((0.4, -0.1, 0.2), yaw=-0.3)
+    joints = panda.joint_positions()
+    assert abs(joints[2]) < 1e-3 and abs(joints[4]) < 1e-3  # joints 3 and 5: closed form
+
+
+def test_a_heading_the_planar_arm_cannot_take_is_reached_by_the_iterative_solver(
+        panda: Panda, world: World) -> None:
+    world.reset(seed=0)
+    target = (0.5, 0.0, 0.2)
+    # The planar arm's wrist would need pi/4 + 2.3 = 3.09 rad, beyond its limit (2.97).
+    yaw = -2.3
+    assert not top_down_joints(target, yaw)[1]
+    assert panda.move_to(target, yaw=-1.5, symmetric=False)
+    assert panda.move_to(target, yaw=yaw, symmetric=False)
+    assert math.remainder(panda.grasp_yaw() - yaw, 2.0 * math.pi) == pytest.approx(0.0, abs=0.05)
 
 
 def test_inverse_kinematics_must_be_solved_at_least_every_tick() -> None:

@@ -5,6 +5,10 @@ physics rate, when that is lower): a reference for
 the grasp point moves along a straight line (or a short polyline) with a trapezoidal speed
 profile, inverse kinematics turns it into joint targets each control tick, and the motion
 stops as soon as the arm has arrived and come to rest, or when its time bound runs out.
+The joint targets come from the closed-form top-down solution (``kinematics``), exact and
+about a fifteenth of the cost of PyBullet's iterative solver (4 against 50-60 microseconds a
+tick), which serves only where the closed
+form does not reach.
 The physics only ever advances through ``World.step``, so the world's step counter counts
 exactly what the motions took.
 
@@ -24,6 +28,7 @@ import numpy as np
 import pybullet
 
 from atr_tamp.sim import layout
+from atr_tamp.sim.kinematics import top_down_joints
 from atr_tamp.sim.world import (
     ARM_JOINTS,
     FINGER_JOINTS,
@@ -78,7 +83,8 @@ class ControlConfig:
     chased it for minutes of wall clock). Within it, the slowest motion (0.25 m/s)
     takes at most about 8 s."""
     ik_iterations: int = 5
-    """Inverse-kinematics iterations per solve."""
+    """Iterations of PyBullet's inverse-kinematics solver, where the closed form does not
+    reach (see ``Panda._arm_targets``)."""
     ik_every: int = 1
     """Control ticks per inverse-kinematics solve along a Cartesian motion. Between solves
     the joint targets move linearly from the last solution to one solved for the
@@ -175,6 +181,15 @@ class Panda:
         self.config = config if config is not None else ControlConfig()
         self._client = world.client
         self._robot = world.robot
+        # PyBullet gives the base's centre of mass; its URDF frame is the inertial offset back.
+        centre, orientation = pybullet.getBasePositionAndOrientation(
+            self._robot, physicsClientId=self._client)
+        inertial = pybullet.getDynamicsInfo(self._robot, -1, physicsClientId=self._client)
+        base, _ = pybullet.multiplyTransforms(centre, orientation, *pybullet.invertTransform(
+            inertial[3], inertial[4]))
+        if max(map(abs, base)) > 1e-9 or abs(orientation[3]) < 1.0 - 1e-9:
+            raise ValueError(f"the arm's base is at {base}, turned by {orientation}: the "
+                             "closed-form kinematics want it at the origin, upright")
         self._ticks = max(1, round(world.physics_hz / layout.CONTROL_HZ))
         self._dt = self._ticks / world.physics_hz
         self._constraint: int | None = None
@@ -383,8 +398,7 @@ class Panda:
                 window_start = previous
                 progress = _progress((tick + window) * self._dt / duration, fraction)
                 reference = self._along(points, lengths, progress * total)
-                window_end = self._inverse_kinematics(
-                    reference, start_yaw + progress * turn)[self._arm_slots]
+                window_end = self._arm_targets(reference, start_yaw + progress * turn)
             ahead = window - 1 - tick % window
             targets = (window_end if ahead == 0 else
                        window_end - ahead / window * (window_end - window_start))
@@ -475,12 +489,28 @@ class Panda:
     def _joint_positions_all(self) -> list[float]:
         return [state[0] for state in self._joint_states(self._dof_joints)]
 
-    def _inverse_kinematics(self, position: np.ndarray, yaw: float) -> np.ndarray:
-        """Return joint positions (all movable joints) putting the grasp point at the pose.
+    def _arm_targets(self, position: np.ndarray, yaw: float) -> np.ndarray:
+        """Return the seven arm joint targets putting the grasp point at the pose, gripper down.
 
-        The solver starts from the arm's current state. Passing it the previous solution
-        instead (``currentPositions``) leaves a steady error of centimetres, so the closed
-        loop relies on re-solving from the measured state every tick.
+        The closed form (``kinematics.top_down_joints``, the arm planar) wherever it
+        reaches. With the arm planar the wrist's range leaves a gap of 0.35 rad of yaws
+        relative to the arm's bearing, which an exact heading (the hook's) sometimes asks
+        for; there, and beyond the arm's reach, PyBullet's iterative solver takes over, which
+        also turns joints 3 and 5.
+        """
+        joints, reached = top_down_joints((float(position[0]), float(position[1]),
+                                           float(position[2])), yaw)
+        if reached:
+            return np.array(joints)
+        return self._iterative_inverse_kinematics(position, yaw)[self._arm_slots]
+
+    def _iterative_inverse_kinematics(self, position: np.ndarray, yaw: float) -> np.ndarray:
+        """Return joint positions (all movable joints) toward the pose, by PyBullet's solver.
+
+        The solver starts from the arm's current state, and each of its iterations covers
+        only about a fifth of the remaining error (measured), so the closed loop relies on
+        re-solving from the measured state every tick. Passing it the previous solution
+        instead (``currentPositions``) leaves a steady error of centimetres.
         """
         rest = self._rest
         for slot, state in zip(self._finger_slots, self._joint_states(FINGER_JOINTS),
