@@ -5,10 +5,9 @@ physics rate, when that is lower): a reference for
 the grasp point moves along a straight line (or a short polyline) with a trapezoidal speed
 profile, inverse kinematics turns it into joint targets each control tick, and the motion
 stops as soon as the arm has arrived and come to rest, or when its time bound runs out.
-The joint targets come from the closed-form top-down solution (``kinematics``), exact and
-about a fifteenth of the cost of PyBullet's iterative solver (4 against 50-60 microseconds a
-tick), which serves only where the closed
-form does not reach.
+The joint targets come from the closed-form top-down solution (``kinematics``): exact,
+and about a fifteenth of the cost of PyBullet's iterative solver (4 against 50-60
+microseconds a tick), which serves only where the closed form does not reach.
 The physics only ever advances through ``World.step``, so the world's step counter counts
 exactly what the motions took.
 
