@@ -60,6 +60,7 @@ def top_down_joints(position: tuple[float, float, float] | list[float], yaw: flo
               / (2.0 * UPPER_ARM * FOREARM))
     reached = -1.0 <= cosine <= 1.0
     elbow = math.acos(min(1.0, max(-1.0, cosine)))  # forearm's direction minus upper arm's
+    # The direction from joint 2 to joint 4: the bearing of joint 6 less the elbow's share.
     upper = (math.atan2(ahead, up)
              - math.atan2(FOREARM * math.sin(elbow), UPPER_ARM + FOREARM * math.cos(elbow)))
     shoulder = upper - UPPER_ARM_BEND  # joint 2
