@@ -51,6 +51,12 @@ TIP_RATIO = 2.2
 FINGER_HOLD = 0.015
 #: How far the fingertips reach below the grasp point, m.
 FINGERTIP_DEPTH = 0.008
+#: How much higher than the fingertips' rule (``TIP_RATIO``, ``FINGER_HOLD``) a push goes,
+#: m. The rule was tuned while the arm ran 1-2 mm above the push line; tracking it exactly
+#: (closed-form kinematics), scripted push-under won 330 of 400 episodes (seeds 500-699,
+#: 700-899), pushing 8, 10, 12 and 15 mm higher 353, 358, 359 and 355, and 18 mm higher 179:
+#: the fingertips then pass over short objects.
+PUSH_RAISE = 0.01
 #: The Panda hand's profile across its thin side, from the gripper pointing down: how far it
 #: reaches ahead of the grasp point (second row) at each height above it (first row), m.
 #: The closed fingers reach least; the hand above them widens toward the wrist.
@@ -398,8 +404,8 @@ def _push_height(world: World, i: str, rack: str) -> float:
 
     Above the fingers the hand widens, so the push gains nothing from going higher than
     where the plate meets only the fingers; and the fingertips stay low enough on i that
-    it slides rather than tips, and far enough below its top to hold it. A container is
-    pushed as low as the fingertips clear the table.
+    it slides rather than tips, and far enough below its top to hold it, both raised by
+    ``PUSH_RAISE``. A container is pushed as low as the fingertips clear the table.
     """
     obj = world.objects[i]
     half_depth = min(obj.size[:2]) / 2
@@ -410,7 +416,8 @@ def _push_height(world: World, i: str, rack: str) -> float:
         # the wall into it (measured); pushed low, the hand's whole front meets the wall.
         return MIN_PUSH_HEIGHT
     fingertips = min(TIP_RATIO * half_depth, top - FINGER_HOLD)
-    return max(MIN_PUSH_HEIGHT, min(fingertips + FINGERTIP_DEPTH, plate_top - FINGER_BAND))
+    return max(MIN_PUSH_HEIGHT,
+               min(fingertips + FINGERTIP_DEPTH + PUSH_RAISE, plate_top - FINGER_BAND))
 
 
 def _hand_reach(low: float, high: float) -> float:
