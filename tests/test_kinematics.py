@@ -98,3 +98,10 @@ def test_a_yaw_beyond_the_wrist_s_range_is_clipped_to_its_limit() -> None:
     beyond, ok = top_down_joints(target, -2.4)
     assert not ok and abs(beyond[6]) == pytest.approx(UPPER_LIMITS[6])
     assert beyond[:6] == turned[:6]
+
+
+def test_the_joint_limits_are_the_urdf_s(panda) -> None:
+    client, robot = panda
+    for joint, low, high in zip(ARM_JOINTS, LOWER_LIMITS, UPPER_LIMITS, strict=True):
+        info = pybullet.getJointInfo(robot, joint, physicsClientId=client)
+        assert (info[8], info[9]) == pytest.approx((low, high), abs=1e-9)
