@@ -90,7 +90,7 @@ def test_solving_inverse_kinematics_every_few_ticks_stays_on_the_segment(
     solves = deviations = 0.0
     step = world.step
 
-    def counted_solve(*args: object) -> np.ndarray:
+    def counted_solve(*args: object) -> tuple[list[float], bool]:
         nonlocal solves
         solves += 1
         return solve(*args)
@@ -116,6 +116,9 @@ def test_motions_within_reach_keep_the_arm_planar(panda: Panda, world: World) ->
     world.reset(seed=0)
     assert panda.move_to((0.55, 0.2, 0.1), yaw=0.7)
     assert panda.move_linear((0.4, -0.1, 0.2), yaw=-0.3)
+    # Arrival is judged by the grasp point; a few milliradians of the joints' swing may
+    # still be dying out then, so look a tenth of a second later.
+    world.step(round(0.1 * world.physics_hz))
     joints = panda.joint_positions()
     assert abs(joints[2]) < 1e-3 and abs(joints[4]) < 1e-3  # joints 3 and 5: closed form
 

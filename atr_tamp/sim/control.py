@@ -360,7 +360,8 @@ class Panda:
         for tick in range(self._tick_budget(duration, max_seconds)):
             elapsed = (tick + 1) * self._dt
             reference = start + (goal - start) * _progress(elapsed / duration, fraction)
-            self._command_arm(reference, (reference - previous) / self._dt)
+            # As in ``_follow``: the reference now, with the tick's velocity to come.
+            self._command_arm(previous, (reference - previous) / self._dt)
             previous = reference
             self.world.step(self._ticks)
             if (elapsed >= duration and self._arm_at_rest()
@@ -397,21 +398,29 @@ class Panda:
         previous = self.joint_positions().tolist()
         window = self.config.ik_every
         for tick in range(self._tick_budget(duration, max_seconds)):
-            # Command where the reference will be at the end of this tick; solve for where
-            # it will be at the end of this window, and interpolate toward that.
+            # Solve for where the reference will be at the end of this window and
+            # interpolate toward that. Exact targets are commanded where the reference is
+            # now (the end of the last tick), with this tick's mean velocity as the
+            # feed-forward: PyBullet's motor drives a joint at the feed-forward plus the
+            # gain's share of the position error over the step, so a target at the tick's
+            # end led the reference by a whole tick (4 mm at 1 m/s and 240 Hz, and 5-6 mm
+            # of overshoot at a stop). The iterative solver's targets fall short of the
+            # reference (see ``_iterative_inverse_kinematics``); that lead makes up for
+            # it, so they are commanded as solved.
             elapsed = (tick + 1) * self._dt
             if tick % window == 0:
                 window_start = previous
                 progress = _progress((tick + window) * self._dt / duration, fraction)
                 reference = self._along(points, lengths, progress * total)
-                window_end = self._arm_targets(reference, start_yaw + progress * turn)
+                window_end, exact = self._arm_targets(reference, start_yaw + progress * turn)
             ahead = window - 1 - tick % window
             share = ahead / window
             targets = (window_end if ahead == 0 else
                        [end - share * (end - begin)
                         for end, begin in zip(window_end, window_start, strict=True)])
-            self._command_arm(targets, [(target - last) / self._dt for target, last
-                                        in zip(targets, previous, strict=True)])
+            self._command_arm(previous if exact else targets,
+                              [(target - last) / self._dt
+                               for target, last in zip(targets, previous, strict=True)])
             previous = targets
             self.world.step(self._ticks)
             if elapsed >= duration and self._arrived(waypoints[-1], goal_yaw, tolerance):
@@ -503,19 +512,19 @@ class Panda:
     def _joint_positions_all(self) -> list[float]:
         return [state[0] for state in self._joint_states(self._dof_joints)]
 
-    def _arm_targets(self, position: Sequence[float], yaw: float) -> list[float]:
-        """Return the seven arm joint targets putting the grasp point at the pose, gripper down.
+    def _arm_targets(self, position: Sequence[float], yaw: float) -> tuple[list[float], bool]:
+        """Return the seven arm joint targets toward the pose, gripper down, and if exact.
 
-        The closed form (``kinematics.top_down_joints``, the arm planar) wherever it
+        The closed form (``kinematics.top_down_joints``, the arm planar, exact) wherever it
         reaches. With the arm planar the wrist's range leaves a gap of 0.35 rad of yaws
         relative to the arm's bearing, which an exact heading (the hook's) sometimes asks
         for; there, and beyond the arm's reach, PyBullet's iterative solver takes over, which
-        also turns joints 3 and 5.
+        also turns joints 3 and 5 and covers only part of the way from the measured state.
         """
         joints, reached = top_down_joints(position, yaw)
         if reached:
-            return joints
-        return self._iterative_inverse_kinematics(position, yaw)[self._arm_slots].tolist()
+            return joints, True
+        return self._iterative_inverse_kinematics(position, yaw)[self._arm_slots].tolist(), False
 
     def _iterative_inverse_kinematics(self, position: Sequence[float], yaw: float
                                       ) -> np.ndarray:
@@ -540,11 +549,13 @@ class Panda:
         return np.minimum(np.maximum(solution, self._lower_array), self._upper_array)
 
     def _command_arm(self, targets: Vector, velocities: Vector) -> None:
-        """Send joint position targets, with the reference's joint velocities as feed-forward.
+        """Send joint position targets, with joint velocities as feed-forward.
 
-        One array call for the seven joints (0.013 ms a tick, where seven calls took 0.031
-        ms, a quarter of the controller's own time). The feed-forward velocity is clipped to
-        each joint's velocity limit.
+        ``_follow`` and ``home`` send the reference where it is at the start of the tick,
+        and the velocities that carry it to the tick's end. One array call for the seven
+        joints (0.013 ms a tick, where seven calls took 0.031 ms, a quarter of the
+        controller's own time). The feed-forward velocity is clipped to each joint's
+        velocity limit.
         """
         pybullet.setJointMotorControlArray(
             self._robot, ARM_JOINTS, pybullet.POSITION_CONTROL,
