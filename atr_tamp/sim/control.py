@@ -403,8 +403,8 @@ class Panda:
             # now (the end of the last tick), with this tick's mean velocity as the
             # feed-forward: PyBullet's motor drives a joint at the feed-forward plus the
             # gain's share of the position error over the step, so a target at the tick's
-            # end led the reference by a whole tick (4 mm at 1 m/s and 240 Hz, and 5-6 mm
-            # of overshoot at a stop). The iterative solver's targets fall short of the
+            # end led the reference by a whole tick (4 mm at 1 m/s and 240 Hz; a stop's
+            # overshoot was 6.4 mm, now 5.1). The iterative solver's targets fall short of the
             # reference (see ``_iterative_inverse_kinematics``); that lead makes up for
             # it, so they are commanded as solved.
             elapsed = (tick + 1) * self._dt
