@@ -79,6 +79,29 @@ def test_move_linear_stays_on_the_segment(panda: Panda, world: World,
     assert max(deviations) < 0.01
 
 
+@pytest.mark.parametrize("physics_hz", [120, 480])
+def test_a_linear_motion_tracks_as_well_at_other_physics_rates(physics_hz: int) -> None:
+    # The position gain follows the rate (``position_gain_at``); with 240 Hz's gain at
+    # 120 Hz the arm overshot the stop below by 11.5 mm.
+    start, goal = np.array([0.45, 0.15, ABOVE_Z]), np.array([0.45, -0.15, ABOVE_Z])
+    with World(seed=0, physics_hz=physics_hz) as other:
+        panda = Panda(other)
+        assert panda.move_to(start)
+        deviations = []
+        step = other.step
+
+        def traced_step(n: int = 1) -> None:
+            step(n)
+            position, _ = panda.grasp_pose()
+            along = np.clip(np.dot(position - start, goal - start)
+                            / np.sum((goal - start) ** 2), 0.0, 1.0)
+            deviations.append(np.linalg.norm(position - (start + along * (goal - start))))
+
+        other.step = traced_step
+        assert panda.move_linear(goal)
+    assert max(deviations) < 0.008
+
+
 @pytest.mark.parametrize("every", [2, 3])
 def test_solving_inverse_kinematics_every_few_ticks_stays_on_the_segment(
         world: World, every: int, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -88,8 +88,9 @@ class ControlConfig:
     """Control ticks per inverse-kinematics solve along a Cartesian motion. Between solves
     the joint targets move linearly from the last solution to one solved for the
     reference at the end of the window, so the commanded motion stays smooth."""
-    position_gain: float = 0.15
-    """Position gain of the joint position controllers (PyBullet's ``positionGain``)."""
+    position_gain: float | None = None
+    """Position gain of the joint position controllers (PyBullet's ``positionGain``);
+    when None, ``position_gain_at(physics_hz)`` of the world's rate."""
     rest_speed: float = 0.15
     """A joint-space motion has come to rest when no joint moves faster than this, rad/s."""
     rest_linear_speed: float = 0.02
@@ -116,6 +117,18 @@ class ControlConfig:
     def __post_init__(self) -> None:
         if self.ik_every < 1:
             raise ValueError(f"ik_every must be at least 1 control tick, got {self.ik_every}")
+
+
+def position_gain_at(physics_hz: int) -> float:
+    """Return the arm's joint position gain that tracks as well at ``physics_hz`` as 0.15 at 240.
+
+    PyBullet's motor corrects the gain's share of a joint's position error each step, so a
+    coarser rate needs a larger gain: 0.15 times (240 / ``physics_hz``) squared, at most 1.
+    The square is measured, not derived. Stopping after 0.3 m at 1 m/s, the grasp point
+    overshoots by 5.1 mm at 240 Hz with 0.15; at 120 Hz by 5.6 mm with 0.6 and by 11.5
+    with 0.3 (the gain scaled with the step); at 480 Hz by 3.6 mm with 0.0375.
+    """
+    return min(1.0, 0.15 * (240 / physics_hz) ** 2)
 
 
 def down_orientation(yaw: float) -> tuple[float, float, float, float]:
@@ -219,7 +232,9 @@ class Panda:
         for slot, angle in zip(self._arm_slots, HOME_CONFIGURATION, strict=True):
             self._rest[slot] = angle
         self._lower_array, self._upper_array = np.asarray(lower), np.asarray(upper)
-        self._arm_gains = [self.config.position_gain] * len(ARM_JOINTS)
+        gain = (position_gain_at(world.physics_hz) if self.config.position_gain is None
+                else self.config.position_gain)
+        self._arm_gains = [gain] * len(ARM_JOINTS)
         self._couple_fingers()
 
     def _couple_fingers(self) -> None:
