@@ -119,16 +119,22 @@ class ControlConfig:
             raise ValueError(f"ik_every must be at least 1 control tick, got {self.ik_every}")
 
 
-def position_gain_at(physics_hz: int) -> float:
-    """Return the arm's joint position gain that tracks as well at ``physics_hz`` as 0.15 at 240.
+#: Position gains of the joint position controllers at 240 Hz: the arm's, and the
+#: fingers' (PyBullet's default).
+ARM_POSITION_GAIN = 0.15
+FINGER_POSITION_GAIN = 0.1
+
+
+def position_gain_at(physics_hz: int, gain_at_240: float = ARM_POSITION_GAIN) -> float:
+    """Return the joint position gain that tracks as well at ``physics_hz`` as one at 240 Hz.
 
     PyBullet's motor corrects the gain's share of a joint's position error each step, so a
-    coarser rate needs a larger gain: 0.15 times (240 / ``physics_hz``) squared, at most 1.
-    The square is measured, not derived. Stopping after 0.3 m at 1 m/s, the grasp point
-    overshoots by 5.1 mm at 240 Hz with 0.15; at 120 Hz by 5.6 mm with 0.6 and by 11.5
-    with 0.3 (the gain scaled with the step); at 480 Hz by 3.6 mm with 0.0375.
+    coarser rate needs a larger gain: ``gain_at_240`` times (240 / ``physics_hz``) squared,
+    at most 1. The square is measured, not derived. Stopping after 0.3 m at 1 m/s, the
+    grasp point overshoots by 5.1 mm at 240 Hz with 0.15; at 120 Hz by 5.6 mm with 0.6 and
+    by 11.5 with 0.3 (the gain scaled with the step); at 480 Hz by 3.6 mm with 0.0375.
     """
-    return min(1.0, 0.15 * (240 / physics_hz) ** 2)
+    return min(1.0, gain_at_240 * (240 / physics_hz) ** 2)
 
 
 def down_orientation(yaw: float) -> tuple[float, float, float, float]:
@@ -235,6 +241,7 @@ class Panda:
         gain = (position_gain_at(world.physics_hz) if self.config.position_gain is None
                 else self.config.position_gain)
         self._arm_gains = [gain] * len(ARM_JOINTS)
+        self._finger_gain = position_gain_at(world.physics_hz, FINGER_POSITION_GAIN)
         self._couple_fingers()
 
     def _couple_fingers(self) -> None:
@@ -611,6 +618,7 @@ class Panda:
             pybullet.setJointMotorControl2(self._robot, finger, pybullet.POSITION_CONTROL,
                                            targetPosition=target, force=force,
                                            maxVelocity=self.config.gripper_speed,
+                                           positionGain=self._finger_gain,
                                            physicsClientId=self._client)
         if not wait:
             return self.finger_opening()
@@ -683,6 +691,7 @@ class Panda:
             pybullet.setJointMotorControl2(self._robot, finger, pybullet.POSITION_CONTROL,
                                            targetPosition=state[0],
                                            force=self.config.gripper_force,
+                                           positionGain=self._finger_gain,
                                            physicsClientId=self._client)
         self.world.set_robot_collisions(obj.body, GRIPPER_LINKS, enable=False)
         self._held = obj.name
