@@ -11,7 +11,7 @@ import pytest
 
 from atr_tamp.sim.control import SHOULDER, ControlConfig, Panda
 from atr_tamp.sim.kinematics import top_down_joints
-from atr_tamp.sim.world import HOME_CONFIGURATION, SimObject, World
+from atr_tamp.sim.world import FINGER_JOINTS, HOME_CONFIGURATION, SimObject, World
 
 BOX = (0.05, 0.05, 0.10)
 PICK = (0.45, 0.10)
@@ -238,8 +238,13 @@ def test_grasp_beside_the_box_misses(panda: Panda, world: World) -> None:
 def test_grasp_on_a_box_too_wide_fails(panda: Panda, world: World) -> None:
     box = add_box(world, "wide", PICK, size=(0.12, 0.12, 0.10))
     assert panda.move_to((*PICK, 0.18))
-    # The fingers land on the top face and cannot get down to the grasp height.
-    assert not panda.move_linear((*PICK, GRASP_Z), max_seconds=0.5)
+    # Down until the open fingers rest on the top face. (Driven on toward the grasp height,
+    # the arm would shove the box into the table or tip it: PyBullet's contacts give way
+    # under the arm's torques, by 4-5 cm at 0.3 m/s at 120 and 240 Hz.)
+    assert panda.move_linear((*PICK, 0.105), speed=0.3)
+    assert all(pybullet.getContactPoints(bodyA=world.robot, bodyB=box.body, linkIndexA=finger,
+                                         physicsClientId=world.client)
+               for finger in FINGER_JOINTS)
     assert not panda.grasp(box)
     assert panda.holding is None
 
