@@ -229,8 +229,7 @@ def _eval_parser() -> argparse.ArgumentParser:
     parser.add_argument("--record", type=Path, default=None, metavar="OUT.gif",
                         help="write an animated GIF of the episodes")
     parser.add_argument("--physics-hz", type=int, default=PHYSICS_HZ, metavar="HZ",
-                        help=f"physics steps per simulated second (default {PHYSICS_HZ}, "
-                             "the rate every shipped figure was measured at)")
+                        help=f"physics steps per simulated second (default {PHYSICS_HZ})")
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object as the last line of stdout")
     return parser

@@ -54,9 +54,11 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--collect-workers", type=int, default=None, metavar="N",
                         help="0: collect episodes in the training process (default); 1: "
                              "collect the next one in a second process while learning")
+    from atr_tamp.sim.layout import PHYSICS_HZ
+
     parser.add_argument("--physics-hz", type=int, default=None, metavar="HZ",
                         help="physics steps per simulated second of the run's worlds "
-                             "(default 240, the rate of every shipped checkpoint)")
+                             f"(default {PHYSICS_HZ})")
     parser.add_argument("--resume", action="store_true",
                         help="continue the run in --out from its checkpoint")
     parser.add_argument("--quiet", action="store_true",

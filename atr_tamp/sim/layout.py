@@ -15,8 +15,12 @@ import math
 from dataclasses import dataclass
 
 #: The default physics rate (``World(physics_hz=...)`` sets another) and the rate at which
-#: controllers send commands (at most the physics rate).
-PHYSICS_HZ = 240
+#: controllers send commands (at most the physics rate). 120 Hz, not PyBullet's usual 240:
+#: an episode takes half the steps, and the scripted and learned success rates, the closed
+#: loop's and the round trip's are those of 240 Hz within their noise, with the joint
+#: controllers' gains following the rate (``control.position_gain_at``; measured in
+#: ``docs/benchmarks.md``, "The default physics rate").
+PHYSICS_HZ = 120
 CONTROL_HZ = 240
 GRAVITY = -9.81
 
