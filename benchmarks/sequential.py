@@ -1,7 +1,7 @@
 """Sequential tasks in closed loop: success rate and skills used per problem.
 
     python benchmarks/sequential.py [--episodes N] [--seed S] [--policy scripted|learned|auto]
-                                    [--out docs/benchmarks.md]
+                                    [--physics-hz HZ] [--out docs/benchmarks.md]
 
 Runs ``atr-eval PROBLEM... --episodes N --json`` on every sequential problem in
 ``problems/`` in this process, prints the table and writes it between the markers below
@@ -25,6 +25,7 @@ from pathlib import Path
 from _markdown import write_section
 
 from atr_tamp.cli import eval_main
+from atr_tamp.sim.layout import PHYSICS_HZ
 
 START_MARKER = "<!-- sequential-benchmark:start -->"
 END_MARKER = "<!-- sequential-benchmark:end -->"
@@ -40,23 +41,27 @@ def markers(policy: str) -> tuple[str, str]:
             f"<!-- sequential-benchmark-{policy}:end -->")
 
 
-def run(problems: list[Path], episodes: int, seed: int, policy: str) -> dict:
+def run(problems: list[Path], episodes: int, seed: int, policy: str,
+        physics_hz: int = PHYSICS_HZ) -> dict:
     """Return atr-eval's JSON report for the problems (its per-episode lines are dropped)."""
     buffer = io.StringIO()
     with contextlib.redirect_stdout(buffer):
         code = eval_main([*map(str, problems), "--episodes", str(episodes), "--seed", str(seed),
-                          "--policy", policy, "--json"])
+                          "--policy", policy, "--physics-hz", str(physics_hz), "--json"])
     if code != 0:
         raise SystemExit(f"atr-eval failed with exit code {code}")
     return json.loads(buffer.getvalue().strip().splitlines()[-1])
 
 
-def section(report: dict, episodes: int, seed: int, seconds: float) -> str:
+def section(report: dict, episodes: int, seed: int, seconds: float,
+            physics_hz: int = PHYSICS_HZ) -> str:
     """Return the Markdown section for a report."""
     policy = report["policy"]
     command = f"python benchmarks/sequential.py --episodes {episodes} --seed {seed}"
     if policy != "scripted":
         command += f" --policy {policy}"
+    if physics_hz != PHYSICS_HZ:
+        command += f" --physics-hz {physics_hz}"
     start, end = markers(policy)
     title = "## Sequential tasks in closed loop" + (
         "" if policy == "scripted" else f" (`--policy {policy}`)")
@@ -66,7 +71,8 @@ def section(report: dict, episodes: int, seed: int, seconds: float) -> str:
         "",
         f"Produced by `{command}` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC in "
         f"{seconds:.0f} s. Machine: {platform.platform()}, {os.cpu_count()} CPUs, Python "
-        f"{platform.python_version()}. Policy: {report['policy']}. Each episode generates the "
+        f"{platform.python_version()}. Policy: {report['policy']}; physics at {physics_hz} Hz. "
+        "Each episode generates the "
         "problem's initial state with a new seed and runs perceive, plan, act, replan until "
         "the goal holds, no plan exists, or 10 skills are spent.",
         "",
@@ -93,12 +99,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policy", choices=["scripted", "learned", "auto"], default="scripted",
                         help="scripted (the issue's target), or the shipped checkpoints "
                              "(auto: learned where one ships); each policy has its own table")
+    parser.add_argument("--physics-hz", type=int, default=PHYSICS_HZ, metavar="HZ",
+                        help=f"physics rate of the worlds (default {PHYSICS_HZ})")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
     args = parser.parse_args(argv)
     problems = sorted((REPO / "problems").glob("*.pddl"))
     started = time.perf_counter()
-    report = run(problems, args.episodes, args.seed, args.policy)
-    text = section(report, args.episodes, args.seed, time.perf_counter() - started)
+    report = run(problems, args.episodes, args.seed, args.policy, args.physics_hz)
+    text = section(report, args.episodes, args.seed, time.perf_counter() - started,
+                   args.physics_hz)
     print(text)
     write_section(args.out, text, *markers(args.policy))
     print(f"wrote the sequential benchmark section of {args.out}", file=sys.stderr)

@@ -1,7 +1,7 @@
 """The shipped skill checkpoints against the scripted heuristics, 50 + 50 episodes each.
 
     python benchmarks/shipped_skills.py [--skills place-onto ...] [--episodes 50]
-        [--checkpoint-dir skills] [--out docs/benchmarks.md]
+        [--checkpoint-dir skills] [--physics-hz HZ] [--out docs/benchmarks.md]
 
 For every skill, runs ``atr-eval --skill K --json`` with the scripted policy and, where
 ``skills/<skill>.pt`` exists, with the learned one, on the skill's single-step problems
@@ -23,6 +23,7 @@ from pathlib import Path
 
 from _markdown import write_section
 
+from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.vocabulary import BUILTIN_SKILLS
 
 REPO = Path(__file__).resolve().parent.parent
@@ -39,9 +40,10 @@ def checkpoint_path(folder: Path, skill: str) -> Path:
 
 
 def success_rate(skill: str, policy: str, episodes: int, problems: bool,
-                 checkpoint: Path | None) -> float:
+                 checkpoint: Path | None, physics_hz: int = PHYSICS_HZ) -> float:
     """Run ``atr-eval`` once and return its success rate."""
-    argv = ["--skill", skill, "--policy", policy, "--episodes", str(episodes), "--json"]
+    argv = ["--skill", skill, "--policy", policy, "--episodes", str(episodes),
+            "--physics-hz", str(physics_hz), "--json"]
     if problems:
         argv += ["--tasks", str(REPO / "problems" / "single_step" / skill),
                  "--seed", str(PROBLEM_SEED)]
@@ -56,7 +58,7 @@ def success_rate(skill: str, policy: str, episodes: int, problems: bool,
     return float(json.loads(done.stdout.strip().splitlines()[-1])["success_rate"])
 
 
-def report(rows: list[dict], episodes: int) -> str:
+def report(rows: list[dict], episodes: int, physics_hz: int = PHYSICS_HZ) -> str:
     """Return the markdown section for the measured rows."""
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     lines = [
@@ -65,7 +67,8 @@ def report(rows: list[dict], episodes: int) -> str:
         "",
         f"{episodes} episodes per cell: the skill's single-step problems cycled (seed "
         f"{PROBLEM_SEED}) and feasible generated tasks (seed {SAMPLED_SEED}); the learned "
-        f"policy acts with its mean. Bar: {BAR:.0%} on both. {when}.",
+        f"policy acts with its mean; physics at {physics_hz} Hz. Bar: {BAR:.0%} on both. "
+        f"{when}.",
         "",
         "| skill | checkpoint | problems: scripted | problems: learned | generated: scripted "
         "| generated: learned | meets the bar |",
@@ -91,6 +94,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--skills", nargs="+", choices=BUILTIN_SKILLS, default=list(BUILTIN_SKILLS))
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--checkpoint-dir", type=Path, default=REPO / "skills")
+    parser.add_argument("--physics-hz", type=int, default=PHYSICS_HZ, metavar="HZ",
+                        help=f"physics rate of the worlds (default {PHYSICS_HZ})")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
     args = parser.parse_args(argv)
     if args.episodes < 1:
@@ -102,14 +107,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         row = {"skill": skill,
                "checkpoint": (str(path.relative_to(REPO)) if checkpoint and path.is_relative_to(
                    REPO) else str(checkpoint) if checkpoint else None),
-               "scripted": [success_rate(skill, "scripted", args.episodes, suite, None)
-                            for suite in (True, False)]}
+               "scripted": [success_rate(skill, "scripted", args.episodes, suite, None,
+                                         args.physics_hz) for suite in (True, False)]}
         if checkpoint is not None:
-            row["learned"] = [success_rate(skill, "learned", args.episodes, suite, checkpoint)
-                              for suite in (True, False)]
+            row["learned"] = [success_rate(skill, "learned", args.episodes, suite, checkpoint,
+                                           args.physics_hz) for suite in (True, False)]
         print(json.dumps(row), flush=True)
         rows.append(row)
-    section = report(rows, args.episodes)
+    section = report(rows, args.episodes, args.physics_hz)
     print(section)
     write_section(args.out, section, START_MARKER, END_MARKER)
     return 0
