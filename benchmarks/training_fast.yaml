@@ -1,9 +1,10 @@
 # The fast training settings of the throughput benchmark (issue 5, point 8):
-# skills/training.yaml (the recipe of the shipped pull-with checkpoint) with a 120-Hz
-# world, 32 candidates per ATR proposal instead of 64, and a collector process:
+# skills/training.yaml (the recipe of the shipped pull-with checkpoint) with 32 candidates
+# per ATR proposal instead of 64 and a collector process (and a 120-Hz world, the default
+# since 2026-12-21):
 #   python benchmarks/training.py --samplers atr --workers 1 --config benchmarks/training_fast.yaml
 # Skills trained this way meet the shipped bar (docs/benchmarks.md, "8 iterations per
-# second"); the shipped checkpoints were trained at 240 Hz with 64 candidates.
+# second"); the shipped checkpoints were trained with 64 candidates.
 sampler: atr
 iterations: 1500
 eval_every: 500
