@@ -304,6 +304,26 @@ def test_at_a_coarser_physics_rate_motions_keep_their_times_and_still_place_a_bo
         assert tilt(orientation) < 0.05
 
 
+def test_a_grasp_at_a_coarser_rate_closes_as_fast_and_as_evenly() -> None:
+    # The solver's iterations per simulated second stay those of 240 Hz; with 240 Hz's
+    # iterations per step at 120 Hz this grasp took 0.29 s, one finger 4.6 mm into the box.
+    seconds, fingers = {}, {}
+    for physics_hz in (240, 120):
+        with World(seed=0, physics_hz=physics_hz) as other:
+            panda = Panda(other)
+            box = add_box(other, "box", PICK)
+            assert panda.move_to((*PICK, ABOVE_Z))
+            assert panda.move_linear((*PICK, GRASP_Z))
+            before = other.steps
+            assert panda.grasp(box)
+            seconds[physics_hz] = (other.steps - before) / physics_hz
+            fingers[physics_hz] = [state[0] for state in pybullet.getJointStates(
+                other.robot, FINGER_JOINTS, physicsClientId=other.client)]
+    assert seconds[120] < seconds[240] + 0.03
+    assert abs(fingers[120][0] - fingers[120][1]) < 0.001
+    assert sum(fingers[120]) == pytest.approx(sum(fingers[240]), abs=0.001)
+
+
 def test_a_physics_rate_must_be_a_positive_whole_number() -> None:
     for bad in (0, -240, 120.5):
         with pytest.raises(ValueError, match="physics_hz"):

@@ -30,11 +30,23 @@ HAND_HALF_EXTENTS = (0.036, 0.106)
 #: Arm configuration at rest: above the near table edge, gripper down and open.
 HOME_CONFIGURATION = (0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785)
 FINGER_OPEN = 0.04
-#: Constraint-solver iterations per physics step. PyBullet's default of 50 costs a quarter
-#: more per step than 20, and 20 a quarter more than 10 (instructions counted); none of
-#: them changed a measured scripted success rate (200 episodes per skill at 20 and 10):
-#: contacts here are few (a box on a box, a push) and the grasp is a fixed constraint.
+#: Constraint-solver iterations per physics step at 240 Hz. PyBullet's default of 50 costs a
+#: quarter more per step than 20, and 20 a quarter more than 10 (instructions counted); at
+#: 240 Hz none of them changed a measured scripted success rate (200 episodes per skill at
+#: 20 and 10): contacts here are few (a box on a box, a push) and the grasp is a fixed
+#: constraint. Other rates keep the iterations per simulated second (``solver_iterations_at``).
 SOLVER_ITERATIONS = 10
+
+
+def solver_iterations_at(physics_hz: int) -> int:
+    """Return the solver iterations per step at ``physics_hz``: 240 Hz's per simulated second.
+
+    A coarser step needs more of them to converge. At 120 Hz with 10, the squeezing fingers
+    sank 2-3 mm further into a box than at 240 Hz and the geared pair drifted sideways, so
+    a grasp took 0.44 s to come to rest instead of 0.09 (place-onto's episodes); with 20 it
+    took 0.09 s, and the scripted rates rose (``docs/benchmarks.md``).
+    """
+    return max(1, round(SOLVER_ITERATIONS * 240 / physics_hz))
 #: The robot's links that touch what it grasps: the hand and the two fingers.
 GRIPPER_LINKS = (HAND_LINK, *FINGER_JOINTS)
 
@@ -81,7 +93,7 @@ class World:
         # not depend on which bodies the world held before, so an episode depends on its
         # seed alone (without it, 12 of 12 pull-with episodes came out differently in a
         # fresh world and in one that had run an episode before).
-        pybullet.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS,
+        pybullet.setPhysicsEngineParameter(numSolverIterations=solver_iterations_at(self.physics_hz),
                                            deterministicOverlappingPairs=1,
                                            physicsClientId=p)
         if gui:
