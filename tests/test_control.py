@@ -79,10 +79,11 @@ def test_move_linear_stays_on_the_segment(panda: Panda, world: World,
     assert max(deviations) < 0.01
 
 
-@pytest.mark.parametrize("physics_hz", [120, 480])
+@pytest.mark.parametrize("physics_hz", [240, 480])
 def test_a_linear_motion_tracks_as_well_at_other_physics_rates(physics_hz: int) -> None:
     # The position gain follows the rate (``position_gain_at``); with 240 Hz's gain at
-    # 120 Hz the arm overshot the stop below by 11.5 mm.
+    # 120 Hz, the default, the arm overshot the stop below by 16.8 mm (11.5 with the gain
+    # scaled with the step), where the segment test above allows 10.
     start, goal = np.array([0.45, 0.15, ABOVE_Z]), np.array([0.45, -0.15, ABOVE_Z])
     with World(seed=0, physics_hz=physics_hz) as other:
         panda = Panda(other)
@@ -284,11 +285,11 @@ def test_a_target_far_beyond_reach_is_refused_without_moving(panda: Panda, world
 
 
 def test_at_a_coarser_physics_rate_motions_keep_their_times_and_still_place_a_box() -> None:
-    with World(seed=0, physics_hz=120) as coarse:
+    with World(seed=0, physics_hz=60) as coarse:
         panda = Panda(coarse)
         before = coarse.steps
         assert not panda.move_to((1.5, 0.0, 0.1), max_seconds=0.5)
-        assert coarse.steps - before == 60  # 0.5 s at 120 Hz
+        assert coarse.steps - before == 30  # 0.5 s at 60 Hz
         panda.home()
         box = add_box(coarse, "box", PICK)
         assert panda.move_to((*PICK, ABOVE_Z))
@@ -298,7 +299,7 @@ def test_at_a_coarser_physics_rate_motions_keep_their_times_and_still_place_a_bo
         assert panda.move_linear((*PLACE, GRASP_Z + 0.002))
         panda.release()
         assert panda.move_linear((*PLACE, ABOVE_Z))
-        assert coarse.settle(max_seconds=1.0) <= 120
+        assert coarse.settle(max_seconds=1.0) <= 60
         position, orientation = coarse.pose("box")
         assert np.linalg.norm(position[:2] - PLACE) < 0.015
         assert tilt(orientation) < 0.05
