@@ -134,7 +134,7 @@ def position_gain_at(physics_hz: int, gain_at_240: float = ARM_POSITION_GAIN) ->
     grasp point overshoots by 5.1 mm at 240 Hz with 0.15; at 120 Hz by 5.6 mm with 0.6 and
     by 11.5 with 0.3 (the gain scaled with the step); at 480 Hz by 3.6 mm with 0.0375.
     """
-    return min(1.0, gain_at_240 * (240 / physics_hz) ** 2)
+    return min(1.0, gain_at_240 * (layout.TUNED_HZ / physics_hz) ** 2)
 
 
 def down_orientation(yaw: float) -> tuple[float, float, float, float]:

@@ -18,9 +18,13 @@ from dataclasses import dataclass
 #: controllers send commands (at most the physics rate). 120 Hz, not PyBullet's usual 240:
 #: an episode takes half the steps, and the scripted and learned success rates, the closed
 #: loop's and the round trip's are those of 240 Hz within their noise, with the joint
-#: controllers' gains following the rate (``control.position_gain_at``; measured in
+#: controllers' gains and the solver's iterations following the rate
+#: (``control.position_gain_at``, ``world.solver_iterations_at``; measured in
 #: ``docs/benchmarks.md``, "The default physics rate").
 PHYSICS_HZ = 120
+#: The rate at which the joint gains and the solver's iterations were tuned; other rates
+#: derive theirs from it.
+TUNED_HZ = 240
 CONTROL_HZ = 240
 GRAVITY = -9.81
 

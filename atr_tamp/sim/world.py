@@ -36,6 +36,8 @@ FINGER_OPEN = 0.04
 #: 20 and 10): contacts here are few (a box on a box, a push) and the grasp is a fixed
 #: constraint. Other rates keep the iterations per simulated second (``solver_iterations_at``).
 SOLVER_ITERATIONS = 10
+#: The robot's links that touch what it grasps: the hand and the two fingers.
+GRIPPER_LINKS = (HAND_LINK, *FINGER_JOINTS)
 
 
 def solver_iterations_at(physics_hz: int) -> int:
@@ -46,9 +48,7 @@ def solver_iterations_at(physics_hz: int) -> int:
     a grasp took 0.44 s to come to rest instead of 0.09 (place-onto's episodes); with 20 it
     took 0.09 s, and the scripted rates rose (``docs/benchmarks.md``).
     """
-    return max(1, round(SOLVER_ITERATIONS * 240 / physics_hz))
-#: The robot's links that touch what it grasps: the hand and the two fingers.
-GRIPPER_LINKS = (HAND_LINK, *FINGER_JOINTS)
+    return max(1, round(SOLVER_ITERATIONS * layout.TUNED_HZ / physics_hz))
 
 
 @dataclass
