@@ -27,7 +27,7 @@ import numpy as np
 import pybullet
 
 from atr_tamp.sim import layout
-from atr_tamp.sim.kinematics import top_down_joints
+from atr_tamp.sim.kinematics import SHOULDER_HEIGHT, top_down_joints
 from atr_tamp.sim.world import (
     ARM_JOINTS,
     FINGER_JOINTS,
@@ -42,8 +42,8 @@ from atr_tamp.sim.world import (
 
 Vector = Sequence[float] | np.ndarray
 #: The Panda's shoulder (the axis of its second joint), in the world: its base is at the
-#: origin and the joint 0.333 m above it (the URDF).
-SHOULDER = np.array([0.0, 0.0, 0.333])
+#: origin and the joint ``kinematics.SHOULDER_HEIGHT`` above it (the URDF).
+SHOULDER = np.array([0.0, 0.0, SHOULDER_HEIGHT])
 
 
 @dataclass(frozen=True)
