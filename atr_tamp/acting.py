@@ -33,23 +33,22 @@ class PolicyUnavailable(LookupError):
     """Raised when a learned policy is asked for but a skill has no usable checkpoint."""
 
 
-def load_checkpoint(skill: Skill) -> PointCloudPolicy:
+def load_skill_policy(skill: Skill) -> PointCloudPolicy:
     """Return the trained policy of ``skill``'s checkpoint.
 
     Raises:
         PolicyUnavailable: if the skill has no checkpoint, or it cannot be loaded for
             this skill and package version (the message says why).
     """
-    from atr_tamp.policy import CheckpointMismatch, load_policy
+    from atr_tamp.checkpoints import CheckpointError
+    from atr_tamp.policy import load_policy
 
     if skill.checkpoint is None:
         raise PolicyUnavailable(f"{skill.name} has no learned checkpoint; train one with "
                                 f"atr-train or use --policy scripted (or auto)")
     try:
         return load_policy(skill.checkpoint, skill.name)
-    except (OSError, KeyError, TypeError, ValueError, CheckpointMismatch) as error:
-        # ValueError and TypeError: a config this version does not know (an action frame
-        # or a field of a newer one) is as unusable as a mismatched one.
+    except (OSError, CheckpointError) as error:
         raise PolicyUnavailable(f"{skill.name}: cannot load the checkpoint "
                                 f"{skill.checkpoint}: {error}") from error
 
@@ -75,10 +74,10 @@ class SkillPolicies:
         self.rng = np.random.default_rng(seed)
         for skill in skills:
             if choice == "learned":
-                self.learned[skill.name] = load_checkpoint(skill)
+                self.learned[skill.name] = load_skill_policy(skill)
             elif choice == "auto" and skill.checkpoint is not None:
                 try:
-                    self.learned[skill.name] = load_checkpoint(skill)
+                    self.learned[skill.name] = load_skill_policy(skill)
                 except PolicyUnavailable as error:
                     warnings.warn(f"{error}; {skill.name} acts with its scripted policy",
                                   stacklevel=2)

@@ -42,7 +42,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from atr_tamp.files import atomic_write
+from atr_tamp.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
 from atr_tamp.scene_graph import TaskVectorLayout
 from atr_tamp.vocabulary import MAX_OBJECTS
 
@@ -68,7 +68,7 @@ RECTANGLE_HEADINGS = 36
 CHECKPOINT_FORMAT = 1
 
 
-class CheckpointMismatch(ValueError):
+class CheckpointMismatch(CheckpointError):
     """A policy checkpoint that does not fit the skill or observation it is loaded for."""
 
 
@@ -563,7 +563,7 @@ class PointCloudPolicy(nn.Module):
 
     def save(self, path: str | Path) -> Path:
         """Write the checkpoint to ``path`` atomically (a temporary file, then rename)."""
-        return atomic_torch_save(self.checkpoint(), path)
+        return save_checkpoint(self.checkpoint(), path)
 
     @staticmethod
     def load(path: str | Path, skill: str, *, points_per_object: int | None = None,
@@ -700,11 +700,6 @@ def _half_extent(flat: torch.Tensor, axis: torch.Tensor) -> torch.Tensor:
     return (along.max(1).values - along.min(1).values) / 2
 
 
-def atomic_torch_save(obj: Any, path: str | Path) -> Path:
-    """Write ``obj`` with ``torch.save`` atomically (see ``atr_tamp.files.atomic_write``)."""
-    return atomic_write(path, lambda stream: torch.save(obj, stream))
-
-
 def _mismatches(meta: Mapping[str, Any], skill: str, points_per_object: int | None,
                 check_version: bool) -> list[str]:
     expected: dict[str, Any] = {
@@ -739,10 +734,15 @@ def policy_from_checkpoint(data: Mapping[str, Any], skill: str, *,
             + ". Retrain it with atr-train for this skill and package version"
             + (", or load it with check_version=False" if any(
                 p.startswith("package_version") for p in problems) else ""))
-    config = {k: tuple(v) if isinstance(v, list) else v for k, v in data["config"].items()}
-    policy = PointCloudPolicy(skill, int(meta["points_per_object"]), PolicyConfig(**config),
-                              int(meta["max_objects"]), int(meta["task_vector_length"]))
-    policy.load_state_dict(data["state_dict"])
+    try:
+        config = {k: tuple(v) if isinstance(v, list) else v for k, v in data["config"].items()}
+        policy = PointCloudPolicy(skill, int(meta["points_per_object"]), PolicyConfig(**config),
+                                  int(meta["max_objects"]), int(meta["task_vector_length"]))
+        policy.load_state_dict(data["state_dict"])
+    except (KeyError, TypeError, ValueError, RuntimeError, AttributeError) as error:
+        # A config this version does not know (an action frame or a field of a newer
+        # one), or weights of other shapes, is as unusable as a mismatched checkpoint.
+        raise CheckpointMismatch(f"{origin}: its policy cannot be built: {error}") from error
     return policy
 
 
@@ -762,7 +762,7 @@ def load_policy(path: str | Path, skill: str, *, points_per_object: int | None =
             layout, task-vector layout or package version; the message names each.
     """
     path = Path(path)
-    data = torch.load(path, map_location="cpu", weights_only=True)
+    data = load_checkpoint(path)
     return policy_from_checkpoint(data, skill, points_per_object=points_per_object,
                                   check_version=check_version, origin=str(path))
 
@@ -774,7 +774,6 @@ __all__ = [
     "CheckpointMismatch",
     "PointCloudPolicy",
     "PolicyConfig",
-    "atomic_torch_save",
     "batch_observations",
     "load_policy",
     "policy_from_checkpoint",

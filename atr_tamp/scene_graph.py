@@ -57,7 +57,7 @@ import math
 import re
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import networkx as nx
 import numpy as np
@@ -845,6 +845,23 @@ class TaskVectorLayout:
         if len(set(skills)) != len(skills) or not all(isinstance(s, str) and s for s in skills):
             raise SceneGraphError(f"skills must be distinct non-empty names, got {skills!r}")
         object.__setattr__(self, "skills", skills)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the layout as plain data (for checkpoints)."""
+        return {"max_objects": self.max_objects,
+                "max_skill_contexts": self.max_skill_contexts, "skills": list(self.skills)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TaskVectorLayout:
+        """Return the layout of :meth:`to_dict`'s plain data.
+
+        Raises:
+            SceneGraphError: If a field is missing, unknown or out of range.
+        """
+        if not isinstance(data, dict) or set(data) != {"max_objects", "max_skill_contexts",
+                                                        "skills"}:
+            raise SceneGraphError(f"not a task-vector layout: {data!r}")
+        return cls(data["max_objects"], data["max_skill_contexts"], tuple(data["skills"]))
 
     # -- sizes and index ranges ------------------------------------------------------
 

@@ -50,15 +50,11 @@ import numpy as np
 import torch
 import yaml
 
+from atr_tamp.checkpoints import CheckpointError, as_array, load_checkpoint, save_checkpoint
 from atr_tamp.collect import CollectorProcess, Episode, Job, policy_weights, run_episode
 from atr_tamp.files import atomic_write
 from atr_tamp.memory import keep_freed_memory
-from atr_tamp.policy import (
-    WINNER_SEARCHES,
-    PointCloudPolicy,
-    PolicyConfig,
-    atomic_torch_save,
-)
+from atr_tamp.policy import WINNER_SEARCHES, PointCloudPolicy, PolicyConfig
 from atr_tamp.progress import Status, TrainingProgress
 from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.vocabulary import MAX_OBJECTS
@@ -73,6 +69,9 @@ SUMMARY_FILE = "summary.json"
 #: Columns of the learning-curve CSV.
 CURVE_COLUMNS = ("iteration", "problem_success", "sampled_success", "train_success",
                  "successes_stored", "seconds")
+#: What a run's checkpoint holds.
+RUN_CHECKPOINT_KEYS = ("config", "iteration", "policy", "optimizer", "replay", "sampler", "rng",
+                       "curve", "train_successes", "infeasible", "recent")
 #: Config fields that may differ between a run and its resumption.
 RESUMABLE_FIELDS = frozenset({"iterations", "eval_every", "eval_episodes",
                               "eval_sampled_episodes", "checkpoint_every", "log_every"})
@@ -499,7 +498,7 @@ class ReplayBuffer:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore transitions written by :meth:`state_dict`."""
         self.size = len(state["reward"])
-        self._arrays = {key: np.array(state[key]) for key in self._empty(0)}
+        self._arrays = {key: as_array(state[key]).copy() for key in self._empty(0)}
 
 
 # ----------------------------------------------------------------------------- run
@@ -640,7 +639,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         if not checkpoint_path.is_file():
             raise FileNotFoundError(f"{checkpoint_path}: no checkpoint to resume from; "
                                     f"start the run without --resume")
-        state = torch.load(checkpoint_path, map_location="cpu", weights_only=False)
+        state = load_checkpoint(checkpoint_path, RUN_CHECKPOINT_KEYS)
         saved = TrainConfig.from_dict(state["config"], str(checkpoint_path)).resolved()
         changed = [name for name in saved.to_dict() if name not in RESUMABLE_FIELDS
                    and saved.to_dict()[name] != config.to_dict()[name]]
@@ -648,25 +647,29 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             raise ValueError(f"{checkpoint_path}: the run was started with other "
                              f"{', '.join(changed)}; resume with the same config "
                              f"(only {', '.join(sorted(RESUMABLE_FIELDS))} may change)")
-        policy.load_state_dict(state["policy"])
-        optimizer.load_state_dict(state["optimizer"])
-        replay.load_state_dict(state["replay"])
-        sampler_rng.bit_generator.state = state["rng"]["sampler"]
-        loop_rng.bit_generator.state = state["rng"]["loop"]
-        action_gen.set_state(state["rng"]["action"])
-        if state["sampler"] is not None:
-            sampler.load_state_dict(state["sampler"])  # type: ignore[attr-defined]
-        random.setstate(state["rng"]["python"])
-        np.random.set_state(state["rng"]["numpy"])
-        torch.set_rng_state(state["rng"]["torch"])
-        start, curve = int(state["iteration"]), list(state["curve"])
-        train_successes, infeasible = int(state["train_successes"]), int(state["infeasible"])
-        recent = list(state["recent"])
-        updates = int(state.get("updates", 0))
+        try:
+            policy.load_state_dict(state["policy"])
+            optimizer.load_state_dict(state["optimizer"])
+            replay.load_state_dict(state["replay"])
+            sampler_rng.bit_generator.state = state["rng"]["sampler"]
+            loop_rng.bit_generator.state = state["rng"]["loop"]
+            action_gen.set_state(state["rng"]["action"])
+            if state["sampler"] is not None:
+                sampler.load_state_dict(state["sampler"])  # type: ignore[attr-defined]
+            random.setstate(state["rng"]["python"])
+            np.random.set_state(state["rng"]["numpy"])
+            torch.set_rng_state(state["rng"]["torch"])
+            start, curve = int(state["iteration"]), list(state["curve"])
+            train_successes, infeasible = int(state["train_successes"]), int(state["infeasible"])
+            recent = list(state["recent"])
+            updates = int(state.get("updates", 0))
+        except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as error:
+            raise CheckpointError(f"{checkpoint_path}: does not fit this run's policy, "
+                                  f"optimiser, replay buffer or sampler: {error}") from error
     config.write_yaml(out / CONFIG_FILE)
 
-    def save_checkpoint(iteration: int) -> None:
-        atomic_torch_save({
+    def write_checkpoint(iteration: int) -> None:
+        save_checkpoint({
             "config": config.to_dict(),
             "iteration": iteration,
             "policy": policy.state_dict(),
@@ -837,7 +840,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             if iteration % config.eval_every == 0 or last:
                 evaluate(iteration)
             if iteration % checkpoint_every == 0 or last:
-                save_checkpoint(iteration)
+                write_checkpoint(iteration)
     finally:
         bar.close()
         if collector is not None:

@@ -122,8 +122,8 @@ def _straight_and_resumed(tmp_path, run):
     straight = train(_tiny(**run), tmp_path / "straight")
     train(_tiny(iterations=3, **run), tmp_path / "split")
     resumed = train(_tiny(**run), tmp_path / "split", resume=True)
-    a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)
-    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)
+    a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=True)
+    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=True)
     for key, value in a["policy"].items():
         torch.testing.assert_close(value, b["policy"][key], rtol=0, atol=0)
     return straight, resumed, a, b
@@ -147,8 +147,8 @@ def test_policy_learns_only_once_the_buffer_holds_learning_starts_successes(tmp_
     waiting = train(_tiny(**{**run, "learning_starts": 1000}), tmp_path / "waiting")
     learning = train(_tiny(**run), tmp_path / "learning")
     assert waiting.train_successes == learning.train_successes > 0
-    untouched = torch.load(tmp_path / "waiting" / "checkpoint.pt", weights_only=False)
-    learned = torch.load(tmp_path / "learning" / "checkpoint.pt", weights_only=False)
+    untouched = torch.load(tmp_path / "waiting" / "checkpoint.pt", weights_only=True)
+    learned = torch.load(tmp_path / "learning" / "checkpoint.pt", weights_only=True)
     assert untouched["optimizer"]["state"] == {}
     assert any(not torch.equal(value, untouched["policy"][key])
                for key, value in learned["policy"].items())
@@ -202,7 +202,7 @@ def test_updates_per_success_caps_the_policy_gradient_steps(tmp_path):
     free = train(_tiny(**run), tmp_path / "free")
     capped = train(_tiny(**run, updates_per_success=1.0), tmp_path / "capped")
     assert free.train_successes == capped.train_successes > 0
-    steps = {name: torch.load(tmp_path / name / "checkpoint.pt", weights_only=False)["updates"]
+    steps = {name: torch.load(tmp_path / name / "checkpoint.pt", weights_only=True)["updates"]
              for name in ("free", "capped")}
     # Uncapped: every iteration from the first success on takes all three steps.
     assert steps["free"] % 3 == 0 and steps["free"] >= 3
@@ -283,8 +283,8 @@ def test_resume_with_a_collector_process_gives_the_same_policy(tmp_path, ahead):
     assert straight.train_successes > 0 and straight.timings["wait"] > 0
     train(_tiny(iterations=3, **run), tmp_path / "split")
     train(_tiny(**run), tmp_path / "split", resume=True)
-    a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=False)
-    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)
+    a = torch.load(tmp_path / "straight" / "checkpoint.pt", weights_only=True)
+    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=True)
     assert a["updates"] > 0
     for key, value in a["policy"].items():
         torch.testing.assert_close(value, b["policy"][key], rtol=0, atol=0)
@@ -318,7 +318,7 @@ def test_physics_hz_sets_the_rate_of_every_world_of_a_run(tmp_path):
         run = _tiny(iterations=2, **{**LEARNING, "scripted_warmup_iterations": 2},
                     p_generator=1.0, physics_hz=hz)
         assert train(run, tmp_path / str(hz)).train_successes > 0
-        checkpoint = torch.load(tmp_path / str(hz) / "checkpoint.pt", weights_only=False)
+        checkpoint = torch.load(tmp_path / str(hz) / "checkpoint.pt", weights_only=True)
         stored[hz] = checkpoint["replay"]["points"]
     assert not torch.equal(torch.as_tensor(stored[240]), torch.as_tensor(stored[120]))
     with pytest.raises(ValueError, match="physics_hz"):

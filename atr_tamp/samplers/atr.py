@@ -187,7 +187,7 @@ class ATRSampler(PriorSampler):
         """Return everything needed to resume: encoder, optimizer and the stored pairs."""
         return {
             "skill": self.skill,
-            "layout": self.layout,
+            "layout": self.layout.to_dict(),
             "encoder": self.encoder.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             **self.history.state_dict(),

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from atr_tamp.checkpoints import as_array
 from atr_tamp.samplers.base import Experience, TaskSampler
 from atr_tamp.scene_graph import TaskVectorLayout
 from atr_tamp.task import PriorConfig, TaskPrior, to_vectors
@@ -81,7 +82,7 @@ class TaskHistory:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Replace the stored pairs with those of a :meth:`state_dict`."""
         self.count = 0
-        self.add(np.asarray(state["vectors"]), np.asarray(state["rewards"]))
+        self.add(as_array(state["vectors"]), as_array(state["rewards"]))
 
 
 def seeded_encoder(layout: TaskVectorLayout, config: EncoderConfig,
@@ -120,10 +121,10 @@ def experience_arrays(experience: Experience, layout: TaskVectorLayout
 
 def check_state(state: dict[str, Any], skill: str, layout: TaskVectorLayout) -> None:
     """Raise ``ValueError`` if a sampler state belongs to another skill or layout."""
-    if state["skill"] != skill or state["layout"] != layout:
+    if state["skill"] != skill or state["layout"] != layout.to_dict():
         raise ValueError(
             f"the sampler state is for skill {state['skill']!r} with layout "
-            f"{state['layout']!r}; this sampler is for {skill!r} with {layout!r}"
+            f"{state['layout']!r}; this sampler is for {skill!r} with {layout.to_dict()!r}"
         )
 
 

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from atr_tamp.checkpoints import as_array
 from atr_tamp.samplers.base import Experience
 from atr_tamp.samplers.common import (
     PriorSampler,
@@ -184,7 +185,7 @@ class PLRSampler(PriorSampler):
         vectors, scores, last_run = self.buffer()
         return {
             "skill": self.skill,
-            "layout": self.layout,
+            "layout": self.layout.to_dict(),
             "encoder": self.encoder.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             **self.history.state_dict(),
@@ -208,9 +209,9 @@ class PLRSampler(PriorSampler):
         self.encoder.load_state_dict(state["encoder"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.history.load_state_dict(state)
-        self._vectors[:count] = buffer["vectors"]
-        self._scores[:count] = buffer["scores"]
-        self._last_run[:count] = buffer["last_run"]
+        self._vectors[:count] = as_array(buffer["vectors"])
+        self._scores[:count] = as_array(buffer["scores"])
+        self._last_run[:count] = as_array(buffer["last_run"])
         self.buffered = count
         self.episodes = int(buffer["episodes"])
         self._slots = {self._vectors[slot].tobytes(): slot for slot in range(count)}

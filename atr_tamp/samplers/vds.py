@@ -119,7 +119,7 @@ class VDSSampler(PriorSampler):
         """Return everything needed to resume: the members, their optimizers, the pairs."""
         return {
             "skill": self.skill,
-            "layout": self.layout,
+            "layout": self.layout.to_dict(),
             "members": [member.state_dict() for member in self.members],
             "optimizers": [optimizer.state_dict() for optimizer in self.optimizers],
             **self.history.state_dict(),

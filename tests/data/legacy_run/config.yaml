@@ -1,0 +1,61 @@
+skill: place-onto
+sampler: atr
+iterations: 3
+learning_rate: 0.0003
+batch_size: 128
+gradient_steps: 1
+learning_starts: 1
+updates_per_success: null
+eval_every: 3
+eval_episodes: 1
+eval_sampled_episodes: 1
+checkpoint_every: null
+sampler_batch: 8
+sampler_options:
+  gradient_steps: 1
+  learning_rate: 0.0003
+  train_batch_size: 128
+  encoder:
+    vertex_dim: 4
+    edge_dim: 4
+    relation_dim: 8
+    skill_dim: 4
+    env_dim: 4
+    embedding_dim: 8
+    value_hidden: 8
+  beta: 0.1
+  value_weight: 1.0
+  k_nearest: 5
+  neighbour_subset: 256
+  temperature: 1.0
+  epsilon: 0.1
+typed_targets: true
+p_generator: 0.0
+generator_container_chance: null
+generator_beside_rack_chance: null
+seed: 4
+points_per_object: 16
+physics_hz: 120
+scripted_warmup_iterations: 6
+scripted_fraction: 1.0
+replay_capacity: null
+problems_dir: null
+log_every: 0
+collect_workers: 0
+collect_ahead: true
+winner_search: float32
+policy:
+  point_widths:
+  - 8
+  - 8
+  object_width: 8
+  scene_width: 8
+  head_widths:
+  - 8
+  - 8
+  min_log_std: -4.0
+  max_log_std: 0.0
+  action_frame: world
+  heights: reference
+  components: 1
+  initial_std: 0.01
