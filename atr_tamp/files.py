@@ -15,6 +15,8 @@ def atomic_write(path: str | Path, write: Callable[[BinaryIO], object]) -> Path:
     A reader never sees a half-written file, even if the writer is killed midway; on an
     error the temporary file is removed and the old file, if any, is left as it was. The
     new file keeps the old one's permissions (new files get the usual umask-based ones).
+    The file's data, then the folder's entry, are synced to disk before it returns, so a
+    power cut leaves the old file or the new one, whole.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -28,9 +30,26 @@ def atomic_write(path: str | Path, write: Callable[[BinaryIO], object]) -> Path:
     try:
         with os.fdopen(handle, "wb") as stream:
             write(stream)
+            stream.flush()
+            os.fsync(stream.fileno())
         os.chmod(temporary, mode)  # mkstemp makes the file private (0600)
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+    _sync_folder(path.parent)
     return path
+
+
+def _sync_folder(folder: Path) -> None:
+    """Flush the folder's entry of a renamed file to disk (where the platform allows it)."""
+    try:
+        descriptor = os.open(folder, os.O_RDONLY)
+    except OSError:  # e.g. Windows, where a folder cannot be opened
+        return
+    try:
+        os.fsync(descriptor)
+    except OSError:  # some filesystems refuse to sync a folder
+        pass
+    finally:
+        os.close(descriptor)
