@@ -538,10 +538,11 @@ class TrainResult:
 
 
 def _problem_tasks(config: TrainConfig) -> list[Any]:
+    from atr_tamp.resources import single_step_dir
     from atr_tamp.sim.tasks import task_from_problem
 
     folder = (Path(config.problems_dir) if config.problems_dir is not None
-              else _REPO_ROOT / "problems" / "single_step" / config.skill)
+              else single_step_dir(config.skill))
     if not folder.is_dir():
         return []
     return [task_from_problem(path, config.skill) for path in sorted(folder.glob("*.pddl"))]

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from atr_tamp import resources
+
 #: Object types in the fixed order used by task vectors (index = type code).
 OBJECT_TYPES: tuple[str, ...] = ("table", "rack", "container", "hook", "box", "can")
 #: Types that never move: the robot does not pick or push them.
@@ -19,6 +21,8 @@ MOVABLE_TYPES: frozenset[str] = frozenset(OBJECT_TYPES) - FIXED_TYPES
 
 #: Binary scene-graph relations, in the order used by task vectors.
 RELATIONS: tuple[str, ...] = ("on", "under", "nextto")
+#: Relations that perception reads both ways: ``(nextto a b)`` holds iff ``(nextto b a)``.
+SYMMETRIC_RELATIONS: frozenset[str] = frozenset({"nextto"})
 #: Unary facts; every movable object has exactly one of them.
 WORKSPACE_FACTS: tuple[str, ...] = ("inworkspace", "beyondworkspace")
 #: All predicates of the tabletop domain with their arity.
@@ -33,16 +37,14 @@ BUILTIN_SKILLS: tuple[str, ...] = ("place-onto", "place-nextto", "push-under", "
 #: Maximum number of objects in one scene, the table included (the paper's limit).
 MAX_OBJECTS = 6
 
-_REPO_ROOT = Path(__file__).resolve().parent.parent
-
 
 def default_domain_path() -> Path:
     """Return the path of the tabletop domain.
 
-    ``domains/tabletop.pddl`` in the working directory wins; otherwise the copy in the
-    source tree the package was installed from.
+    ``domains/tabletop.pddl`` in the working directory wins; otherwise the domain installed
+    with the package (:func:`atr_tamp.resources.domain_path`).
     """
     local = Path("domains/tabletop.pddl")
     if local.is_file():
         return local
-    return _REPO_ROOT / "domains" / "tabletop.pddl"
+    return resources.domain_path()
