@@ -30,6 +30,7 @@ from atr_tamp.pddl import (
     load_problem,
 )
 from atr_tamp.planner import SEARCHES, PlanResult, plan
+from atr_tamp.resources import resolve_problem
 from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.vocabulary import default_domain_path
 
@@ -41,7 +42,8 @@ def _plan_parser() -> argparse.ArgumentParser:
         prog="atr-plan",
         description="Plan a sequence of skills that reaches a PDDL problem's goal.",
     )
-    parser.add_argument("problem", type=Path, help="PDDL problem file")
+    parser.add_argument("problem", help="PDDL problem file, or the name of a shipped problem "
+                        "(salt_in_container, single_step/place-onto/cream_onto_sugar, ...)")
     parser.add_argument("--domain", type=Path, default=None,
                         help="PDDL domain file (default: domains/tabletop.pddl)")
     parser.add_argument("--symbolic", action="store_true",
@@ -104,6 +106,11 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
         parser.error("--timeout must be positive")
     if args.record is not None and args.record.suffix.lower() != ".gif":
         parser.error("--record writes a GIF: give a file name ending in .gif")
+    try:
+        args.problem = resolve_problem(args.problem)
+    except FileNotFoundError as error:
+        print(f"atr-plan: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
     domain_path = args.domain or default_domain_path()
     if not args.symbolic:
         return _plan_in_simulation(args)
@@ -210,8 +217,9 @@ def _eval_parser() -> argparse.ArgumentParser:
                     "success rate (--skill), or run the closed loop on sequential PDDL "
                     "problems and print each one's success rate and mean number of skills.",
     )
-    parser.add_argument("problems", type=Path, nargs="*", metavar="PROBLEM",
-                        help="sequential PDDL problems to evaluate in closed loop")
+    parser.add_argument("problems", nargs="*", metavar="PROBLEM",
+                        help="sequential PDDL problems to evaluate in closed loop: files, or "
+                             "names of shipped problems (e.g. salt_in_container)")
     parser.add_argument("--skill", choices=list(PRIMITIVES),
                         help="the skill to evaluate on single-step tasks")
     parser.add_argument("--policy", choices=POLICIES,
@@ -312,6 +320,11 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     if args.checkpoint is not None and (args.problems or args.policy != "learned"):
         parser.error("--checkpoint needs --skill SKILL and --policy learned")
     if args.problems:
+        try:
+            args.problems = [resolve_problem(problem) for problem in args.problems]
+        except FileNotFoundError as error:
+            print(f"atr-eval: error: {error}", file=sys.stderr)
+            return EXIT_USAGE
         return _evaluate_sequential(args)
     # The simulator is imported here so that ``atr-plan`` does not pay for PyBullet.
     from atr_tamp.acting import PolicyUnavailable, SkillPolicies
