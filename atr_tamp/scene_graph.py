@@ -485,20 +485,67 @@ class SceneGraph:
 # ----------------------------------------------------------------------------- PDDL
 
 
+class GoalAtoms(frozenset):
+    """A goal read from PDDL: the set of its positive atoms, with the rest beside it.
+
+    As a set it holds the atoms the goal requires true, so a caller that wants only
+    positive goal atoms (``atom in goal``, ``for atom in goal``) gets them. The goal's
+    other conjuncts travel as attributes:
+
+    * ``negated``: the atoms the goal requires false, its ``(not (on a b))`` conjuncts;
+    * ``conditions``: every other conjunct (``(or ...)``, ``(imply ...)``,
+      ``(exists ...)``, ``(forall ...)``, ``(= ...)``, a negated formula), as canonical
+      PDDL text in the order written.
+
+    It compares, hashes and combines as the plain ``frozenset`` of its positive atoms;
+    compare :attr:`negated` and :attr:`conditions` too where they matter.
+    """
+
+    negated: frozenset[Proposition]
+    conditions: tuple[str, ...]
+
+    def __new__(cls, atoms: Iterable[Proposition] = (), negated: Iterable[Proposition] = (),
+                conditions: Iterable[str] = ()) -> GoalAtoms:
+        """Return the goal of positive ``atoms``, ``negated`` atoms and other ``conditions``."""
+        goal = super().__new__(cls, (tuple(atom) for atom in atoms))
+        goal.negated = frozenset(tuple(atom) for atom in negated)
+        goal.conditions = tuple(conditions)
+        return goal
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (tuple(self), tuple(self.negated), self.conditions))
+
+    @property
+    def literals(self) -> tuple[Any, ...]:
+        """Return the literals in the executor's form: atoms, then ``("not", atom)``."""
+        return (*_sorted_atoms(self), *(("not", atom) for atom in _sorted_atoms(self.negated)))
+
+    @property
+    def is_conjunction_of_literals(self) -> bool:
+        """Return whether the goal is only atoms and negated atoms (no other conditions)."""
+        return not self.conditions
+
+    def __repr__(self) -> str:
+        parts = [_format_atom(atom) for atom in _sorted_atoms(self)]
+        parts += [f"(not {_format_atom(atom)})" for atom in _sorted_atoms(self.negated)]
+        return f"GoalAtoms({' '.join(parts + list(self.conditions))})"
+
+
 class ParsedProblem(NamedTuple):
     """A problem read by :func:`from_pddl_problem`; unpacks as ``(start, goal, name)``."""
 
     start: SceneGraph
     """The initial scene, with sizes from ``;; size`` comments."""
-    goal: frozenset[Proposition]
-    """The goal atoms (a conjunction)."""
+    goal: GoalAtoms
+    """The goal: as a set its positive atoms; its negated atoms and other conditions in
+    ``goal.negated`` and ``goal.conditions``."""
     name: str
     """The problem name."""
 
 
 def to_pddl_problem(
     start: SceneGraph,
-    goal: SceneGraph | Iterable[Sequence[str]],
+    goal: SceneGraph | GoalAtoms | Iterable[Sequence[Any]],
     name: str = "task",
     domain: str = "tabletop",
 ) -> str:
@@ -511,7 +558,10 @@ def to_pddl_problem(
     Args:
         start: The initial scene.
         goal: A scene whose atoms (relations and workspace facts; not its types or
-            sizes) form the goal, or the goal atoms themselves.
+            sizes) form the goal, or the goal atoms themselves, where ``("not", atom)``
+            asks for ``atom`` to be false; a :class:`GoalAtoms` (as
+            :func:`from_pddl_problem` returns) also writes its negated atoms and its
+            other conditions.
         name: The problem name.
         domain: The domain name.
 
@@ -535,8 +585,25 @@ def to_pddl_problem(
                     "start scene"
                 )
         goal_atoms = goal.to_propositions()
+        negated: frozenset[Proposition] = frozenset()
+        conditions: tuple[str, ...] = ()
     else:
-        goal_atoms = frozenset(_check_atom(atom, objects) for atom in goal)
+        positive, negative = set(), set()
+        for item in goal:
+            if len(item) == 2 and item[0] == "not" and not isinstance(item[1], str):
+                negative.add(_check_atom(item[1], objects))
+            else:
+                positive.add(_check_atom(item, objects))
+        goal_atoms, negated = frozenset(positive), frozenset(negative)
+        conditions = goal.conditions if isinstance(goal, GoalAtoms) else ()
+        if isinstance(goal, GoalAtoms):
+            negated |= frozenset(_check_atom(atom, objects) for atom in goal.negated)
+        for condition in conditions:
+            # Written as read: check that it is one formula over the scene's objects.
+            root, _ = _read_sexpressions(condition, "goal condition")
+            if len(root) != 1 or not isinstance(root[0], _SList):
+                raise SceneGraphError(f"goal condition {condition!r} is not one formula")
+            _check_formula(root[0], objects, "goal condition", frozenset())
 
     lines: list[str] = []
     sizes = start.sizes()
@@ -557,6 +624,8 @@ def to_pddl_problem(
     lines[-1] += ")"
     lines.append("  (:goal (and")
     lines.extend(f"    {_format_atom(atom)}" for atom in _sorted_atoms(goal_atoms))
+    lines.extend(f"    (not {_format_atom(atom)})" for atom in _sorted_atoms(negated))
+    lines.extend(f"    {condition}" for condition in conditions)
     lines[-1] += ")))"
     return "\n".join(lines) + "\n"
 
@@ -617,19 +686,115 @@ def _symbols(node: _SList, source: str, what: str) -> list[_Sym]:
     return list(node)
 
 
-def _atom(node: object, objects: Mapping[str, str], source: str, line: int) -> Proposition:
+#: The connectives and quantifiers of a goal formula, with their number of arguments
+#: (``None``: any number).
+_CONNECTIVES: dict[str, int | None] = {
+    "and": None, "or": None, "not": 1, "imply": 2, "exists": 2, "forall": 2, "=": 2,
+}
+
+
+def _atom(node: object, objects: Mapping[str, str], source: str, line: int,
+          section: str = ":init") -> Proposition:
     if not isinstance(node, _SList):
         raise SceneGraphError(f"{source}:{line}: expected an atom such as (on a b), got {node!r}")
-    if node and node[0] in ("not", "or", "and", "imply", "exists", "forall", "="):
+    if node and node[0] in _CONNECTIVES:
         raise SceneGraphError(
-            f"{source}:{node.line}: only a conjunction of positive atoms is supported, got "
-            f"({node[0]} ...)"
+            f"{source}:{node.line}: ({node[0]} ...) in {section}: an initial state is a list "
+            "of ground atoms, such as (on a b) or (not (on a b))"
         )
     parts = _symbols(node, source, "an atom")
     try:
         return _check_atom((str(part) for part in parts), objects)
     except SceneGraphError as error:
         raise SceneGraphError(f"{source}:{node.line}: {error}") from None
+
+
+def _unparse(node: object) -> str:
+    """Return an s-expression as canonical PDDL text: lowercase, single spaces."""
+    if isinstance(node, _SList):
+        return "(" + " ".join(_unparse(item) for item in node) + ")"
+    return str(node)
+
+
+def _is_atom(node: object) -> bool:
+    return isinstance(node, _SList) and bool(node) and all(isinstance(i, _Sym) for i in node) \
+        and node[0] not in _CONNECTIVES
+
+
+def _check_formula(node: object, objects: Mapping[str, str], source: str,
+                   bound: frozenset[str]) -> None:
+    """Check a goal formula: known connectives and predicates, objects or bound variables."""
+    line = getattr(node, "line", "?")
+    if not (isinstance(node, _SList) and node and isinstance(node[0], _Sym)):
+        raise SceneGraphError(f"{source}:{line}: expected a formula such as (on a b), "
+                              f"got {_unparse(node)}")
+    head, args = str(node[0]), node[1:]
+    if head not in _CONNECTIVES:
+        terms = _symbols(node, source, "an atom")[1:]
+        if head not in PREDICATE_ARITY:
+            raise SceneGraphError(f"{source}:{line}: unknown predicate {head!r} in "
+                                  f"{_unparse(node)}; known predicates: "
+                                  f"{', '.join(PREDICATE_ARITY)}")
+        if len(terms) != PREDICATE_ARITY[head]:
+            raise SceneGraphError(f"{source}:{line}: {_unparse(node)}: {head!r} takes "
+                                  f"{PREDICATE_ARITY[head]} object(s), got {len(terms)}")
+        for term in terms:
+            _check_term(term, objects, bound, source, node)
+        return
+    arity = _CONNECTIVES[head]
+    if arity is not None and len(args) != arity:
+        raise SceneGraphError(f"{source}:{line}: ({head} ...) takes {arity} argument(s), got "
+                              f"{len(args)}: {_unparse(node)}")
+    if head == "=":
+        for term in _symbols(node, source, "(= ...)")[1:]:
+            _check_term(term, objects, bound, source, node)
+    elif head in ("exists", "forall"):
+        variables = args[0]
+        if not isinstance(variables, _SList):
+            raise SceneGraphError(f"{source}:{line}: ({head} ...) needs a variable list such "
+                                  f"as (?x - box), got {_unparse(variables)}")
+        names = [v for v in _symbols(variables, source, f"({head} ...)") if v.startswith("?")]
+        if not names:
+            raise SceneGraphError(f"{source}:{line}: ({head} ...) binds no variable: "
+                                  f"{_unparse(node)}")
+        _check_formula(args[1], objects, source, bound | frozenset(names))
+    else:
+        for child in args:
+            _check_formula(child, objects, source, bound)
+
+
+def _check_term(term: str, objects: Mapping[str, str], bound: frozenset[str], source: str,
+                node: _SList) -> None:
+    if term.startswith("?"):
+        if term not in bound:
+            raise SceneGraphError(f"{source}:{node.line}: {_unparse(node)} uses variable "
+                                  f"{term!r}, which no exists or forall binds")
+    elif term not in objects:
+        raise SceneGraphError(f"{source}:{node.line}: {_unparse(node)} names unknown object "
+                              f"{term!r}; objects: {', '.join(objects) or '(none)'}")
+
+
+def _goal(formula: object, objects: Mapping[str, str], source: str, line: int) -> GoalAtoms:
+    """Split a goal formula into positive atoms, negated atoms and other conditions."""
+    conjuncts = [formula]
+    flat: list[object] = []
+    while conjuncts:
+        node = conjuncts.pop(0)
+        if isinstance(node, _SList) and node and node[0] == "and":
+            conjuncts[:0] = node[1:]
+        else:
+            flat.append(node)
+    positive, negative, conditions = set(), set(), []
+    for node in flat:
+        if _is_atom(node):
+            positive.add(_atom(node, objects, source, line))
+        elif (isinstance(node, _SList) and len(node) == 2 and node[0] == "not"
+              and _is_atom(node[1])):
+            negative.add(_atom(node[1], objects, source, line))
+        else:
+            _check_formula(node, objects, source, frozenset())
+            conditions.append(_unparse(node))
+    return GoalAtoms(positive, negative, conditions)
 
 
 def _parse_objects(node: _SList, source: str) -> dict[str, str]:
@@ -669,9 +834,13 @@ def from_pddl_problem(text: str, source: str = "<pddl>") -> ParsedProblem:
     """Read a problem written by :func:`to_pddl_problem` (or in the same simple form).
 
     The reader accepts ``;`` comments, any letter case (names are lowercased),
-    ``(:requirements ...)``, typed object lists, an init of positive atoms, and a goal
-    that is one positive atom or ``(and ...)`` of them. Comment lines
-    ``;; size <object> <x> <y> <z>`` give object sizes in metres.
+    ``(:requirements ...)``, typed object lists, an init of ground atoms (a negated one,
+    ``(not (on a b))``, states what the closed world assumes and is dropped), and any
+    goal formula over the vocabulary's predicates: atoms, ``not``, ``and``, ``or``,
+    ``imply``, ``exists``, ``forall`` and ``=``. The goal comes back as a
+    :class:`GoalAtoms`: the set of the atoms its conjunction requires, with the
+    negated atoms in ``negated`` and every other conjunct in ``conditions``. Comment
+    lines ``;; size <object> <x> <y> <z>`` give object sizes in metres.
 
     Args:
         text: The problem text.
@@ -714,17 +883,19 @@ def from_pddl_problem(text: str, source: str = "<pddl>") -> ParsedProblem:
             raise SceneGraphError(f"{source}:{define.line}: missing ({key} ...) section")
 
     objects = _parse_objects(sections[":objects"], source) if ":objects" in sections else {}
-    init = [_atom(node, objects, source, node.line) for node in sections[":init"][1:]]
+    init = []
+    for node in sections[":init"][1:]:
+        if isinstance(node, _SList) and len(node) == 2 and node[0] == "not":
+            # A negative initial literal states what the closed world assumes anyway (as
+            # atr_tamp.pddl reads it): check it, then drop it.
+            _atom(node[1], objects, source, node.line)
+            continue
+        init.append(_atom(node, objects, source, getattr(node, "line", sections[":init"].line)))
 
     goal_section = sections[":goal"]
     if len(goal_section) != 2:
         raise SceneGraphError(f"{source}:{goal_section.line}: (:goal ...) takes one formula")
-    formula = goal_section[1]
-    if isinstance(formula, _SList) and formula and formula[0] == "and":
-        goal_nodes = list(formula[1:])
-    else:
-        goal_nodes = [formula]
-    goal = frozenset(_atom(node, objects, source, goal_section.line) for node in goal_nodes)
+    goal = _goal(goal_section[1], objects, source, goal_section.line)
 
     sizes: dict[str, Size] = {}
     for obj, values, line in size_comments:

@@ -274,6 +274,61 @@ def test_reader_accepts_comments_and_case() -> None:
     assert goal == {("nextto", "milk", "sugar")}
 
 
+def test_goal_literals_and_conditions_are_read_and_written_back() -> None:
+    text = """(define (problem apart) (:domain tabletop)
+      (:objects table - table milk sugar - box rack - rack)
+      (:init (on milk table) (on sugar table) (on rack table) (nextto milk sugar)
+             (not (on milk sugar)) (inworkspace rack))
+      (:goal (and (on milk table) (and (not (nextto milk sugar)))
+                  (or (on sugar milk) (Exists (?b - box) (on ?b rack)))
+                  (imply (on sugar milk) (inworkspace milk)) (not (or (under milk rack))))))"""
+    start, goal, name = from_pddl_problem(text)
+    # As a set the goal holds the positive atoms, which single-atom callers look up.
+    assert goal == {("on", "milk", "table")} and ("on", "milk", "table") in goal
+    assert goal.negated == {("nextto", "milk", "sugar")}
+    assert goal.conditions == ("(or (on sugar milk) (exists (?b - box) (on ?b rack)))",
+                               "(imply (on sugar milk) (inworkspace milk))",
+                               "(not (or (under milk rack)))")
+    assert not goal.is_conjunction_of_literals
+    # A negated init literal states what the closed world assumes: it is dropped.
+    assert not start.has("on", "milk", "sugar")
+    # A fixed object's workspace fact is kept in the scene's propositions.
+    assert ("inworkspace", "rack") in start.to_propositions()
+    written = to_pddl_problem(start, goal, name=name)
+    assert "    (not (nextto milk sugar))\n" in written
+    again = from_pddl_problem(written)
+    assert again.start == start and again.goal == goal
+    assert again.goal.negated == goal.negated and again.goal.conditions == goal.conditions
+    assert to_pddl_problem(again.start, again.goal, name=name) == written
+
+
+def test_negated_goal_atoms_round_trip_as_not_tuples() -> None:
+    start = salt_scene()
+    goal = [("on", "salt", "container"), ("not", ("on", "salt", "table"))]
+    parsed = from_pddl_problem(to_pddl_problem(start, goal, name="negated"))
+    assert parsed.goal == {("on", "salt", "container")}
+    assert parsed.goal.negated == {("on", "salt", "table")}
+    assert parsed.goal.literals == (("on", "salt", "container"),
+                                    ("not", ("on", "salt", "table")))
+    assert parsed.goal.is_conjunction_of_literals
+    with pytest.raises(SceneGraphError, match="unknown object 'pepper'"):
+        to_pddl_problem(start, [("not", ("on", "pepper", "table"))])
+
+
+def test_fixed_objects_workspace_facts_survive_pddl_and_the_task_vector() -> None:
+    graph = salt_scene()
+    graph.set_workspace("rack", "beyondworkspace")
+    graph.set_workspace("table", "inworkspace")
+    parsed = from_pddl_problem(to_pddl_problem(graph, [("on", "salt", "container")]))
+    assert parsed.start == graph
+    assert {("beyondworkspace", "rack"), ("inworkspace", "table")} <= \
+        parsed.start.to_propositions()
+    layout = TaskVectorLayout()
+    vector = layout.encode(parsed.start)
+    assert vector[30:32].tolist() == [1, 2]  # table in, rack beyond the workspace
+    assert layout.decode(vector, names=layout.slot_order(graph))[0] == graph
+
+
 # ---------------------------------------------------------------------- graph API
 
 
@@ -413,9 +468,29 @@ def test_other_errors() -> None:
             r"<pddl>:2: unknown predicate 'in'",
         ),
         (
+            "(define (problem p) (:domain d) (:objects a - can)\n"
+            "(:init (or (inworkspace a))) (:goal (and)))",
+            r"<pddl>:2: \(or \.\.\.\) in :init: an initial state is a list of ground atoms",
+        ),
+        (
             "(define (problem p) (:domain d) (:objects a - can) (:init)\n"
-            "(:goal (not (inworkspace a))))",
-            r"<pddl>:2: only a conjunction",
+            "(:goal (or (inworkspace a) (in a))))",
+            r"<pddl>:2: unknown predicate 'in' in \(in a\)",
+        ),
+        (
+            "(define (problem p) (:domain d) (:objects a - can) (:init)\n"
+            "(:goal (exists (?x - box) (on ?x ?y))))",
+            r"<pddl>:2: \(on \?x \?y\) uses variable '\?y', which no exists or forall binds",
+        ),
+        (
+            "(define (problem p) (:domain d) (:objects a - can) (:init)\n"
+            "(:goal (imply (inworkspace a))))",
+            r"<pddl>:2: \(imply \.\.\.\) takes 2 argument\(s\), got 1",
+        ),
+        (
+            "(define (problem p) (:domain d) (:objects a - can) (:init)\n"
+            "(:goal (not (on a pepper))))",
+            r"<pddl>:2: .*unknown object 'pepper'",
         ),
         ("(define (problem p) (:domain d) (:init))", r"missing \(:goal"),
         (
