@@ -11,29 +11,44 @@ times over). The loop stops when the perceived graph holds the goal, when no pla
 from the perceived state, when the next planned skill acts on an object that fell off the
 table (out of the arm's reach for good), or after ``max_skills`` skills (10, the paper's
 limit). Every step is recorded.
+
+The goal is any goal the planner takes: a conjunction of literals is tested atom by atom
+(:func:`goal_holds`), any other formula (``or``, ``imply``, ``exists``, ``forall``,
+``=``) by grounding it over the perceived scene's objects. The perceived graph is
+perception's, plus the workspace fact of each fixed object (a rack, the table) that the
+generated scene states (``sim.generate.perceive_generated``), so that a problem's
+``(inworkspace rack)`` holds in the closed loop as it does in ``atr-plan --symbolic``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from pddlpy import pddl as _pp
 
 from atr_tamp.acting import POLICIES, PolicyUnavailable, SkillPolicies
-from atr_tamp.pddl import Domain, make_problem
+from atr_tamp.grounding import _formula, _Grounder
+from atr_tamp.pddl import Domain, Problem, make_problem
 from atr_tamp.planner import plan
-from atr_tamp.scene_graph import SceneGraph
+from atr_tamp.scene_graph import GoalAtoms, SceneGraph
 from atr_tamp.sim.control import Panda
-from atr_tamp.sim.perception import perceive
+from atr_tamp.sim.generate import perceive_generated
 from atr_tamp.sim.success import fallen
 from atr_tamp.sim.world import World
 from atr_tamp.skill import REGISTRY, Skill, SkillRegistry
 
-__all__ = ["MAX_SKILLS", "POLICIES", "Execution", "Executor", "Policy", "PolicyUnavailable",
-           "Step", "execute_problem", "goal_atoms", "goal_holds", "initial_scene"]
+__all__ = ["MAX_SKILLS", "POLICIES", "Execution", "Executor", "Goal", "Policy",
+           "PolicyUnavailable", "Step", "execute_problem", "goal_atoms", "goal_holds",
+           "initial_scene", "problem_goal"]
 
 Atom = tuple[str, ...]
+#: A goal the closed loop pursues: literals (``("not", atom)`` negates one), or a pddlpy
+#: condition tree such as ``Problem.goal`` for goals beyond a conjunction of literals.
+Goal = Iterable[Any] | _pp.Condition
 #: The paper's budget of skills for one task.
 MAX_SKILLS = 10
 #: A policy maps (skill, world, i, j) to a 6-D action.
@@ -60,7 +75,8 @@ class Step:
 class Execution:
     """The record of one closed-loop run."""
 
-    goal: tuple[Atom, ...]
+    goal: tuple[Atom, ...] | _pp.Condition
+    """The goal's literals, or the condition tree of a goal beyond a conjunction of them."""
     steps: list[Step] = field(default_factory=list)
     success: bool = False
     reason: str = ""
@@ -77,8 +93,25 @@ class Execution:
         return self.steps[0].plan if self.steps else None
 
 
-def goal_holds(graph: SceneGraph, goal: Iterable[Atom]) -> bool:
-    """Return whether a scene graph satisfies goal atoms (``("not", atom)`` negates one)."""
+def goal_holds(graph: SceneGraph, goal: Goal, domain: Domain | None = None) -> bool:
+    """Return whether a scene graph satisfies a goal.
+
+    Args:
+        graph: The scene, e.g. a perceived one.
+        goal: Goal literals (``("not", atom)`` negates one), or a pddlpy condition tree
+            (a problem's ``goal``), which is grounded over the scene's objects.
+        domain: The domain, whose types a condition's quantifiers range over; needed
+            for a condition tree only.
+
+    Raises:
+        ValueError: For a condition tree without a domain.
+    """
+    if isinstance(goal, _pp.Condition):
+        if domain is None:
+            raise ValueError("a goal formula needs its domain (the types its quantifiers "
+                             "range over): goal_holds(graph, goal, domain)")
+        problem = _scene_problem(domain, graph, goal)
+        return _Grounder(domain, problem).holds(_formula(goal), {})
     facts = graph.to_propositions()
     for atom in goal:
         if atom[0] == "not":
@@ -107,17 +140,30 @@ class Executor:
         #: Picks each skill's action; replace it to act with a policy of your own.
         self.policy: Policy = self.policies
 
-    def run(self, goal: Iterable[Atom],
+    def run(self, goal: Goal,
             on_step: Callable[[Step], None] | None = None) -> Execution:
-        """Drive the world to ``goal``; return the record of every step."""
-        execution = Execution(goal=tuple(tuple(atom) for atom in goal))
+        """Drive the world to ``goal``; return the record of every step.
+
+        ``goal`` is literals (``("not", atom)`` negates one, see :func:`goal_atoms`) or a
+        problem's condition tree (see :func:`problem_goal`).
+        """
+        if isinstance(goal, GoalAtoms):
+            if not goal.is_conjunction_of_literals:
+                raise ValueError(f"goal {goal!r} has conditions beyond literals, which a "
+                                 "GoalAtoms holds as text; run the problem's own goal "
+                                 "(problem_goal(load_problem(...)))")
+            goal = goal.literals
+        formula = isinstance(goal, _pp.Condition)
+        execution = Execution(goal=goal if formula else tuple(
+            (atom[0], tuple(atom[1])) if atom[0] == "not" else tuple(atom) for atom in goal))
         if self.policies.learned:
             # Each run's point clouds follow from the world's seed, not from earlier runs.
             self.policies.reseed(int(self.world.rng.integers(2**63)))
         while True:
-            graph = perceive(self.world)
+            # A fixed object's workspace fact, where the scene states it, is read too.
+            graph = perceive_generated(self.world)
             execution.final = graph
-            if goal_holds(graph, execution.goal):
+            if goal_holds(graph, execution.goal, self.domain):
                 execution.success, execution.reason = True, "the goal holds"
                 return execution
             if execution.skills_used >= self.max_skills:
@@ -157,31 +203,72 @@ class Executor:
             if on_step is not None:
                 on_step(step)
 
-    def _problem(self, graph: SceneGraph, goal: tuple[Atom, ...]):
+    def _problem(self, graph: SceneGraph, goal: tuple[Atom, ...] | _pp.Condition):
         """Build the planning problem from a perceived graph."""
+        if isinstance(goal, _pp.Condition):
+            return _scene_problem(self.domain, graph, goal)
         return make_problem(self.domain, graph.objects(), graph.to_propositions(), goal,
                             name="perceived")
+
+
+def _scene_problem(domain: Domain, graph: SceneGraph, goal: _pp.Condition) -> Problem:
+    """Return the problem whose init is the scene and whose goal is the condition ``goal``."""
+    problem = make_problem(domain, graph.objects(), graph.to_propositions(), (),
+                           name="perceived")
+    return dataclasses.replace(problem, goal=goal)
+
+
+def _construct(node) -> str:
+    """Name the PDDL construct of a goal node that is not a literal, e.g. ``(or ...)``."""
+    if isinstance(node, _pp.Not):
+        return f"(not {_construct(node.child)})"
+    names = {_pp.Or: "or", _pp.And: "and", _pp.Exists: "exists", _pp.Forall: "forall",
+             _pp.Equality: "="}
+    for kind, name in names.items():
+        if isinstance(node, kind):
+            return f"({name} ...)"
+    return repr(node)
+
+
+def _conjuncts(node) -> list:
+    """Return the conjuncts of a goal tree, nested ``and`` flattened."""
+    if isinstance(node, _pp.And):
+        return [leaf for child in node.children for leaf in _conjuncts(child)]
+    return [node]
 
 
 def goal_atoms(problem) -> tuple[Atom, ...]:
     """Return a problem's goal as atoms (``("not", atom)`` for negated ones).
 
     Raises:
-        ValueError: if the goal is not a conjunction of literals.
+        ValueError: if the goal is not a conjunction of literals; the message names the
+            first other construct. :func:`problem_goal` gives any goal in the form
+            :meth:`Executor.run` takes.
     """
-    from pddlpy import pddl as pp
-
     def literal(node) -> Atom:
-        if isinstance(node, pp.Lit):
+        if isinstance(node, _pp.Lit):
             return tuple(node.atom.predicate)
-        if isinstance(node, pp.Not) and isinstance(node.child, pp.Lit):
+        if isinstance(node, _pp.Not) and isinstance(node.child, _pp.Lit):
             return ("not", tuple(node.child.atom.predicate))
-        raise ValueError(f"problem {problem.name!r}: closed-loop execution needs a goal that is "
-                         f"a conjunction of literals, not {node!r}")
+        where = f" ({problem.path})" if getattr(problem, "path", None) else ""
+        raise ValueError(f"{_construct(node)} in the goal of problem {problem.name!r}{where}: "
+                         "goal_atoms gives a conjunction of literals; run the goal formula "
+                         "itself with problem_goal(problem)")
 
-    node = problem.goal
-    children = node.children if isinstance(node, pp.And) else [node]
-    return tuple(literal(child) for child in children)
+    return tuple(literal(child) for child in _conjuncts(problem.goal))
+
+
+def problem_goal(problem) -> tuple[Atom, ...] | _pp.Condition:
+    """Return a problem's goal in the form :meth:`Executor.run` takes.
+
+    A conjunction of literals comes back as its atoms (:func:`goal_atoms`), tested atom
+    by atom; any other goal (``or``, ``imply``, ``exists``, ``forall``, ``=``) as the
+    problem's condition tree, grounded over the perceived objects at each test.
+    """
+    try:
+        return goal_atoms(problem)
+    except ValueError:
+        return problem.goal
 
 
 def initial_scene(problem, sizes: dict[str, tuple[float, float, float]] | None = None,
@@ -230,10 +317,11 @@ def execute_problem(domain: Domain, problem, *, sizes=None, seed: int = 0, gui: 
     try:
         world.reset(seed=seed)
         generate_scene(world, initial_scene(problem, sizes), world.rng)
+        goal = problem_goal(problem)
         if not record:
-            return executor.run(goal_atoms(problem), on_step), []
+            return executor.run(goal, on_step), []
         with Recorder(world) as recorder:
-            execution = executor.run(goal_atoms(problem), on_step)
+            execution = executor.run(goal, on_step)
         return execution, recorder.frames
     finally:
         if owned:

@@ -2,10 +2,11 @@
 
 :func:`generate_scene` first checks the request (:func:`check_realisable`): structure
 (one table named ``"table"``, every movable object on exactly one support, the table
-related to nothing and a rack only by ``(on rack table)`` and ``nextto``, workspace
-facts only on movable objects, at most one object on a box or can, nothing on a
-hook, no ``on`` cycles, ``under`` only for objects standing on the table, ``nextto``
-only between objects standing on the table and not under a rack) and geometry (a
+related to nothing and a rack only by ``(on rack table)`` and ``nextto``, at most one
+object on a box or can, nothing on a hook, no ``on`` cycles, ``under`` only for objects
+standing on the table, ``nextto`` only between objects standing on the table and not
+under a rack, a rack's workspace fact, where stated, agreeing with those of what
+stands on or under it, the table never beyond the workspace) and geometry (a
 stack under a rack must pass below its plate and between its legs, objects on a
 container must fit in it or span its walls, the rack's plate and the container's
 floor have room for what is put on them, an object on a box or can must not dwarf
@@ -29,11 +30,24 @@ robot included), and for staying on the table. A complete placement is perceived
 the attempt succeeds when :func:`~atr_tamp.sim.perception.scene_mismatches` finds
 nothing and every object has come to rest. After ``max_attempts`` failures it
 raises :class:`InfeasibleScene` with the most common failure.
+
+Workspace facts of fixed objects. Perception gives a fixed object (the table, a rack)
+no workspace fact, so that the scene graph of a scene that never mentions one is
+unchanged. A requested scene may state one all the same, as a problem's init does
+(``(inworkspace rack)``): a rack stated in (beyond) the workspace is placed with its
+centre in (beyond) it, and the table, whose top holds the workspace, is in it. Such a
+fact is read back by :func:`fixed_workspace_fact` (the rule perception applies to a
+movable object: the bounding-box centre in ``layout.WORKSPACE``), and
+:func:`perceive_generated`, which the closed loop perceives with, adds it to the
+perceived graph for exactly the fixed objects whose fact the generated scene stated
+(:func:`stated_workspace_facts`): the symbolic state and the perceived one then agree,
+and an unstated fact stays absent from both.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -58,6 +72,7 @@ from atr_tamp.sim.perception import (
     NEXTTO_DISTANCE,
     TABLE,
     distance,
+    off_table,
     on,
     perceive,
     scene_mismatches,
@@ -242,6 +257,10 @@ def _check(graph: SceneGraph) -> _Request:
                 raise InfeasibleScene(f"the table is fixed at {_fmt(TABLE_SIZE)} m; "
                                       f"it cannot be {_fmt(size)}")
             sizes[name] = TABLE_SIZE
+            if graph.workspace(name) == "beyondworkspace":
+                raise InfeasibleScene(f"(beyondworkspace {name}): the workspace is part of the "
+                                      "table's top, so the table is in it; state "
+                                      f"(inworkspace {name}) or nothing")
             continue
         size = size if size is not None else default_size(type_, name)
         if min(size) <= 0.0:
@@ -253,10 +272,6 @@ def _check(graph: SceneGraph) -> _Request:
             raise InfeasibleScene(f"hook {name} ({_fmt(size)}) is thicker (z) than its handle "
                                   "(x) or head (y) is long")
         sizes[name] = size
-        fact = graph.workspace(name)
-        if type_ in FIXED_TYPES and fact is not None:
-            raise InfeasibleScene(f"({fact} {name}): the {type_} is fixed and has no workspace "
-                                  "fact; only movable objects do")
 
     for relation, a, b in sorted(graph.relations()):
         atom = _atom(relation, a, b)
@@ -328,6 +343,15 @@ def _check(graph: SceneGraph) -> _Request:
 
     request = _Request(types, sizes, support, under_rack, beside,
                        {name: graph.workspace(name) for name in types}, carried)
+    for rack in (name for name, type_ in types.items() if type_ == "rack"):
+        fact = request.workspace[rack]
+        for load in sorted(request.loads(rack)):
+            other = request.workspace[load]
+            if fact is not None and other is not None and other != fact:
+                where = "under" if load in under_rack else "on"
+                raise InfeasibleScene(
+                    f"({fact} {rack}) and ({other} {load}): {load} is {where} {rack}, so it "
+                    "stands where the rack stands")
     _check_geometry(request)
     return request
 
@@ -543,7 +567,9 @@ def _candidate(attempt: _Attempt, name: str) -> tuple[np.ndarray, float]:
 
 
 def _rack_region(request: _Request, rack: str) -> str | None:
-    """Return where a rack should stand: where all its loads ask to be, else anywhere."""
+    """Return where a rack should stand: as stated, else where all its loads ask, else anywhere."""
+    if request.workspace[rack] is not None:
+        return request.workspace[rack]
     facts = {request.workspace[n] for n in request.loads(rack)} - {None}
     if len(facts) == 1:
         return facts.pop()
@@ -714,7 +740,9 @@ def _pull_lane_violation(attempt: _Attempt, name: str) -> str | None:
     sides = pull_lane_sides(max(heads))
 
     def pulled(other: str) -> bool:
-        return (request.workspace.get(other) == "beyondworkspace"
+        # A rack stated beyond the workspace is fixed: nothing pulls it in.
+        return (request.types[other] not in FIXED_TYPES
+                and request.workspace.get(other) == "beyondworkspace"
                 and request.support.get(other) == TABLE)
 
     others = [n for n in attempt.placed if n != name and request.types[n] != "hook"]
@@ -778,14 +806,14 @@ def _attempt(world: World, request: _Request, graph: SceneGraph, rng: np.random.
         reason = _place(attempt, name)
         if reason is not None:
             return reason
-    problems = scene_mismatches(graph, perceive(world))
+    problems = scene_mismatches(graph, _perceive_request(world, request))
     if problems:
         return "as placed, " + "; ".join(problems)
     world.settle(max_seconds=settle_seconds, tolerance=REST_SPEED)
     moving = sorted(n for n, speed in world.object_speeds().items() if speed >= REST_SPEED)
     if moving:
         return f"{', '.join(moving)} still moving after {settle_seconds:g} s of settling"
-    problems = scene_mismatches(graph, perceive(world))
+    problems = scene_mismatches(graph, _perceive_request(world, request))
     if problems:
         return "after settling, " + "; ".join(problems)
     return None
@@ -823,6 +851,7 @@ def generate_scene(
             or geometric reason) or no attempt succeeded.
     """
     world.remove_objects()
+    _STATED.pop(world, None)
     request = _check(graph)
     order = _placement_order(request)
     for name in order:
@@ -832,6 +861,7 @@ def generate_scene(
     for _ in range(max_attempts):
         reason = _attempt(world, request, graph, rng, order, settle_seconds)
         if reason is None:
+            _STATED[world] = (world.scenes_removed, _stated(request))
             objects = dict(world.objects)
             objects[TABLE] = SimObject(name=TABLE, type="table", size=TABLE_SIZE,
                                        body=world.table)
@@ -841,3 +871,71 @@ def generate_scene(
     reason, count = failures.most_common(1)[0]
     raise InfeasibleScene(f"no valid scene in {max_attempts} attempts; most common failure "
                           f"({count}x): {reason}")
+
+
+# ------------------------------------------------- workspace facts of fixed objects
+
+#: Per world: the ``scenes_removed`` count of the scene generate_scene last built in it,
+#: and the workspace facts that scene states for fixed objects.
+_STATED: weakref.WeakKeyDictionary[World, tuple[int, dict[str, str]]] = (
+    weakref.WeakKeyDictionary())
+
+
+def _stated(request: _Request) -> dict[str, str]:
+    return {name: fact for name, fact in request.workspace.items()
+            if fact is not None and request.types[name] in FIXED_TYPES}
+
+
+def fixed_workspace_fact(world: World, name: str) -> str:
+    """Return ``"inworkspace"`` or ``"beyondworkspace"`` for a fixed object as it stands.
+
+    A rack is in the workspace when its bounding-box centre lies in ``layout.WORKSPACE``
+    and it is on the table top, the rule perception applies to a movable object; the
+    table, whose top holds the workspace, is always in it.
+
+    Raises:
+        KeyError: If ``name`` is neither ``"table"`` nor an object of the world.
+    """
+    if name == TABLE:
+        return "inworkspace"
+    obj = world.objects[name]
+    center, _ = bbox_pose(world, name)
+    inside = (layout.WORKSPACE.contains(float(center[0]), float(center[1]))
+              and not off_table(world, obj.name))
+    return "inworkspace" if inside else "beyondworkspace"
+
+
+def stated_workspace_facts(world: World) -> dict[str, str]:
+    """Return the workspace facts the generated scene states for fixed objects, by name.
+
+    The scene is the one :func:`generate_scene` last built in ``world``; the result is
+    empty when it states none, or once that scene is gone (the world was reset or its
+    objects removed).
+    """
+    count, facts = _STATED.get(world, (None, {}))
+    if count != world.scenes_removed:
+        return {}
+    return {name: fact for name, fact in facts.items()
+            if name == TABLE or name in world.objects}
+
+
+def _with_fixed_facts(world: World, graph: SceneGraph, names) -> SceneGraph:
+    for name in names:
+        if name in graph:
+            graph.set_workspace(name, fixed_workspace_fact(world, name))
+    return graph
+
+
+def _perceive_request(world: World, request: _Request) -> SceneGraph:
+    return _with_fixed_facts(world, perceive(world), _stated(request))
+
+
+def perceive_generated(world: World) -> SceneGraph:
+    """Return the perceived scene graph, with the stated fixed objects' workspace facts.
+
+    Those are the fixed objects whose fact the generated scene states (see
+    :func:`stated_workspace_facts`), each read as it stands now
+    (:func:`fixed_workspace_fact`). For a scene that states none, or a world not built
+    by :func:`generate_scene`, this is :func:`~atr_tamp.sim.perception.perceive`'s graph.
+    """
+    return _with_fixed_facts(world, perceive(world), stated_workspace_facts(world))
