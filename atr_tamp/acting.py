@@ -79,8 +79,11 @@ class SkillPolicies:
                 try:
                     self.learned[skill.name] = load_skill_policy(skill)
                 except PolicyUnavailable as error:
+                    if skill.scripted_policy is None:
+                        raise
                     warnings.warn(f"{error}; {skill.name} acts with its scripted policy",
                                   stacklevel=2)
+
 
     def source(self, skill: Skill) -> str:
         """Return ``"learned"`` or ``"scripted"``: which policy picks ``skill``'s action."""
@@ -103,12 +106,16 @@ class SkillPolicies:
         """
         network = self.learned.get(skill.name)
         if network is None:
-            return np.asarray(skill.scripted_policy(world, i, j), dtype=float)
+            if skill.scripted_policy is None:
+                raise PolicyUnavailable(f"{skill.name} has neither a learned checkpoint nor a "
+                                        f"scripted policy; train one with atr-train and give "
+                                        f"the skill its checkpoint")
+            return np.asarray(skill.scripted_action(world, i, j), dtype=float)
         from atr_tamp.sim.observation import skill_observation
 
         observation, _ = skill_observation(
             world, skill.name, i, j, env_context or EnvironmentContext(),
-            network.points_per_object, self.rng)
+            network.points_per_object, self.rng, network.layout)
         if not explore:
             return network.act(observation, deterministic=True)
         import torch

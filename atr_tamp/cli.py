@@ -209,7 +209,7 @@ def _plan_in_simulation(args: argparse.Namespace) -> int:
 
 
 def _eval_parser() -> argparse.ArgumentParser:
-    from atr_tamp.sim.primitives import PRIMITIVES
+    from atr_tamp.skill import entry_point_names
 
     parser = argparse.ArgumentParser(
         prog="atr-eval",
@@ -220,8 +220,9 @@ def _eval_parser() -> argparse.ArgumentParser:
     parser.add_argument("problems", nargs="*", metavar="PROBLEM",
                         help="sequential PDDL problems to evaluate in closed loop: files, or "
                              "names of shipped problems (e.g. salt_in_container)")
-    parser.add_argument("--skill", choices=list(PRIMITIVES),
-                        help="the skill to evaluate on single-step tasks")
+    parser.add_argument("--skill", metavar="SKILL",
+                        help="the skill to evaluate on single-step tasks, a registered one: "
+                             f"{', '.join(entry_point_names())}")
     parser.add_argument("--policy", choices=POLICIES,
                         default="scripted", help="scripted: the heuristic oracle (default); "
                         "learned: trained checkpoints; auto: learned where one exists")
@@ -331,9 +332,13 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     from atr_tamp.sim.env import SkillEnv
     from atr_tamp.sim.recording import frame_every, write_gif
     from atr_tamp.sim.tasks import task_from_problem
-    from atr_tamp.skill import REGISTRY
+    from atr_tamp.skill import REGISTRY, SkillError
 
-    skill = REGISTRY.get(args.skill)
+    try:
+        skill = REGISTRY.get(args.skill)
+    except SkillError as error:
+        print(f"atr-eval: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
     if args.checkpoint is not None:
         if not args.checkpoint.is_file():
             print(f"atr-eval: error: no checkpoint file {args.checkpoint}", file=sys.stderr)

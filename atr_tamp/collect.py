@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from atr_tamp.policy import PointCloudPolicy, PolicyConfig
+from atr_tamp.scene_graph import TaskVectorLayout
 from atr_tamp.sim.layout import PHYSICS_HZ
 
 try:
@@ -71,8 +72,6 @@ def run_episode(env: Any, policy: PointCloudPolicy, job: Job,
     with ``error`` set.
     """
     from atr_tamp.sim.generate import InfeasibleScene
-    from atr_tamp.sim.primitives import ACTION_BOUNDS
-    from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 
     clock = time.perf_counter()
     try:
@@ -84,10 +83,9 @@ def run_episode(env: Any, policy: PointCloudPolicy, job: Job,
     action = None
     if job.warm:
         try:
-            scripted = SCRIPTED_POLICIES[env.skill](env.world, env.task.i, env.task.j)
-            action = ACTION_BOUNDS[env.skill].clip(scripted)[0]
+            action = env.plugin.scripted_action(env.world, env.task.i, env.task.j)
         except (KeyError, ValueError):
-            pass  # the heuristic has no answer (i is the table): the policy acts
+            pass  # no heuristic, or it has no answer (i is the table): the policy acts
     if action is None:
         action = policy.act(obs, generator=generator)
     act_seconds = time.perf_counter() - clock
@@ -111,13 +109,16 @@ def policy_weights(policy: PointCloudPolicy) -> dict[str, np.ndarray]:
 
 
 def _serve(jobs: Any, results: Any, skill: str, points_per_object: int,
-           config: PolicyConfig, physics_hz: int) -> None:
+           config: PolicyConfig, physics_hz: int, layout: dict[str, Any]) -> None:
     """The worker: run the jobs arriving on ``jobs`` until None; send episodes on ``results``."""
+    from atr_tamp.scene_graph import TaskVectorLayout
     from atr_tamp.sim.env import SkillEnv
 
     torch.set_num_threads(1)
-    env = SkillEnv(skill, points_per_object=points_per_object, physics_hz=physics_hz)
-    policy = PointCloudPolicy(skill, points_per_object, config)
+    task_layout = TaskVectorLayout.from_dict(layout)
+    env = SkillEnv(skill, points_per_object=points_per_object, physics_hz=physics_hz,
+                   layout=task_layout)
+    policy = PointCloudPolicy(skill, points_per_object, config, layout=task_layout)
     try:
         while (message := jobs.recv()) is not None:
             job, weights = message
@@ -166,19 +167,25 @@ class CollectorProcess:
         config: the policy's architecture (its weights come with the jobs).
         physics_hz: the physics rate of the worker's world.
         depth: the most jobs submitted and not yet taken.
+        layout: the task-vector layout of the observations (one skill context); the
+            registry's when None. The worker is a new process: its skills are those of
+            the installed plugins (``register_skill`` in this process does not reach it).
     """
 
     def __init__(self, skill: str, points_per_object: int, config: PolicyConfig,
-                 physics_hz: int = PHYSICS_HZ, depth: int = 2) -> None:
+                 physics_hz: int = PHYSICS_HZ, depth: int = 2,
+                 layout: TaskVectorLayout | None = None) -> None:
         if depth < 1:
             raise ValueError(f"depth must be at least 1, got {depth}")
+        layout = TaskVectorLayout(max_skill_contexts=1) if layout is None else layout
         context = multiprocessing.get_context("spawn")
         worker_jobs, self._jobs = context.Pipe(duplex=False)
         self._results, worker_results = context.Pipe(duplex=False)
         _enlarge_pipe(self._jobs)
         self._process = context.Process(target=_serve, daemon=True,
                                          args=(worker_jobs, worker_results, skill,
-                                               points_per_object, config, physics_hz))
+                                               points_per_object, config, physics_hz,
+                                               layout.to_dict()))
         self._process.start()
         worker_jobs.close()
         worker_results.close()

@@ -37,7 +37,7 @@ from atr_tamp.planner import plan
 from atr_tamp.scene_graph import GoalAtoms, SceneGraph
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.generate import perceive_generated
-from atr_tamp.sim.success import fallen
+from atr_tamp.sim.success import check, fallen
 from atr_tamp.sim.world import World
 from atr_tamp.skill import REGISTRY, Skill, SkillRegistry
 
@@ -189,19 +189,38 @@ class Executor:
             skill = self.registry.get(name)
             retry = bool(execution.steps) and not execution.steps[-1].success and (
                 execution.steps[-1].action == (name, i, j))
-            action = (self.policies(skill, self.world, i, j, explore=retry)
-                      if self.policy is self.policies else self.policy(skill, self.world, i, j))
-            outcome = skill.execute(self.world, self.arm, i, j, action)
-            done = bool(skill.succeeded(graph, self.world, i, j))
+            action, done, message, steps = self._act(skill, graph, i, j, retry)
             step = Step(perceived=graph, plan=[tuple(s) for s in result.plan],
                         action=(name, i, j), parameters=[float(x) for x in action],
-                        success=done, message=getattr(outcome, "message", ""),
-                        physics_steps=getattr(outcome, "steps", 0),
+                        success=done, message=message, physics_steps=steps,
                         policy=(self.policies.source(skill) if self.policy is self.policies
                                 else "custom"))
             execution.steps.append(step)
             if on_step is not None:
                 on_step(step)
+
+    def _act(self, skill: Skill, before: SceneGraph, i: str, j: str, retry: bool
+             ) -> tuple[np.ndarray, bool, str, int]:
+        """Pick the skill's action, run it and check it: (action, success, message, steps).
+
+        A skill whose policy, primitive or success predicate raises fails this step, with
+        the error as its message; the loop replans from what it finds next.
+        """
+        action = np.zeros(6)
+        try:
+            action = np.asarray(
+                self.policies(skill, self.world, i, j, explore=retry)
+                if self.policy is self.policies else self.policy(skill, self.world, i, j),
+                dtype=float)
+            outcome = skill.execute(self.world, self.arm, i, j, action)
+            verdict = check(self.world, skill.name, i, j, before=before,
+                            registry=self.registry)
+        except PolicyUnavailable:
+            raise
+        except Exception as error:  # noqa: BLE001 - a plugin's failure is that step's
+            return action, False, f"{skill.name} raised {type(error).__name__}: {error}", 0
+        message = getattr(outcome, "message", "") or "; ".join(verdict.reasons)
+        return action, verdict.success, message, getattr(outcome, "steps", 0)
 
     def _problem(self, graph: SceneGraph, goal: tuple[Atom, ...] | _pp.Condition):
         """Build the planning problem from a perceived graph."""

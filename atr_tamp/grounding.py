@@ -575,6 +575,52 @@ def applicable_groundings(domain: Domain, problem: Problem, action: str,
     return sorted(found)
 
 
+def ground_effect(domain: Domain, problem: Problem, action: str, args: tuple[str, ...]
+                  ) -> tuple[frozenset[Atom], frozenset[Atom]]:
+    """Return the add and delete sets of the instance ``(action *args)`` in the initial state.
+
+    Universal effects expand over the problem's objects; a conditional effect counts
+    when its condition holds initially.
+
+    Raises:
+        KeyError: if the domain has no such action.
+        ValueError: if ``args`` does not give one object per parameter.
+    """
+    grounder = _Grounder(domain, problem, only=action)
+    if action not in grounder.actions:
+        raise KeyError(f"the domain {domain.name!r} has no action {action!r}")
+    lifted, _, leaves = grounder.actions[action]
+    if len(args) != len(lifted.parameters):
+        raise ValueError(f"{action} takes {len(lifted.parameters)} arguments, got {len(args)}")
+    binding = {v.lower(): a for (v, _), a in zip(lifted.parameters, args, strict=True)}
+    adds: set[Atom] = set()
+    deletes: set[Atom] = set()
+    for leaf in leaves:
+        variables, condition, is_add, pred, leaf_args = leaf
+        names = [v for v, _ in variables]
+        for combo in itertools.product(*(grounder.objects_of_type(t) for _, t in variables)):
+            full = {**binding, **dict(zip(names, combo, strict=True))}
+            if condition is not None and not grounder.holds(condition, full):
+                continue
+            (adds if is_add else deletes).add((pred, *[full.get(a, a) for a in leaf_args]))
+    return frozenset(adds), frozenset(deletes - adds)
+
+
+def effect_leaves(action) -> list[tuple]:
+    """Return a lifted action's effects as ``(variables, condition, is_add, predicate, args)``.
+
+    ``variables`` are the universally quantified ``(name, type)`` pairs around the
+    effect, ``condition`` the ``when`` condition in the tuple form of ``_formula`` (None
+    when unconditional); names are lowercase.
+    """
+    return _effects(action.effect)
+
+
+def precondition_formula(action) -> tuple:
+    """Return a lifted action's precondition in the tuple form of ``_formula``."""
+    return _formula(action.precondition)
+
+
 def _index(grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTask:
     """Number the fluent facts and build bitmask operators."""
     relevant: set[Atom] = set(fluent_init)

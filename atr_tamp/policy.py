@@ -15,7 +15,7 @@ It reads the observation of :class:`~atr_tamp.sim.env.SkillEnv` (``points``,
   deviation per action dimension.
 
 The Gaussian lives in normalised action units ``u in [-1, 1]`` (``a = mid + half * u``
-with the skill's :data:`~atr_tamp.sim.primitives.ACTION_BOUNDS`): the mean is squashed
+with the skill's ``Skill.bounds``): the mean is squashed
 into the bounds with ``tanh`` and the log standard deviation is clamped to
 ``[min_log_std, max_log_std]``. With any ``PolicyConfig.action_frame`` but ``"world"``
 the Gaussian is over offsets in frames of the targets' clouds (see
@@ -24,10 +24,13 @@ Sampled actions are clipped into the bounds. Following
 the paper, the policy is trained by maximising the log-likelihood of successful
 ``(s, a)`` pairs (:meth:`PointCloudPolicy.log_prob`).
 
-Checkpoints (:meth:`PointCloudPolicy.save`, :func:`load_policy`) record the skill, the
-observation layout (points per object, maximum number of objects), the task-vector
-length and the package version; loading a mismatched one raises
-:class:`CheckpointMismatch` naming what differs.
+Checkpoints (:meth:`PointCloudPolicy.save`, :func:`load_policy`) record the skill, its
+action bounds, the observation layout (points per object, maximum number of objects),
+the task-vector layout (its length and the skill codes it encodes skill contexts with)
+and the package version; loading a mismatched one raises :class:`CheckpointMismatch`
+naming what differs. A policy observes through the task-vector layout it was trained
+with (:attr:`PointCloudPolicy.layout`), so registering another skill, which renumbers
+the registry's skill codes, changes nothing a trained policy sees.
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ from torch import nn
 
 from atr_tamp.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
 from atr_tamp.scene_graph import TaskVectorLayout
+from atr_tamp.skill import ActionBounds
 from atr_tamp.vocabulary import MAX_OBJECTS
 
 #: Length of a skill's action: two 3-D end-effector positions.
@@ -64,8 +68,9 @@ SUPPORT_REGION = 0.5
 SUPPORT_FALLBACK_REGION = 0.9
 #: Headings tried when fitting the smallest rectangle around a cloud's footprint.
 RECTANGLE_HEADINGS = 36
-#: Format of the checkpoint dictionary; bump when its keys change.
-CHECKPOINT_FORMAT = 1
+#: Format of the checkpoint dictionary; bump when its keys change. Format 2 added the
+#: skill codes (``skills``) and the action bounds to the metadata.
+CHECKPOINT_FORMAT = 2
 
 
 class CheckpointMismatch(CheckpointError):
@@ -201,29 +206,37 @@ class PointCloudPolicy(nn.Module):
     """The Gaussian point-cloud policy of one skill; see the module docstring.
 
     Args:
-        skill: The skill's name, a key of ``ACTION_BOUNDS``.
+        skill: The skill's name.
         points_per_object: Points in each object's cloud (recorded in checkpoints).
         config: Layer widths; ``None`` means the defaults.
         max_objects: Object slots of the observation.
-        scene_length: Length of the task vector ``scene``; ``None`` means the
-            single-context ``TaskVectorLayout``'s.
+        layout: The task-vector layout of the observation's ``scene`` (one skill
+            context); ``None`` means the registry's.
+        bounds: The action bounds; ``None`` means the registered skill's.
 
     Raises:
-        KeyError: If the skill has no action bounds.
+        SkillError: If ``bounds`` is None and the skill is not registered.
+        ValueError: If the layout does not hold one skill context or lacks the skill.
     """
 
     def __init__(self, skill: str, points_per_object: int, config: PolicyConfig | None = None,
-                 max_objects: int = MAX_OBJECTS, scene_length: int | None = None) -> None:
+                 max_objects: int = MAX_OBJECTS, layout: TaskVectorLayout | None = None,
+                 bounds: ActionBounds | None = None) -> None:
         super().__init__()
-        from atr_tamp.sim.primitives import ACTION_BOUNDS
+        if bounds is None:
+            from atr_tamp.skill import REGISTRY
 
-        if skill not in ACTION_BOUNDS:
-            raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(ACTION_BOUNDS)}")
+            bounds = REGISTRY.get(skill).bounds
+        layout = TaskVectorLayout(max_skill_contexts=1) if layout is None else layout
+        if layout.max_skill_contexts != 1 or skill not in layout.skills:
+            raise ValueError(f"a {skill} policy observes a task vector of one skill context "
+                             f"with {skill!r} among its skills, got {layout!r}")
         self.skill = skill
+        self.bounds = bounds
+        self.layout = layout
         self.points_per_object = int(points_per_object)
         self.max_objects = int(max_objects)
-        self.scene_length = (TaskVectorLayout(max_skill_contexts=1).length
-                             if scene_length is None else int(scene_length))
+        self.scene_length = layout.length
         self.config = PolicyConfig() if config is None else config
         self.winner_search = "float32"
         """Precision of the pass that finds each feature's winning point when learning
@@ -237,7 +250,6 @@ class PointCloudPolicy(nn.Module):
         if cfg.heights not in HEIGHT_FRAMES:
             raise ValueError(f"unknown heights {cfg.heights!r}; known: "
                              f"{', '.join(HEIGHT_FRAMES)}")
-        bounds = ACTION_BOUNDS[skill]
         self._low = np.asarray(bounds.low, dtype=np.float64)
         self._high = np.asarray(bounds.high, dtype=np.float64)
         low = torch.tensor(bounds.low, dtype=torch.float32)
@@ -551,6 +563,8 @@ class PointCloudPolicy(nn.Module):
             "points_per_object": self.points_per_object,
             "max_objects": self.max_objects,
             "task_vector_length": self.scene_length,
+            "skills": list(self.layout.skills),
+            "action_bounds": [list(self.bounds.low), list(self.bounds.high)],
             "package_version": _package_version(),
         }
 
@@ -658,7 +672,8 @@ def push_ceiling(cloud: torch.Tensor) -> torch.Tensor:
     top, the fingers slip over it. The scripted push-under goes there (measured on 44
     generated box pushes: within 2 mm of this, read off the clouds).
     """
-    from atr_tamp.sim.scripted import FINGER_HOLD, FINGERTIP_DEPTH, TIP_RATIO
+    from atr_tamp.sim.grips import FINGERTIP_DEPTH
+    from atr_tamp.sim.motions import FINGER_HOLD, TIP_RATIO
 
     axis, normal, _ = _min_rectangle(cloud[..., :2])
     half_depth = torch.minimum(_half_extent(cloud[..., :2], axis),
@@ -706,7 +721,7 @@ def _mismatches(meta: Mapping[str, Any], skill: str, points_per_object: int | No
         "format": CHECKPOINT_FORMAT,
         "skill": skill,
         "max_objects": MAX_OBJECTS,
-        "task_vector_length": TaskVectorLayout(max_skill_contexts=1).length,
+        "task_vector_length": TaskVectorLayout(max_skill_contexts=1, skills=()).length,
     }
     if points_per_object is not None:
         expected["points_per_object"] = points_per_object
@@ -718,8 +733,18 @@ def _mismatches(meta: Mapping[str, Any], skill: str, points_per_object: int | No
 
 def policy_from_checkpoint(data: Mapping[str, Any], skill: str, *,
                            points_per_object: int | None = None, check_version: bool = True,
-                           origin: str = "the checkpoint") -> PointCloudPolicy:
+                           origin: str = "the checkpoint",
+                           bounds: ActionBounds | None = None) -> PointCloudPolicy:
     """Return the policy of a checkpoint dictionary after checking its metadata.
+
+    Args:
+        data: The checkpoint dictionary.
+        skill: The skill the policy must be for.
+        points_per_object: When given, the cloud size the observations will have.
+        check_version: Also require the package version it was saved with.
+        origin: What to call the checkpoint in errors (its file).
+        bounds: The action bounds the skill has now; when given, the checkpoint's must
+            be the same.
 
     Raises:
         CheckpointMismatch: Naming every field that differs from what is expected.
@@ -727,7 +752,18 @@ def policy_from_checkpoint(data: Mapping[str, Any], skill: str, *,
     meta = data.get("metadata") if isinstance(data, Mapping) else None
     if not isinstance(meta, Mapping):
         raise CheckpointMismatch(f"{origin} is not an atr-tamp policy checkpoint (no metadata)")
+    if meta.get("format") == 1:
+        raise CheckpointMismatch(
+            f"{origin} is a format-1 policy checkpoint, which does not record the skill "
+            f"codes of its task vectors; record them with `python -m atr_tamp.upgrade "
+            f"{origin} --skills S1,S2,...` (the codes format 1 used are listed in "
+            f"docs/checkpoints.md)")
     problems = _mismatches(meta, skill, points_per_object, check_version)
+    saved_bounds = meta.get("action_bounds")
+    if bounds is not None and saved_bounds is not None and [
+            list(bounds.low), list(bounds.high)] != [list(v) for v in saved_bounds]:
+        problems.append(f"action_bounds are {saved_bounds!r}, the skill's are "
+                        f"{[list(bounds.low), list(bounds.high)]!r}")
     if problems:
         raise CheckpointMismatch(
             f"{origin} does not fit skill {skill!r}: " + "; ".join(problems)
@@ -736,8 +772,12 @@ def policy_from_checkpoint(data: Mapping[str, Any], skill: str, *,
                 p.startswith("package_version") for p in problems) else ""))
     try:
         config = {k: tuple(v) if isinstance(v, list) else v for k, v in data["config"].items()}
+        layout = TaskVectorLayout(max_objects=int(meta["max_objects"]), max_skill_contexts=1,
+                                  skills=tuple(meta["skills"]))
+        low, high = meta["action_bounds"]
         policy = PointCloudPolicy(skill, int(meta["points_per_object"]), PolicyConfig(**config),
-                                  int(meta["max_objects"]), int(meta["task_vector_length"]))
+                                  int(meta["max_objects"]), layout,
+                                  ActionBounds(tuple(low), tuple(high)))
         policy.load_state_dict(data["state_dict"])
     except (KeyError, TypeError, ValueError, RuntimeError, AttributeError) as error:
         # A config this version does not know (an action frame or a field of a newer
@@ -761,10 +801,14 @@ def load_policy(path: str | Path, skill: str, *, points_per_object: int | None =
         CheckpointMismatch: If the checkpoint was written for another skill, observation
             layout, task-vector layout or package version; the message names each.
     """
+    from atr_tamp.skill import REGISTRY
+
     path = Path(path)
     data = load_checkpoint(path)
     return policy_from_checkpoint(data, skill, points_per_object=points_per_object,
-                                  check_version=check_version, origin=str(path))
+                                  check_version=check_version, origin=str(path),
+                                  bounds=REGISTRY.get(skill).bounds)
+
 
 __all__ = [
     "ACTION_DIM",

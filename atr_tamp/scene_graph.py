@@ -63,7 +63,6 @@ import networkx as nx
 import numpy as np
 
 from atr_tamp.vocabulary import (
-    BUILTIN_SKILLS,
     MAX_OBJECTS,
     OBJECT_TYPES,
     PREDICATE_ARITY,
@@ -1001,10 +1000,16 @@ class TaskVectorLayout:
     """Number of object slots, the table included."""
     max_skill_contexts: int = 1
     """Number of skill contexts; shorter sequences are padded with zeros."""
-    skills: tuple[str, ...] = BUILTIN_SKILLS
-    """Skill names; a skill's code is its index."""
+    skills: tuple[str, ...] | None = None
+    """Skill names; a skill's code is its index plus one (0 pads). None takes the skill
+    registry's names (sorted), so a layout built today and one built after installing
+    another plugin may differ: record the layout with whatever depends on it."""
 
     def __post_init__(self) -> None:
+        if self.skills is None:
+            from atr_tamp.skill import REGISTRY
+
+            object.__setattr__(self, "skills", tuple(REGISTRY.names()))
         if not (isinstance(self.max_objects, int) and 1 <= self.max_objects <= 52):
             # 52 keeps the nextto bitmask exact in a float64.
             raise SceneGraphError(f"max_objects must be in 1..52, got {self.max_objects!r}")
@@ -1012,6 +1017,9 @@ class TaskVectorLayout:
             raise SceneGraphError(
                 f"max_skill_contexts must be >= 0, got {self.max_skill_contexts!r}"
             )
+        if isinstance(self.skills, str) or not isinstance(self.skills, (tuple, list)):
+            raise SceneGraphError(f"skills must be a sequence of skill names, got "
+                                  f"{self.skills!r}")
         skills = tuple(self.skills)
         if len(set(skills)) != len(skills) or not all(isinstance(s, str) and s for s in skills):
             raise SceneGraphError(f"skills must be distinct non-empty names, got {skills!r}")

@@ -14,8 +14,10 @@ declares, in its own ``pyproject.toml``,
 
 where ``skill`` is a ``Skill`` (or a function returning one). The built-in skills in
 ``skills/`` register exactly like that. Scripts may also call ``register_skill``. Every
-skill is checked when it is registered; a bad one raises ``SkillError`` naming it.
-The registry is the package's only global mutable state.
+skill is checked when it is registered; a bad one raises ``SkillError`` naming it. A
+plugin that fails to load is reported (``SkillRegistry.failures``), and only asking for
+its skill fails: the other skills work. The registry is the one list of skills, and
+the package's only global mutable state.
 """
 
 from __future__ import annotations
@@ -62,47 +64,67 @@ class SkillError(ValueError):
 
 
 Primitive = Callable[..., Any]
-"""``primitive(world, arm, i, j, action) -> Outcome``: run the skill's motion."""
-SuccessPredicate = Callable[..., bool]
-"""``succeeded(before, world, i, j) -> bool``: ``before`` is the scene graph perceived
-before execution, ``world`` the simulated world after it."""
+"""``primitive(world, arm, i, j, action) -> Outcome``: run the skill's motion on the
+handles of ``atr_tamp.plugin`` (``SkillWorld``, ``Arm``)."""
+SuccessPredicate = Callable[..., Any]
+"""``succeeded(before, world, i, j) -> bool | Verdict``: checked on top of the PDDL
+effect; ``before`` is the scene graph perceived before execution, ``world`` the
+``SkillWorld`` after it."""
 ScriptedPolicy = Callable[..., np.ndarray]
-"""``policy(world, i, j) -> action``: a heuristic that reads the simulator's state."""
+"""``policy(world, i, j) -> action``: a heuristic that may read the simulator's truth."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Skill:
-    """A manipulation skill: its PDDL action, primitive, success predicate and policies."""
+    """A manipulation skill: its PDDL action, primitive, bounds, success check and policies.
+
+    The PDDL action named ``name`` (in the tabletop domain, or in ``domain``) says what
+    the skill needs and achieves: its parameters' types are the target types, its effect
+    on them the goal that the success check asks perception for (see
+    ``atr_tamp.skill_action``).
+    """
 
     name: str
     """The PDDL action this skill executes, e.g. ``"place-onto"``."""
     primitive: Primitive
     """Runs the motion for an action already validated and clipped."""
-    succeeded: SuccessPredicate
-    """Tells whether an execution reached the skill's effect."""
     bounds: ActionBounds
     """Bounds of the 6-D action; actions outside are clipped."""
-    scripted_policy: ScriptedPolicy
-    """The heuristic policy, used to bootstrap data and as an oracle in tests."""
+    succeeded: SuccessPredicate | None = None
+    """A check beyond the action's effect and the shared physical checks; None adds none."""
+    scripted_policy: ScriptedPolicy | None = None
+    """A heuristic policy (an oracle), to bootstrap data when asked and for tests."""
     arity: int = 2
     """Number of PDDL parameters: the target objects (i, j)."""
     checkpoint: Path | None = None
     """A trained policy checkpoint, when one ships with the skill."""
     domain: Path | None = None
-    """A PDDL domain declaring the action, for skills beyond the tabletop domain."""
+    """A PDDL fragment declaring the action, for skills beyond the tabletop domain."""
     description: str = ""
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def execute(self, world: Any, arm: Any, i: str, j: str, action: np.ndarray) -> Any:
         """Check the call, clip the action into the bounds and run the primitive.
 
+        Args:
+            world: The simulated world (a ``World``, or its ``SkillWorld`` handle).
+            arm: Its arm (a ``Panda``, or its ``Arm`` handle).
+            i: The first target object.
+            j: The second target object.
+            action: The 6-D action ``(p_i, p_j)``.
+
         Returns:
             The primitive's outcome; its ``clipped`` flag also reports clipping here.
+            Targets the skill's action cannot take (types its parameters exclude) give a
+            failed outcome without a motion.
 
         Raises:
             SkillError: if an object is unknown, the targets coincide, or the action has
                 the wrong size or non-finite entries.
         """
+        from atr_tamp.sim.handles import SkillWorld, handles
+        from atr_tamp.sim.motions import Outcome
+
         for role, name in (("i", i), ("j", j)):
             if name != "table" and name not in world.objects:
                 known = ", ".join(sorted(world.objects)) or "none"
@@ -117,23 +139,56 @@ class Skill:
         if not np.all(np.isfinite(values)):
             raise SkillError(f"{self.name}: the action has non-finite entries: {values}")
         clipped, was_clipped = self.bounds.clip(values)
+        problem = self.target_problem(world, i, j)
+        if problem:
+            return Outcome(False, was_clipped, clipped, 0, problem)
+        if not isinstance(world, SkillWorld):
+            world, arm = handles(world, arm)
         outcome = self.primitive(world, arm, i, j, clipped)
         if was_clipped and hasattr(outcome, "clipped"):
             outcome.clipped = True
         return outcome
+
+    def target_problem(self, world: Any, i: str, j: str) -> str:
+        """Return why the skill's action cannot take ``(i, j)`` in ``world``, or ''."""
+        from atr_tamp.skill_action import skill_action
+
+        types = {name: obj.type for name, obj in world.objects.items()}
+        types["table"] = "table"
+        return skill_action(self).target_problem(types, i, j)
+
+    def scripted_action(self, world: Any, i: str, j: str) -> np.ndarray:
+        """Return the scripted policy's action for ``(i, j)``, clipped into the bounds.
+
+        Targets the action cannot take get the neutral action (zeros, clipped).
+
+        Raises:
+            SkillError: If the skill has no scripted policy.
+        """
+        from atr_tamp.sim.handles import SkillWorld
+
+        if self.scripted_policy is None:
+            raise SkillError(f"{self.name} has no scripted policy")
+        if self.target_problem(world, i, j):
+            return self.bounds.clip(np.zeros(ACTION_SIZE))[0]
+        view = world if isinstance(world, SkillWorld) else SkillWorld(world)
+        return self.bounds.clip(self.scripted_policy(view, i, j))[0]
 
 
 def _check(skill: Any, origin: str) -> Skill:
     """Return ``skill`` if it keeps the plugin contract; raise SkillError naming ``origin``."""
     if not isinstance(skill, Skill):
         raise SkillError(f"skill plugin {origin} gave {type(skill).__name__}, not an "
-                         f"atr_tamp.skill.Skill")
+                         f"atr_tamp.plugin.Skill")
     problems = []
     if not skill.name or skill.name != skill.name.lower() or " " in skill.name:
         problems.append(f"its name {skill.name!r} is not a lowercase PDDL action name")
-    for field_name in ("primitive", "succeeded", "scripted_policy"):
-        if not callable(getattr(skill, field_name)):
-            problems.append(f"its {field_name} is not callable")
+    if not callable(skill.primitive):
+        problems.append("its primitive is not callable")
+    for field_name in ("succeeded", "scripted_policy"):
+        value = getattr(skill, field_name)
+        if value is not None and not callable(value):
+            problems.append(f"its {field_name} is neither callable nor None")
     if not isinstance(skill.bounds, ActionBounds) or len(skill.bounds.low) != ACTION_SIZE or len(
             skill.bounds.high) != ACTION_SIZE:
         problems.append(f"its bounds are not {ACTION_SIZE}-D ActionBounds")
@@ -154,6 +209,7 @@ class SkillRegistry:
     def __init__(self) -> None:
         self._skills: dict[str, Skill] = {}
         self._origins: dict[str, str] = {}
+        self._failures: dict[str, str] = {}
         self._loaded = False
 
     def register(self, skill: Skill, origin: str = "register_skill()") -> Skill:
@@ -168,17 +224,19 @@ class SkillRegistry:
                              f"{self._origins[skill.name]} registered already")
         self._skills[skill.name] = skill
         self._origins[skill.name] = origin
+        self._failures.pop(skill.name, None)
         return skill
 
     def load_entry_points(self, entry_points: Iterable[Any] | None = None) -> None:
         """Load every skill declared in the ``atr_tamp.skills`` entry-point group.
 
+        A plugin that fails to import, or gives something that breaks the contract, is
+        not registered: its entry point and the reason are kept in :attr:`failures`, and
+        asking for its skill raises that reason. The other skills load regardless.
+
         Args:
             entry_points: objects with ``name``, ``value`` and ``load()``; the installed
                 ones when None (tests pass fakes).
-
-        Raises:
-            SkillError: naming the plugin that fails to import or breaks the contract.
         """
         if entry_points is None:
             entry_points = metadata.entry_points(group=ENTRY_POINT_GROUP)
@@ -189,18 +247,29 @@ class SkillRegistry:
             if entry.name in self._skills and self._origins[entry.name] == origin:
                 continue
             try:
-                loaded = entry.load()
-            except Exception as error:  # noqa: BLE001 - any import failure is the plugin's
-                raise SkillError(f"skill plugin {origin} failed to load: "
-                                 f"{type(error).__name__}: {error}") from error
+                self._load_one(entry, origin)
+            except SkillError as error:
+                self._failures[entry.name] = str(error)
+
+    def _load_one(self, entry: Any, origin: str) -> None:
+        try:
+            loaded = entry.load()
             if callable(loaded) and not isinstance(loaded, Skill):
                 loaded = loaded()
-            skill = self.register(loaded, origin)
-            if skill.name != entry.name:
-                del self._skills[skill.name]
-                del self._origins[skill.name]
-                raise SkillError(f"skill plugin {origin} is registered as {entry.name!r} "
-                                 f"but its skill is named {skill.name!r}")
+        except Exception as error:  # noqa: BLE001 - any import failure is the plugin's
+            raise SkillError(f"skill plugin {origin} failed to load: "
+                             f"{type(error).__name__}: {error}") from error
+        skill = _check(loaded, origin)
+        if skill.name != entry.name:
+            raise SkillError(f"skill plugin {origin} is registered as {entry.name!r} "
+                             f"but its skill is named {skill.name!r}")
+        self.register(skill, origin)
+
+    @property
+    def failures(self) -> dict[str, str]:
+        """Return, by entry-point name, why each plugin that failed to load failed."""
+        self._ensure_loaded()
+        return dict(self._failures)
 
     def _ensure_loaded(self) -> None:
         if not self._loaded:
@@ -210,9 +279,12 @@ class SkillRegistry:
         """Return the skill called ``name``.
 
         Raises:
-            SkillError: if no such skill is registered; the message lists those that are.
+            SkillError: if no such skill is registered (the message lists those that
+                are), or its plugin failed to load (the message says why).
         """
         self._ensure_loaded()
+        if name in self._failures and name not in self._skills:
+            raise SkillError(self._failures[name])
         if name not in self._skills:
             known = ", ".join(sorted(self._skills)) or "none"
             raise SkillError(f"unknown skill {name!r}; registered skills: {known} (plugins "
@@ -246,6 +318,12 @@ class SkillRegistry:
         """Remove a skill (for tests and interactive sessions)."""
         self._skills.pop(name, None)
         self._origins.pop(name, None)
+        self._failures.pop(name, None)
+
+    def origin(self, name: str) -> str:
+        """Return where skill ``name`` came from: its entry point, or ``register_skill()``."""
+        self.get(name)
+        return self._origins[name]
 
 
 #: The process-wide registry (the package's one piece of global mutable state).
@@ -270,6 +348,18 @@ def domain_fragments(registry: SkillRegistry | None = None) -> list[Path]:
             return []
     return [registry.get(name).domain for name in registry.names()
             if registry.get(name).domain is not None]
+
+
+def entry_point_names() -> list[str]:
+    """Return, sorted, the names of the installed skill plugins' entry points.
+
+    It imports no plugin: for listings (``--help``, Gymnasium ids) that must stay cheap.
+    Skills registered with ``register_skill`` are added when the registry is loaded.
+    """
+    names = {entry.name for entry in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+    if REGISTRY._loaded:
+        names = (names | set(REGISTRY._skills)) - set(REGISTRY._failures)
+    return sorted(names)
 
 
 def register_skill(skill: Skill) -> Skill:

@@ -34,7 +34,6 @@ from atr_tamp.vocabulary import FIXED_TYPES, OBJECT_TYPES
 
 #: Types the prior draws objects from (every type but the table, uniformly).
 PRIOR_TYPES: tuple[str, ...] = tuple(type_ for type_ in OBJECT_TYPES if type_ != "table")
-_DEFAULT_LAYOUT = TaskVectorLayout()
 
 
 @dataclass(frozen=True)
@@ -126,7 +125,7 @@ class TaskParams:
         Raises:
             SceneGraphError: If the task does not fit the layout.
         """
-        layout = _DEFAULT_LAYOUT if layout is None else layout
+        layout = TaskVectorLayout() if layout is None else layout
         return layout.encode(self.scene, self.skill_contexts, self.env_context)
 
     @classmethod
@@ -141,7 +140,7 @@ class TaskParams:
         Raises:
             SceneGraphError: If the vector is not one the layout could write.
         """
-        layout = _DEFAULT_LAYOUT if layout is None else layout
+        layout = TaskVectorLayout() if layout is None else layout
         scene, contexts, env_context = layout.decode(vector, names)
         return cls(scene, contexts, env_context)
 
@@ -164,7 +163,7 @@ class TaskParams:
 
 def to_vectors(tasks: Sequence[TaskParams], layout: TaskVectorLayout | None = None) -> np.ndarray:
     """Return the task vectors of ``tasks`` stacked into a ``(len(tasks), length)`` array."""
-    layout = _DEFAULT_LAYOUT if layout is None else layout
+    layout = TaskVectorLayout() if layout is None else layout
     if not tasks:
         return np.zeros((0, layout.length), dtype=np.float64)
     return np.stack([task.to_vector(layout) for task in tasks])
@@ -290,7 +289,7 @@ class TaskPrior:
     ) -> None:
         self.rng = rng
         self.config = PriorConfig() if config is None else config
-        self.layout = _DEFAULT_LAYOUT if layout is None else layout
+        self.layout = TaskVectorLayout() if layout is None else layout
         if self.layout.max_skill_contexts < 1:
             raise ValueError("the prior draws one skill context; the layout holds none")
         high = self.layout.max_objects if self.config.max_objects is None else (
@@ -387,9 +386,9 @@ class TaskPrior:
         if not self.config.typed_targets:
             first, second = rng.choice(len(names), size=2, replace=False)
             return names[int(first)], names[int(second)]
-        from atr_tamp.sim.primitives import TARGET_TYPES
+        from atr_tamp.skill_action import skill_action
 
-        allowed_i, allowed_j = TARGET_TYPES.get(skill, (None, None))
+        allowed_i, allowed_j = skill_action(skill).target_types
 
         def pick(allowed, exclude: str | None) -> str:
             # Among the fitting objects when there are any, else among all the others.

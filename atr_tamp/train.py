@@ -75,15 +75,14 @@ RUN_CHECKPOINT_KEYS = ("config", "iteration", "policy", "optimizer", "replay", "
 #: Config fields that may differ between a run and its resumption.
 RESUMABLE_FIELDS = frozenset({"iterations", "eval_every", "eval_episodes",
                               "eval_sampled_episodes", "checkpoint_every", "log_every"})
-_REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
 @dataclass
 class TrainConfig:
     """Hyperparameters of one training run (the paper's values are the defaults)."""
 
-    skill: str = "place-onto"
-    """The skill to train."""
+    skill: str = ""
+    """The skill to train: a registered skill's name (required)."""
     sampler: str = "atr"
     """The task sampler, a key of ``atr_tamp.samplers.SAMPLERS``."""
     iterations: int = 10000
@@ -178,11 +177,12 @@ class TrainConfig:
     def validate(self) -> None:
         """Raise ValueError naming the first field that is out of range."""
         from atr_tamp.samplers import SAMPLERS
-        from atr_tamp.sim.primitives import PRIMITIVES
+        from atr_tamp.skill import REGISTRY
 
-        if self.skill not in PRIMITIVES:
-            raise ValueError(f"unknown skill {self.skill!r}; known skills: "
-                             f"{', '.join(PRIMITIVES)}")
+        if not self.skill:
+            raise ValueError(f"no skill to train: set skill (--skill); registered skills: "
+                             f"{', '.join(REGISTRY.names())}")
+        REGISTRY.get(self.skill)  # SkillError, a ValueError, names the registered skills
         if self.sampler not in SAMPLERS:
             raise ValueError(f"unknown sampler {self.sampler!r}; known samplers: "
                              f"{', '.join(SAMPLERS)}")
@@ -589,6 +589,340 @@ def _rng_state(rng: np.random.Generator) -> dict[str, Any]:
     return rng.bit_generator.state
 
 
+def _run_layout(state: dict[str, Any], path: Path) -> Any:
+    """Return the task-vector layout a checkpointed run used (its skill codes).
+
+    Runs record it; runs written before did so only in their sampler's state.
+
+    Raises:
+        CheckpointError: If the checkpoint records no layout at all.
+    """
+    from atr_tamp.scene_graph import SceneGraphError, TaskVectorLayout
+
+    sampler_state = state.get("sampler")
+    plain = state.get("layout") or (sampler_state.get("layout")
+                                    if isinstance(sampler_state, dict) else None)
+    if plain is None:
+        raise CheckpointError(f"{path}: the run does not record the skill codes of its task "
+                              f"vectors (written before runs recorded them), so it cannot "
+                              f"be resumed; start a new run")
+    try:
+        return TaskVectorLayout.from_dict(plain)
+    except SceneGraphError as error:
+        raise CheckpointError(f"{path}: its task-vector layout is invalid: {error}") from error
+
+
+def _saved_state(config: TrainConfig, path: Path) -> dict[str, Any]:
+    """Return the checkpoint of the run in ``path``'s folder, checked against ``config``.
+
+    Raises:
+        FileNotFoundError: If there is no checkpoint.
+        CheckpointError: If it cannot be read or is not a run's checkpoint.
+        ValueError: If it was written with another config (beyond ``RESUMABLE_FIELDS``).
+    """
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no checkpoint to resume from; start the run "
+                                f"without --resume")
+    state = load_checkpoint(path, RUN_CHECKPOINT_KEYS)
+    saved = TrainConfig.from_dict(state["config"], str(path)).resolved().to_dict()
+    wanted = config.to_dict()
+    changed = [name for name in saved if name not in RESUMABLE_FIELDS
+               and saved[name] != wanted[name]]
+    if changed:
+        raise ValueError(f"{path}: the run was started with other {', '.join(changed)}; "
+                         f"resume with the same config (only "
+                         f"{', '.join(sorted(RESUMABLE_FIELDS))} may change)")
+    return state
+
+
+class _Run:
+    """One training run: its networks, buffers, generators and counters, and its loop.
+
+    The parts are built in a fixed order from the seed (the sampler, then the policy),
+    so that a resumed run, which then overwrites them from its checkpoint, and a run
+    that was never interrupted go on identically.
+    """
+
+    def __init__(self, config: TrainConfig, out: Path, state: dict[str, Any] | None,
+                 progress: Callable[[str], None] | None) -> None:
+        from atr_tamp.samplers import make_sampler
+        from atr_tamp.scene_graph import TaskVectorLayout
+
+        self.config, self.out = config, out
+        self.checkpoint_path = out / CHECKPOINT_FILE
+        seed_everything(config.seed)
+        # Named generators, each checkpointed: the sampler's, the collection loop's (env
+        # seeds, warm-up coins, minibatches) and torch's for action noise.
+        self.sampler_rng = np.random.default_rng([config.seed, 0])
+        self.loop_rng = np.random.default_rng([config.seed, 2])
+        self.action_gen = torch.Generator().manual_seed(config.seed)
+        self.layout = (_run_layout(state, self.checkpoint_path) if state is not None
+                       else TaskVectorLayout(max_skill_contexts=1))
+        self.sampler = make_sampler(config.sampler, config.skill, self.sampler_rng,
+                                    config.sampler_config(), self.layout)
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(config.seed)
+            self.policy = PointCloudPolicy(config.skill, config.points_per_object,
+                                           config.policy, layout=self.layout)
+        self.policy.winner_search = config.winner_search
+        self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=config.learning_rate)
+        self.replay = ReplayBuffer(config.points_per_object, self.layout.length,
+                                   config.replay_capacity)
+        self.start, self.curve = 0, []
+        self.train_successes = self.infeasible = self.step_errors = self.updates = 0
+        self.recent: list[float] = []
+        self.loss = float("nan")
+        if state is not None:
+            self._restore(state)
+        self.timings = {"setup": 0.0, "env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0,
+                        "eval": 0.0, "wait": 0.0}
+        self.label = f"{config.skill}/{config.sampler}"
+        self.bar = TrainingProgress(self.label, config.iterations, self.start,
+                                    config.log_every, progress)
+        # The curve's seconds count the whole run, across resumptions (up to its last row).
+        self.seconds_before = float(self.curve[-1]["seconds"]) if self.curve else 0.0
+        self.env: Any = None
+        self.collector: CollectorProcess | None = None
+
+    # -- checkpoints ---------------------------------------------------------------------
+
+    def _restore(self, state: dict[str, Any]) -> None:
+        """Overwrite every part with the checkpoint's."""
+        try:
+            self.policy.load_state_dict(state["policy"])
+            self.optimizer.load_state_dict(state["optimizer"])
+            self.replay.load_state_dict(state["replay"])
+            self.sampler_rng.bit_generator.state = state["rng"]["sampler"]
+            self.loop_rng.bit_generator.state = state["rng"]["loop"]
+            self.action_gen.set_state(state["rng"]["action"])
+            if state["sampler"] is not None:
+                self.sampler.load_state_dict(state["sampler"])  # type: ignore[attr-defined]
+            random.setstate(state["rng"]["python"])
+            np.random.set_state(state["rng"]["numpy"])
+            torch.set_rng_state(state["rng"]["torch"])
+            self.start, self.curve = int(state["iteration"]), list(state["curve"])
+            self.train_successes = int(state["train_successes"])
+            self.infeasible = int(state["infeasible"])
+            self.recent = list(state["recent"])
+            self.updates = int(state.get("updates", 0))
+        except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as error:
+            raise CheckpointError(f"{self.checkpoint_path}: does not fit this run's policy, "
+                                  f"optimiser, replay buffer or sampler: {error}") from error
+
+    def write_checkpoint(self, iteration: int) -> None:
+        """Write ``checkpoint.pt`` (everything to resume from) and ``policy.pt``."""
+        sampler = self.sampler
+        save_checkpoint({
+            "config": self.config.to_dict(),
+            "layout": self.layout.to_dict(),
+            "iteration": iteration,
+            "policy": self.policy.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "replay": self.replay.state_dict(),
+            "sampler": (sampler.state_dict()  # type: ignore[attr-defined]
+                        if hasattr(sampler, "state_dict") else None),
+            "rng": {"sampler": _rng_state(self.sampler_rng),
+                    "loop": _rng_state(self.loop_rng),
+                    "action": self.action_gen.get_state(), "python": random.getstate(),
+                    "numpy": np.random.get_state(), "torch": torch.get_rng_state()},
+            "curve": self.curve, "train_successes": self.train_successes,
+            "infeasible": self.infeasible, "recent": self.recent, "updates": self.updates,
+        }, self.checkpoint_path)
+        self.policy.save(self.out / POLICY_FILE)
+
+    # -- the steps of an iteration ---------------------------------------------------------
+
+    def evaluate(self, iteration: int, problems: list[Any], began: float) -> None:
+        """Evaluate the policy, add the curve's row and write the curve's files."""
+        config = self.config
+        clock = time.perf_counter()
+        problem_rate, sampled_rate = _evaluate(self.env, self.policy, config, problems)
+        self.timings["eval"] += time.perf_counter() - clock
+        recent = self.recent
+        self.curve.append({"iteration": iteration, "problem_success": problem_rate,
+                           "sampled_success": sampled_rate,
+                           "train_success": float(np.mean(recent)) if recent else None,
+                           "successes_stored": len(self.replay.successes()),
+                           "seconds": round(self.seconds_before + time.perf_counter() - began,
+                                            2)})
+        write_curve_csv(self.out / CURVE_CSV, self.curve)
+        write_curve_png(self.out / CURVE_PNG, self.curve, f"{config.skill}, {config.sampler}")
+        self.bar.say(f"[{self.label}] eval at {iteration}: problems "
+                     f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}")
+
+    def prepare(self, iteration: int) -> tuple[Any, Job]:
+        """Propose the iteration's task and draw its episode's seeds."""
+        config = self.config
+        clock = time.perf_counter()
+        task = self.sampler.propose(1)[0]
+        self.timings["sampler"] += time.perf_counter() - clock
+        env_seed = int(self.loop_rng.integers(2**31))
+        warm = (iteration <= config.scripted_warmup_iterations
+                and self.loop_rng.random() < config.scripted_fraction)
+        job = Job(task.to_skill_task(), env_seed, warm)
+        if self.collector is not None:
+            job.action_seed = int(self.loop_rng.integers(2**31))
+        return task, job
+
+    def record(self, iteration: int, task: Any, episode: Episode) -> None:
+        """Store an episode and count it."""
+        self.timings["env"] += episode.env_seconds
+        self.timings["act"] += episode.act_seconds
+        if episode.obs is None:
+            self.infeasible += 1
+        else:
+            if episode.error:
+                self.step_errors += 1
+                if self.step_errors <= 3:
+                    self.bar.say(f"[{self.config.skill}] iteration {iteration}: "
+                                 f"{episode.error}")
+            self.replay.add(episode.obs, episode.action, episode.reward,
+                            task.to_vector(self.layout))
+            self.train_successes += int(episode.reward > 0.5)
+        self.recent = (self.recent + [episode.reward])[-100:]
+
+    def learn(self) -> None:
+        """Take the iteration's gradient steps on the stored successes."""
+        config, policy = self.config, self.policy
+        clock = time.perf_counter()
+        wins = self.replay.successes()
+        if len(wins) >= config.learning_starts:
+            for _ in range(_allowed_steps(config, len(wins), self.updates)):
+                picks = wins[self.loop_rng.integers(len(wins), size=config.batch_size)]
+                batch_obs, actions = self.replay.batch(picks)
+                objective = -policy.log_prob(batch_obs, actions).mean()
+                self.optimizer.zero_grad()
+                objective.backward()
+                self.optimizer.step()
+                self.loss = float(objective.detach())
+                self.updates += 1
+        self.timings["learn"] += time.perf_counter() - clock
+
+    def update_sampler(self, task: Any, episode: Episode) -> None:
+        """Hand the episode's reward to the sampler."""
+        clock = time.perf_counter()
+        self.sampler.update([(task, episode.reward)])
+        self.timings["sampler"] += time.perf_counter() - clock
+
+    def absorb(self, iteration: int, task: Any, episode: Episode) -> None:
+        """Store an episode, learn from the successes, and update the sampler."""
+        self.record(iteration, task, episode)
+        self.learn()
+        self.update_sampler(task, episode)
+
+    def status(self) -> Status:
+        """Return the progress bar's status: the live success rate and the counts."""
+        recent = self.recent
+        return Status(float(np.mean(recent)) if recent else 0.0, len(recent),
+                      self.train_successes, self.infeasible, self.loss)
+
+    # -- the loop ----------------------------------------------------------------------------
+
+    def run(self, entered: float) -> None:
+        """Run the iterations from the checkpoint's (or 0) to ``config.iterations``."""
+        from atr_tamp.sim.env import SkillEnv
+
+        config = self.config
+        self.env = SkillEnv(config.skill, points_per_object=config.points_per_object,
+                            physics_hz=config.physics_hz, layout=self.layout)
+        problems = _problem_tasks(config)
+        checkpoint_every = config.checkpoint_every or config.eval_every
+        began = time.perf_counter()
+        if config.collect_workers:
+            self.collector = CollectorProcess(config.skill, config.points_per_object,
+                                              config.policy, config.physics_hz,
+                                              layout=self.layout)
+        threads = torch.get_num_threads()
+        if self.collector is not None:
+            torch.set_num_threads(1)  # the worker has the other core
+        step = (self._in_process if self.collector is None
+                else _CollectorSteps(self).step)
+        self.timings["setup"] = time.perf_counter() - entered
+        try:
+            if self.start == 0:
+                # The untrained policy's rates: where the learning curve starts from.
+                self.evaluate(0, problems, began)
+            for iteration in range(self.start + 1, config.iterations + 1):
+                last = iteration == config.iterations
+                boundary = (iteration % config.eval_every == 0 or last
+                            or iteration % checkpoint_every == 0)
+                step(iteration, boundary)
+                self.bar.advance(iteration, self.status() if self.bar.due(iteration) else None)
+                if iteration % config.eval_every == 0 or last:
+                    self.evaluate(iteration, problems, began)
+                if iteration % checkpoint_every == 0 or last:
+                    self.write_checkpoint(iteration)
+        finally:
+            self.bar.close()
+            if self.collector is not None:
+                self.collector.close()
+                torch.set_num_threads(threads)
+            self.env.close()
+
+    def _in_process(self, iteration: int, boundary: bool) -> None:
+        """Collect the iteration's episode here, then learn from it."""
+        task, job = self.prepare(iteration)
+        self.absorb(iteration, task, run_episode(self.env, self.policy, job, self.action_gen))
+
+
+class _CollectorSteps:
+    """The iterations of a run whose episodes a collector process collects.
+
+    While the worker collects an iteration's episode this process learns from the last
+    one and proposes the next task, with the sampler updated on the last episode. With
+    ``collect_ahead`` the next job is sent at once, carrying the weights learned before
+    the last episode, and waits in the worker's queue (two jobs in flight); without, it
+    is sent at the next iteration, after that learning.
+    """
+
+    def __init__(self, run: _Run) -> None:
+        self.run = run
+        self.in_flight: deque[Any] = deque()  # the tasks of the jobs submitted, oldest first
+        self.pending: tuple[int, Any, Episode] | None = None  # collected, not learned from
+        self.prepared: tuple[Any, Job] | None = None  # proposed, not yet sent
+        self.sent_updates = -1
+
+    def send(self, task: Any, job: Job) -> None:
+        """Submit a job, with the policy's weights when they changed since the last."""
+        run = self.run
+        assert run.collector is not None
+        run.collector.submit(job, policy_weights(run.policy)
+                             if run.updates != self.sent_updates else None)
+        self.sent_updates = run.updates
+        self.in_flight.append(task)
+
+    def step(self, iteration: int, boundary: bool) -> None:
+        """Run one iteration; at a boundary, end it with nothing in flight."""
+        run, ahead = self.run, self.run.config.collect_ahead
+        assert run.collector is not None
+        if self.prepared is not None:  # proposed last iteration (not collect_ahead)
+            self.send(*self.prepared)
+            self.prepared = None
+        elif not self.in_flight:  # the run's first iteration, or the first after a boundary
+            self.send(*run.prepare(iteration))
+        if self.pending is not None:
+            run.record(*self.pending)
+            if not ahead:
+                run.learn()
+            run.update_sampler(*self.pending[1:])
+        if not boundary:
+            upcoming = run.prepare(iteration + 1)
+            if ahead:
+                self.send(*upcoming)
+            else:
+                self.prepared = upcoming
+        if self.pending is not None and ahead:
+            run.learn()
+        clock = time.perf_counter()
+        self.pending = (iteration, self.in_flight.popleft(), run.collector.result())
+        run.timings["wait"] += time.perf_counter() - clock
+        if boundary:
+            # Nothing is in flight at an evaluation or a checkpoint, so that a resumed
+            # run goes on exactly as this one does.
+            run.absorb(*self.pending)
+            self.pending = None
+
+
 def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
           progress: Callable[[str], None] | None = None) -> TrainResult:
     """Train ``config.skill``'s policy, writing curve, config and checkpoints to ``out_dir``.
@@ -602,254 +936,23 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             instead, with the evaluations printed above it.
 
     Raises:
-        ValueError: If the config is invalid or does not match the run being resumed.
+        ValueError: If the config is invalid or does not match the run being resumed
+            (``CheckpointError``, a ValueError, when the checkpoint cannot be read).
         FileNotFoundError: If ``resume`` is set and there is no checkpoint.
     """
-    from atr_tamp.samplers import make_sampler
-    from atr_tamp.scene_graph import TaskVectorLayout
-    from atr_tamp.sim.env import SkillEnv
-
     entered = time.perf_counter()
     config.validate()
     config = config.resolved()
     keep_freed_memory()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    seed_everything(config.seed)
-
-    # Named generators, each checkpointed: the sampler's, the collection loop's (env
-    # seeds, warm-up coins, minibatches) and torch's for action noise.
-    sampler_rng = np.random.default_rng([config.seed, 0])
-    loop_rng = np.random.default_rng([config.seed, 2])
-    action_gen = torch.Generator().manual_seed(config.seed)
-    layout = TaskVectorLayout()
-    sampler = make_sampler(config.sampler, config.skill, sampler_rng, config.sampler_config(),
-                           layout)
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(config.seed)
-        policy = PointCloudPolicy(config.skill, config.points_per_object, config.policy)
-    policy.winner_search = config.winner_search
-    optimizer = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
-    replay = ReplayBuffer(config.points_per_object, layout.length, config.replay_capacity)
-
-    start, curve = 0, []
-    train_successes = infeasible = step_errors = updates = 0
-    recent: list[float] = []
-    checkpoint_path = out / CHECKPOINT_FILE
-    if resume:
-        if not checkpoint_path.is_file():
-            raise FileNotFoundError(f"{checkpoint_path}: no checkpoint to resume from; "
-                                    f"start the run without --resume")
-        state = load_checkpoint(checkpoint_path, RUN_CHECKPOINT_KEYS)
-        saved = TrainConfig.from_dict(state["config"], str(checkpoint_path)).resolved()
-        changed = [name for name in saved.to_dict() if name not in RESUMABLE_FIELDS
-                   and saved.to_dict()[name] != config.to_dict()[name]]
-        if changed:
-            raise ValueError(f"{checkpoint_path}: the run was started with other "
-                             f"{', '.join(changed)}; resume with the same config "
-                             f"(only {', '.join(sorted(RESUMABLE_FIELDS))} may change)")
-        try:
-            policy.load_state_dict(state["policy"])
-            optimizer.load_state_dict(state["optimizer"])
-            replay.load_state_dict(state["replay"])
-            sampler_rng.bit_generator.state = state["rng"]["sampler"]
-            loop_rng.bit_generator.state = state["rng"]["loop"]
-            action_gen.set_state(state["rng"]["action"])
-            if state["sampler"] is not None:
-                sampler.load_state_dict(state["sampler"])  # type: ignore[attr-defined]
-            random.setstate(state["rng"]["python"])
-            np.random.set_state(state["rng"]["numpy"])
-            torch.set_rng_state(state["rng"]["torch"])
-            start, curve = int(state["iteration"]), list(state["curve"])
-            train_successes, infeasible = int(state["train_successes"]), int(state["infeasible"])
-            recent = list(state["recent"])
-            updates = int(state.get("updates", 0))
-        except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as error:
-            raise CheckpointError(f"{checkpoint_path}: does not fit this run's policy, "
-                                  f"optimiser, replay buffer or sampler: {error}") from error
+    state = _saved_state(config, out / CHECKPOINT_FILE) if resume else None
+    run = _Run(config, out, state, progress)
+    del state
     config.write_yaml(out / CONFIG_FILE)
-
-    def write_checkpoint(iteration: int) -> None:
-        save_checkpoint({
-            "config": config.to_dict(),
-            "iteration": iteration,
-            "policy": policy.state_dict(),
-            "optimizer": optimizer.state_dict(),
-            "replay": replay.state_dict(),
-            "sampler": (sampler.state_dict()  # type: ignore[attr-defined]
-                        if hasattr(sampler, "state_dict") else None),
-            "rng": {"sampler": _rng_state(sampler_rng), "loop": _rng_state(loop_rng),
-                    "action": action_gen.get_state(), "python": random.getstate(),
-                    "numpy": np.random.get_state(), "torch": torch.get_rng_state()},
-            "curve": curve, "train_successes": train_successes, "infeasible": infeasible,
-            "recent": recent, "updates": updates,
-        }, checkpoint_path)
-        policy.save(out / POLICY_FILE)
-
-    env = SkillEnv(config.skill, points_per_object=config.points_per_object,
-                   physics_hz=config.physics_hz)
-    problems = _problem_tasks(config)
-    timings = {"setup": 0.0, "env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0,
-               "eval": 0.0, "wait": 0.0}
-    checkpoint_every = config.checkpoint_every or config.eval_every
-    label = f"{config.skill}/{config.sampler}"
-    bar = TrainingProgress(label, config.iterations, start, config.log_every, progress)
-    say = bar.say
-    began = time.perf_counter()
-    # The curve's seconds count the whole run, across resumptions (up to its last row).
-    seconds_before = float(curve[-1]["seconds"]) if curve else 0.0
-    loss = float("nan")
-
-    def evaluate(iteration: int) -> None:
-        clock = time.perf_counter()
-        problem_rate, sampled_rate = _evaluate(env, policy, config, problems)
-        timings["eval"] += time.perf_counter() - clock
-        curve.append({"iteration": iteration, "problem_success": problem_rate,
-                      "sampled_success": sampled_rate,
-                      "train_success": float(np.mean(recent)) if recent else None,
-                      "successes_stored": len(replay.successes()),
-                      "seconds": round(seconds_before + time.perf_counter() - began, 2)})
-        write_curve_csv(out / CURVE_CSV, curve)
-        write_curve_png(out / CURVE_PNG, curve, f"{config.skill}, {config.sampler}")
-        say(f"[{label}] eval at {iteration}: problems "
-            f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}")
-
-    def record(iteration: int, task: Any, episode: Episode) -> None:
-        """Store an episode and count it."""
-        nonlocal train_successes, infeasible, step_errors, recent
-        timings["env"] += episode.env_seconds
-        timings["act"] += episode.act_seconds
-        if episode.obs is None:
-            infeasible += 1
-        else:
-            if episode.error:
-                step_errors += 1
-                if step_errors <= 3:
-                    say(f"[{config.skill}] iteration {iteration}: {episode.error}")
-            replay.add(episode.obs, episode.action, episode.reward, task.to_vector(layout))
-            train_successes += int(episode.reward > 0.5)
-        recent = (recent + [episode.reward])[-100:]
-
-    def learn() -> None:
-        """Take the iteration's gradient steps on the stored successes."""
-        nonlocal updates, loss
-        clock = time.perf_counter()
-        wins = replay.successes()
-        if len(wins) >= config.learning_starts:
-            for _ in range(_allowed_steps(config, len(wins), updates)):
-                picks = wins[loop_rng.integers(len(wins), size=config.batch_size)]
-                batch_obs, actions = replay.batch(picks)
-                objective = -policy.log_prob(batch_obs, actions).mean()
-                optimizer.zero_grad()
-                objective.backward()
-                optimizer.step()
-                loss = float(objective.detach())
-                updates += 1
-        timings["learn"] += time.perf_counter() - clock
-
-    def update_sampler(task: Any, episode: Episode) -> None:
-        clock = time.perf_counter()
-        sampler.update([(task, episode.reward)])
-        timings["sampler"] += time.perf_counter() - clock
-
-    def absorb(iteration: int, task: Any, episode: Episode) -> None:
-        """Store an episode, learn from the successes, and update the sampler."""
-        record(iteration, task, episode)
-        learn()
-        update_sampler(task, episode)
-
-    collector = (CollectorProcess(config.skill, config.points_per_object, config.policy,
-                                  config.physics_hz)
-                 if config.collect_workers else None)
-    threads = torch.get_num_threads()
-    if collector is not None:
-        torch.set_num_threads(1)  # the worker has the other core
-
-    def prepare(iteration: int) -> tuple[Any, Job]:
-        """Propose the iteration's task and draw its episode's seeds."""
-        clock = time.perf_counter()
-        task = sampler.propose(1)[0]
-        timings["sampler"] += time.perf_counter() - clock
-        env_seed = int(loop_rng.integers(2**31))
-        warm = (iteration <= config.scripted_warmup_iterations
-                and loop_rng.random() < config.scripted_fraction)
-        job = Job(task.to_skill_task(), env_seed, warm)
-        if collector is not None:
-            job.action_seed = int(loop_rng.integers(2**31))
-        return task, job
-
-    # With a worker, while it collects an iteration's episode this process learns from
-    # the last one and proposes the next task, with the sampler updated on the last
-    # episode. With collect_ahead the next job is sent at once, carrying the weights
-    # learned before the last episode, and waits in the worker's queue (two jobs in
-    # flight); without, it is sent at the next iteration, after that learning.
-    in_flight: deque[Any] = deque()  # the tasks of the jobs submitted, oldest first
-    pending: tuple[int, Any, Episode] | None = None  # collected, not yet learned from
-    prepared: tuple[Any, Job] | None = None  # proposed, not yet sent (not collect_ahead)
-    sent_updates = -1
-
-    def send(task: Any, job: Job) -> None:
-        nonlocal sent_updates
-        collector.submit(job, policy_weights(policy) if updates != sent_updates else None)
-        sent_updates = updates
-        in_flight.append(task)
-
-    timings["setup"] = time.perf_counter() - entered
-    try:
-        if start == 0:
-            # The untrained policy's rates: where the learning curve starts from.
-            evaluate(0)
-        for iteration in range(start + 1, config.iterations + 1):
-            last = iteration == config.iterations
-            boundary = (iteration % config.eval_every == 0 or last
-                        or iteration % checkpoint_every == 0)
-            if collector is None:
-                task, job = prepare(iteration)
-                absorb(iteration, task, run_episode(env, policy, job, action_gen))
-            else:
-                if prepared is not None:  # proposed last iteration (not collect_ahead)
-                    send(*prepared)
-                    prepared = None
-                elif not in_flight:  # the run's first iteration, or the first after a boundary
-                    send(*prepare(iteration))
-                if pending is not None:
-                    record(*pending)
-                    if not config.collect_ahead:
-                        learn()
-                    update_sampler(*pending[1:])
-                if not boundary:
-                    upcoming = prepare(iteration + 1)
-                    if config.collect_ahead:
-                        send(*upcoming)
-                    else:
-                        prepared = upcoming
-                if pending is not None and config.collect_ahead:
-                    learn()
-                clock = time.perf_counter()
-                pending = (iteration, in_flight.popleft(), collector.result())
-                timings["wait"] += time.perf_counter() - clock
-                if boundary:
-                    # Nothing is in flight at an evaluation or a checkpoint, so that a
-                    # resumed run goes on exactly as this one does.
-                    absorb(*pending)
-                    pending = None
-
-            bar.advance(iteration, Status(float(np.mean(recent)) if recent else 0.0,
-                                          len(recent), train_successes, infeasible, loss)
-                        if bar.due(iteration) else None)
-
-            if iteration % config.eval_every == 0 or last:
-                evaluate(iteration)
-            if iteration % checkpoint_every == 0 or last:
-                write_checkpoint(iteration)
-    finally:
-        bar.close()
-        if collector is not None:
-            collector.close()
-            torch.set_num_threads(threads)
-        env.close()
-    result = TrainResult(max(config.iterations, start), curve, train_successes, infeasible,
-                         timings, out)
+    run.run(entered)
+    result = TrainResult(max(config.iterations, run.start), run.curve, run.train_successes,
+                         run.infeasible, run.timings, out)
     _atomic_write_text(out / SUMMARY_FILE, json.dumps(result.to_json(), indent=2) + "\n")
     return result
 

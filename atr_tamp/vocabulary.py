@@ -31,9 +31,6 @@ PREDICATE_ARITY: dict[str, int] = {
     **{fact: 1 for fact in WORKSPACE_FACTS},
 }
 
-#: The built-in skills, in the order used by task vectors (index = skill code).
-BUILTIN_SKILLS: tuple[str, ...] = ("place-onto", "place-nextto", "push-under", "pull-with")
-
 #: Maximum number of objects in one scene, the table included (the paper's limit).
 MAX_OBJECTS = 6
 

@@ -24,7 +24,7 @@ from pathlib import Path
 from _markdown import write_section
 
 from atr_tamp.sim.layout import PHYSICS_HZ
-from atr_tamp.vocabulary import BUILTIN_SKILLS
+from atr_tamp.skill import REGISTRY
 
 REPO = Path(__file__).resolve().parent.parent
 START_MARKER = "<!-- shipped-skills:start -->"
@@ -91,7 +91,8 @@ def report(rows: list[dict], episodes: int, physics_hz: int = PHYSICS_HZ) -> str
 def main(argv: Sequence[str] | None = None) -> int:
     """Evaluate every skill; print the table and write it into ``--out``."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--skills", nargs="+", choices=BUILTIN_SKILLS, default=list(BUILTIN_SKILLS))
+    shipped = [name for name in REGISTRY.names() if REGISTRY.get(name).checkpoint is not None]
+    parser.add_argument("--skills", nargs="+", choices=REGISTRY.names(), default=shipped)
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--checkpoint-dir", type=Path, default=REPO / "skills")
     parser.add_argument("--physics-hz", type=int, default=PHYSICS_HZ, metavar="HZ",

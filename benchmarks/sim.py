@@ -83,9 +83,9 @@ from atr_tamp.sim.env import SkillEnv
 from atr_tamp.sim.generate import InfeasibleScene, generate_scene
 from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.sim.perception import Camera, perceive, scene_mismatches
-from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.tasks import sample_task
 from atr_tamp.sim.world import World
+from atr_tamp.skill import REGISTRY, Skill
 
 REPO = Path(__file__).resolve().parents[1]
 ROUND_TRIP_TESTS = REPO / "tests" / "test_generate_perceive.py"
@@ -93,7 +93,7 @@ ROUND_TRIP_TESTS = REPO / "tests" / "test_generate_perceive.py"
 START_MARKER = "<!-- sim-benchmark:start -->"
 END_MARKER = "<!-- sim-benchmark:end -->"
 
-SKILLS = tuple(SCRIPTED_POLICIES)
+SKILLS = tuple(name for name in REGISTRY.names() if REGISTRY.get(name).scripted_policy)
 #: Target: episodes per second on one core, for every skill.
 EPISODE_RATE_TARGET = 15.0
 #: Target: an episode takes at most this many times its physical floor.
@@ -174,12 +174,11 @@ def instrumented(meter: Meter) -> Iterator[None]:
         "sample_task": _in_phase(meter, "sample", env_module.sample_task),
         "generate_scene": _in_phase(meter, "generate", env_module.generate_scene),
         "check": _in_phase(meter, "success", env_module.check),
-        "PRIMITIVES": {skill: _in_phase(meter, "primitive", primitive)
-                       for skill, primitive in env_module.PRIMITIVES.items()},
     }
     saved = {name: getattr(env_module, name) for name in patched}
-    observation = SkillEnv._observation
+    observation, execute = SkillEnv._observation, Skill.execute
     try:
+        Skill.execute = _in_phase(meter, "primitive", execute)  # type: ignore[method-assign]
         World.step = timed_step  # type: ignore[method-assign]
         Camera.render = timed_render  # type: ignore[method-assign]
         SkillEnv._observation = _in_phase(meter, "observe", observation)  # type: ignore
@@ -190,6 +189,7 @@ def instrumented(meter: Meter) -> Iterator[None]:
         World.step = step  # type: ignore[method-assign]
         Camera.render = render  # type: ignore[method-assign]
         SkillEnv._observation = observation  # type: ignore[method-assign]
+        Skill.execute = execute  # type: ignore[method-assign]
         for name, value in saved.items():
             setattr(env_module, name, value)
 
@@ -276,7 +276,7 @@ def run_episode(env: SkillEnv, meter: Meter, seed: int) -> Episode:
     wall += time.perf_counter() - start
     cpu += time.process_time() - start_cpu
     assert env.task is not None
-    action = SCRIPTED_POLICIES[env.skill](env.world, env.task.i, env.task.j)
+    action = env.plugin.scripted_action(env.world, env.task.i, env.task.j)
     start, start_cpu = time.perf_counter(), time.process_time()
     reward, _ = env.execute(action)
     wall += time.perf_counter() - start
@@ -361,7 +361,7 @@ def profile_episodes(seed: int, top: int) -> str:
             profile.enable()
             env.reset(seed=seed)
             assert env.task is not None
-            env.execute(SCRIPTED_POLICIES[skill](env.world, env.task.i, env.task.j))
+            env.execute(env.plugin.scripted_action(env.world, env.task.i, env.task.j))
             profile.disable()
         finally:
             env.close()

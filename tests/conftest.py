@@ -7,6 +7,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+#: The built-in skills (the tests name them; the library reads the registry).
+BUILTIN_SKILLS = ("place-onto", "place-nextto", "push-under", "pull-with")
 
 
 def _find_benchmarks() -> Path | None:

@@ -17,10 +17,9 @@ from atr_tamp.executor import Executor, goal_atoms, initial_scene
 from atr_tamp.pddl import load_domain, make_problem
 from atr_tamp.policy import PointCloudPolicy, PolicyConfig
 from atr_tamp.scene_graph import EnvironmentContext
-from atr_tamp.sim.builtin import builtin_skill
 from atr_tamp.sim.generate import generate_scene
 from atr_tamp.sim.observation import skill_observation
-from atr_tamp.skill import SkillRegistry
+from atr_tamp.skill import SkillRegistry, get_skill
 
 DOMAIN = load_domain(REPO / "domains" / "tabletop.pddl")
 PROBLEM = make_problem(
@@ -41,7 +40,7 @@ def checkpoint(tmp_path_factory):
 
 
 def _skill(checkpoint=None):
-    return dataclasses.replace(builtin_skill("place-onto", ""), checkpoint=checkpoint)
+    return dataclasses.replace(get_skill("place-onto"), checkpoint=checkpoint)
 
 
 def _scene(world, seed=0):
@@ -58,14 +57,16 @@ def test_learned_policy_acts_with_the_mean_of_its_checkpoint(world, checkpoint):
 
     network = PointCloudPolicy.load(checkpoint, "place-onto")
     observation, _ = skill_observation(world, "place-onto", "sugar", "container",
-                                       EnvironmentContext(), 64, np.random.default_rng(4))
+                                       EnvironmentContext(), 64, np.random.default_rng(4),
+                                       network.layout)
     np.testing.assert_allclose(action, network.act(observation, deterministic=True))
-    scripted = skill.scripted_policy(world, "sugar", "container")
+    scripted = skill.scripted_action(world, "sugar", "container")
     assert np.abs(action - scripted).max() > 0.01
 
 
 def test_auto_is_learned_only_where_a_checkpoint_exists(checkpoint):
-    with_checkpoint, without = _skill(checkpoint), builtin_skill("pull-with", "")
+    without = dataclasses.replace(get_skill("pull-with"), checkpoint=None)
+    with_checkpoint = _skill(checkpoint)
     policies = SkillPolicies("auto", [with_checkpoint, without])
     assert policies.source(with_checkpoint) == "learned"
     assert policies.source(without) == "scripted"
@@ -75,7 +76,7 @@ def test_auto_is_learned_only_where_a_checkpoint_exists(checkpoint):
 
 
 def test_a_checkpoint_of_another_skill_is_refused_or_skipped(checkpoint):
-    wrong = dataclasses.replace(builtin_skill("pull-with", ""), checkpoint=checkpoint)
+    wrong = dataclasses.replace(get_skill("pull-with"), checkpoint=checkpoint)
     with pytest.raises(PolicyUnavailable, match="skill is 'place-onto', expected 'pull-with'"):
         SkillPolicies("learned", [wrong])
     with warnings.catch_warnings(record=True) as caught:
@@ -121,7 +122,7 @@ def test_exploring_samples_the_gaussian_under_the_policies_seed(world, checkpoin
     assert np.abs(samples[0] - means[0]).max() > 1e-3
     scripted = SkillPolicies("scripted", [skill])
     np.testing.assert_array_equal(scripted(skill, world, "sugar", "container", explore=True),
-                                  skill.scripted_policy(world, "sugar", "container"))
+                                  skill.scripted_action(world, "sugar", "container"))
 
 
 def test_a_learned_skill_retried_on_the_same_targets_explores(world, checkpoint, monkeypatch):

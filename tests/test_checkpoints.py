@@ -1,4 +1,5 @@
 import dataclasses
+import hashlib
 import os
 import shutil
 from pathlib import Path
@@ -128,7 +129,9 @@ def test_a_checkpoint_of_the_earlier_format_loads_and_resumes_exactly(tmp_path):
     """The fixture is a 3-iteration run written before checkpoints held only tensors.
 
     It held numpy arrays and a TaskVectorLayout object; it loads through the safe loader
-    with just those allowed, and resuming it gives the run that was never interrupted.
+    with just those allowed, and resumed to 6 iterations it gives the policy that the
+    code which wrote it gave when it ran the 6 iterations uninterrupted (its weights'
+    digest, recorded then), with that run's skill codes.
     """
     from atr_tamp.train import train
 
@@ -136,17 +139,18 @@ def test_a_checkpoint_of_the_earlier_format_loads_and_resumes_exactly(tmp_path):
         LEGACY_RUN / "checkpoint.pt")) >= {"numpy.ndarray",
                                             "atr_tamp.scene_graph.TaskVectorLayout"}
     state = load_checkpoint(LEGACY_RUN / "checkpoint.pt")
-    assert TaskVectorLayout.from_dict(state["sampler"]["layout"]) == TaskVectorLayout()
+    codes = ("place-onto", "place-nextto", "push-under", "pull-with")
+    assert TaskVectorLayout.from_dict(state["sampler"]["layout"]) == TaskVectorLayout(
+        skills=codes)
     resumed = tmp_path / "resumed"
     shutil.copytree(LEGACY_RUN, resumed)
     train(_legacy_config(tmp_path, 6), resumed, resume=True)
-    train(_legacy_config(tmp_path, 6), tmp_path / "straight")
-    a = load_checkpoint(resumed / "checkpoint.pt")
-    b = load_checkpoint(tmp_path / "straight" / "checkpoint.pt")
-    assert a["iteration"] == b["iteration"] == 6 and a["train_successes"] > 0
-    for key, value in a["policy"].items():
-        torch.testing.assert_close(value, b["policy"][key], rtol=0, atol=0)
-    for key, value in a["sampler"]["encoder"].items():
-        torch.testing.assert_close(value, b["sampler"]["encoder"][key], rtol=0, atol=0)
-    # What it writes now needs nothing beyond the safe loader.
+    after = load_checkpoint(resumed / "checkpoint.pt")
+    assert after["iteration"] == 6 and after["train_successes"] == 1 and after["updates"] == 4
+    digest = hashlib.sha256()
+    for key in sorted(after["policy"]):
+        digest.update(after["policy"][key].numpy().tobytes())
+    assert digest.hexdigest()[:16] == "09e4b46200f6bd20"
+    # It keeps the run's skill codes, and what it writes now needs only the safe loader.
+    assert TaskVectorLayout.from_dict(after["layout"]).skills == codes
     assert torch.serialization.get_unsafe_globals_in_checkpoint(resumed / "checkpoint.pt") == []

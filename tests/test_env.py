@@ -6,13 +6,14 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from conftest import BUILTIN_SKILLS
 from gymnasium.utils.env_checker import check_env
 
 from atr_tamp.sim.env import SkillEnv
 from atr_tamp.sim.perception import perceive
-from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 from atr_tamp.sim.tasks import sample_task
-from atr_tamp.vocabulary import BUILTIN_SKILLS, MAX_OBJECTS
+from atr_tamp.skill import SkillError
+from atr_tamp.vocabulary import MAX_OBJECTS
 
 
 @pytest.fixture(scope="module", params=BUILTIN_SKILLS)
@@ -42,7 +43,7 @@ def test_reset_returns_the_task_and_an_observation_in_the_space(env: SkillEnv) -
 
 def test_step_terminates_with_a_binary_reward_and_the_outcome(env: SkillEnv) -> None:
     env.reset(seed=11)
-    action = SCRIPTED_POLICIES[env.skill](env.world, env.task.i, env.task.j)
+    action = env.plugin.scripted_action(env.world, env.task.i, env.task.j)
     obs, reward, terminated, truncated, info = env.step(action.astype(np.float32))
     assert reward in (0.0, 1.0)
     assert terminated is True and truncated is False
@@ -56,7 +57,7 @@ def test_execute_is_step_without_the_final_observation(env: SkillEnv) -> None:
     outcomes = []
     for run in (env.step, env.execute):
         env.reset(seed=11)
-        action = SCRIPTED_POLICIES[env.skill](env.world, env.task.i, env.task.j)
+        action = env.plugin.scripted_action(env.world, env.task.i, env.task.j)
         result = run(action.astype(np.float32))
         reward, info = (result[1], result[4]) if len(result) == 5 else result
         obs, _ = env.reset(seed=12)
@@ -86,7 +87,7 @@ def test_task_of_another_skill_is_refused() -> None:
 
 
 def test_unknown_skill_names_the_known_ones() -> None:
-    with pytest.raises(KeyError, match="place-onto"):
+    with pytest.raises(SkillError, match="unknown skill 'juggle'.*place-onto"):
         SkillEnv("juggle")
 
 

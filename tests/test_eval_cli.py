@@ -68,10 +68,19 @@ def test_record_writes_an_animated_gif(tmp_path: Path) -> None:
     ["--skill", "place-onto", "--bogus"],
     ["--skill", "place-onto", "--physics-hz", "0"],
 ])
-def test_bad_input_exits_2(argv: list[str]) -> None:
-    with pytest.raises(SystemExit) as exit_info:
-        eval_main(argv)
-    assert exit_info.value.code == 2
+def test_bad_input_exits_2(argv: list[str], capsys) -> None:
+    try:
+        code = eval_main(argv)
+    except SystemExit as exit_info:
+        code = exit_info.code
+    assert code == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_an_unknown_skill_is_named_with_the_registered_ones(capsys) -> None:
+    assert eval_main(["--skill", "juggle"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown skill 'juggle'" in err and "place-onto" in err
 
 
 def test_empty_task_folder_exits_2(tmp_path: Path) -> None:

@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import subprocess
 import sys
@@ -113,12 +114,11 @@ def test_the_loop_stops_without_acting_when_the_goal_needs_an_object_that_fell_o
 
 def test_learned_policy_without_checkpoint_is_refused(world):
     from atr_tamp.executor import PolicyUnavailable
-    from atr_tamp.sim.builtin import builtin_skill
-    from atr_tamp.skill import SkillRegistry
+    from atr_tamp.skill import SkillRegistry, get_skill
 
     registry = SkillRegistry()
     registry._loaded = True  # only the skill registered here, which has no checkpoint
-    registry.register(builtin_skill("place-onto", ""), "test")
+    registry.register(dataclasses.replace(get_skill("place-onto"), checkpoint=None), "test")
     with pytest.raises(PolicyUnavailable, match="place-onto has no learned checkpoint"):
         Executor(world, DOMAIN, policy="learned", registry=registry)
 

@@ -277,13 +277,14 @@ def test_applicable_groundings_match_the_full_grounding_on_random_scenes():
 
     from atr_tamp.grounding import applicable_groundings
     from atr_tamp.sim import tasks
+    from atr_tamp.skill_action import skill_action, skills_domain
 
     rng = np.random.default_rng(7)
-    domain = tasks._domain()
+    domain = skills_domain()
     found = 0
     for k in range(120):
         skill = ("place-onto", "place-nextto", "push-under", "pull-with")[k % 4]
-        graph = tasks._random_scene(rng, skill)
+        graph = tasks._random_scene(rng, skill_action(skill))
         problem = make_problem(domain, graph.objects(), graph.to_propositions(),
                                sorted(graph.to_propositions())[:1])
         strips = ground(domain, problem)

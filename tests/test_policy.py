@@ -1,9 +1,10 @@
 import numpy as np
 import pytest
 import torch
+from conftest import BUILTIN_SKILLS
 
 from atr_tamp.policy import CheckpointMismatch, PointCloudPolicy, PolicyConfig, load_policy
-from atr_tamp.sim.primitives import ACTION_BOUNDS
+from atr_tamp.skill import get_skill
 
 pytestmark = pytest.mark.usefixtures("torch_single_thread")
 SMALL = PolicyConfig(point_widths=(16, 32), object_width=32, scene_width=16,
@@ -25,7 +26,8 @@ def _policy(skill="place-onto", points=16):
 
 def test_shapes_and_bounds():
     rng = np.random.default_rng(0)
-    for skill, bounds in ACTION_BOUNDS.items():
+    for skill in BUILTIN_SKILLS:
+        bounds = get_skill(skill).bounds
         policy = _policy(skill)
         gen = torch.Generator().manual_seed(0)
         for deterministic in (True, False):
@@ -430,7 +432,7 @@ def test_level_heights_push_level_whatever_the_targets_heights():
 
 
 def test_ceiling_heights_push_as_high_as_keeps_i_upright_whatever_its_depth():
-    from atr_tamp.sim.scripted import FINGER_HOLD, FINGERTIP_DEPTH, TIP_RATIO
+    from atr_tamp.plugin import FINGER_HOLD, FINGERTIP_DEPTH, TIP_RATIO
 
     policy = _framed_policy("push-under", 64, "edge")
     policy.config.heights = "ceiling"
@@ -486,7 +488,7 @@ def test_a_mixture_keeps_two_clusters_of_actions_apart():
 
     rng = np.random.default_rng(5)
     obs = batch_observations([_obs(rng)] * 64)
-    bounds = ACTION_BOUNDS["place-nextto"]
+    bounds = get_skill("place-nextto").bounds
     middle = (np.asarray(bounds.low) + np.asarray(bounds.high)) / 2
     # Half the successes put p_j 0.2 m to one side of j, half 0.2 m to the other.
     actions = np.tile(middle, (64, 1))

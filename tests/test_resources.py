@@ -2,12 +2,12 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from conftest import REPO
+from conftest import BUILTIN_SKILLS, REPO
 
 from atr_tamp import resources
 from atr_tamp.cli import eval_main, plan_main
 from atr_tamp.pddl import load_domain
-from atr_tamp.vocabulary import BUILTIN_SKILLS, default_domain_path
+from atr_tamp.vocabulary import default_domain_path
 
 
 def test_the_shipped_domain_is_a_real_file_that_parses():

@@ -18,7 +18,6 @@ from atr_tamp.scene_graph import (
     to_pddl_problem,
 )
 from atr_tamp.vocabulary import (
-    BUILTIN_SKILLS,
     OBJECT_TYPES,
     PREDICATE_ARITY,
     RELATIONS,
@@ -242,7 +241,7 @@ def test_salt_scene_vector() -> None:
     assert vector[30:36].tolist() == [0, 0, 1, 1, 2, 0]
     assert vector[36:42].tolist() == [0, 1, 1, 1, 1, 0]
     assert vector[42:54].tolist() == [0] * 12
-    assert vector[54:57].tolist() == [BUILTIN_SKILLS.index("pull-with") + 1, 4, 3]
+    assert vector[54:57].tolist() == [layout.skills.index("pull-with") + 1, 4, 3]
     assert vector[57:64].tolist() == [1.35, 0.0, 0.85, 0.45, 0.0, 0.0, 0.0]
 
 

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import pytest
-from conftest import REPO
+from conftest import BUILTIN_SKILLS, REPO
 
 from atr_tamp.acting import SkillPolicies
 from atr_tamp.skill import get_skill
-from atr_tamp.vocabulary import BUILTIN_SKILLS
 
 pytestmark = pytest.mark.usefixtures("torch_single_thread")
 SHIPPED = [name for name in BUILTIN_SKILLS
@@ -71,7 +70,7 @@ def test_the_shipped_place_nextto_leaves_the_opening_of_the_rack_to_the_next_pus
     def act(skill, world, i, j):
         if skill.name == "place-nextto":
             return learned(skill, world, i, j)
-        return skill.scripted_policy(world, i, j)
+        return skill.scripted_action(world, i, j)
 
     executor.policy = act
     try:

@@ -3,12 +3,11 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import REPO
+from conftest import BUILTIN_SKILLS, REPO
 
 from atr_tamp.pddl import load_domain
-from atr_tamp.sim.primitives import ACTION_BOUNDS, Outcome
-from atr_tamp.skill import REGISTRY, Skill, SkillError, SkillRegistry
-from atr_tamp.vocabulary import BUILTIN_SKILLS
+from atr_tamp.plugin import Outcome
+from atr_tamp.skill import REGISTRY, Skill, SkillError, SkillRegistry, get_skill
 
 DOMAIN = load_domain(REPO / "domains" / "tabletop.pddl")
 
@@ -19,7 +18,7 @@ def _primitive(world, arm, i, j, action):
 
 def _skill(name="wipe", **changes) -> Skill:
     skill = Skill(name=name, primitive=_primitive, succeeded=lambda before, w, i, j: True,
-                  bounds=ACTION_BOUNDS["place-onto"],
+                  bounds=get_skill("place-onto").bounds,
                   scripted_policy=lambda w, i, j: np.zeros(6))
     return replace(skill, **changes)
 
@@ -61,20 +60,25 @@ def test_entry_point_may_be_a_factory():
 
 @pytest.mark.parametrize("target, message", [
     (ImportError("No module named 'pkg'"), "failed to load: ImportError"),
-    (SimpleNamespace(name="wipe"), "not an atr_tamp.skill.Skill"),
+    (SimpleNamespace(name="wipe"), "not an atr_tamp.plugin.Skill"),
     (_skill(primitive="not callable"), "its primitive is not callable"),
     (_skill(bounds=SimpleNamespace(low=(0,) * 6, high=(1,) * 6)), "6-D ActionBounds"),
     (_skill(name="Wipe It"), "not a lowercase PDDL action name"),
     (_skill(arity=3), "arity is 3"),
     (_skill(name="scrub"), "registered as 'wipe' but its skill is named 'scrub'"),
 ])
-def test_bad_plugins_raise_errors_that_name_them(target, message):
+def test_bad_plugins_are_reported_by_name_and_the_others_load(target, message):
     registry = SkillRegistry()
+    registry.load_entry_points([FakeEntryPoint("wipe", "badpkg.skills:skill", target),
+                                FakeEntryPoint("place-onto", "good.skills:skill",
+                                               _skill("place-onto"))])
+    assert registry.names() == ["place-onto"]
+    failure = registry.failures["wipe"]
+    assert "'wipe' (badpkg.skills:skill)" in failure and message in failure
+    # Only asking for the broken skill fails, with the reason.
     with pytest.raises(SkillError) as error:
-        registry.load_entry_points([FakeEntryPoint("wipe", "badpkg.skills:skill", target)])
-    assert "'wipe' (badpkg.skills:skill)" in str(error.value)
-    assert message in str(error.value)
-    assert registry.names() == []
+        registry.get("wipe")
+    assert str(error.value) == failure
 
 
 def _empty_registry() -> SkillRegistry:
@@ -109,11 +113,17 @@ def test_unknown_skill_error_lists_the_registered_ones():
         registry.get("mop")
 
 
+def _fake_world(**types):
+    objects = {name: SimpleNamespace(type=type_, size=(0.05, 0.05, 0.1), properties={})
+               for name, type_ in types.items()}
+    return SimpleNamespace(objects=objects)
+
+
 def test_execute_validates_the_call_and_clips_the_action():
-    world = SimpleNamespace(objects={"salt": object(), "rack": object()})
-    skill = _skill()
+    world = _fake_world(salt="can", rack="rack")
+    skill = _skill("place-onto")
     outcome = skill.execute(world, None, "salt", "rack", np.full(6, 0.05))
-    assert not outcome.clipped
+    assert outcome.completed and not outcome.clipped
     outcome = skill.execute(world, None, "salt", "table", np.full(6, 5.0))
     assert outcome.clipped and np.all(outcome.action <= np.asarray(skill.bounds.high))
     with pytest.raises(SkillError, match="target j='pan' is not in the world"):
@@ -124,3 +134,13 @@ def test_execute_validates_the_call_and_clips_the_action():
         skill.execute(world, None, "salt", "rack", np.zeros(5))
     with pytest.raises(SkillError, match="non-finite"):
         skill.execute(world, None, "salt", "rack", np.array([0, 0, 0, 0, 0, np.nan]))
+
+
+def test_targets_the_pddl_action_excludes_fail_without_running_the_primitive():
+    ran = []
+    skill = _skill("pull-with", primitive=lambda *args: ran.append(args))
+    # pull-with's ?j is a hook: a rack is not one.
+    outcome = skill.execute(_fake_world(salt="can", rack="rack"), None, "salt", "rack",
+                            np.zeros(6))
+    assert not outcome.completed and "cannot use the rack 'rack' as target j" in outcome.message
+    assert ran == []

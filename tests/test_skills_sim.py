@@ -5,44 +5,50 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 
+import atr_tamp_skills.place_nextto as place_nextto_skill
+import atr_tamp_skills.push_under as push_under_skill
 import numpy as np
 import pybullet
 import pytest
+from conftest import BUILTIN_SKILLS
 
 from atr_tamp.grounding import applicable_groundings
 from atr_tamp.pddl import load_domain, make_problem
+from atr_tamp.plugin import FINGER_REACH, PrimitiveRun, grasp_yaw, hand_room
 from atr_tamp.scene_graph import SceneGraph
-from atr_tamp.sim import primitives, scripted
+from atr_tamp.sim import motions
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.env import SkillEnv
+from atr_tamp.sim.handles import handles
+from atr_tamp.sim.motions import reference_point
 from atr_tamp.sim.objects import bbox_pose, create_object, set_bbox_pose
 from atr_tamp.sim.perception import under
-from atr_tamp.sim.primitives import (
-    FINGER_REACH,
-    PRIMITIVES,
-    grasp_yaw,
-    hand_room,
-    push_stages,
-    reference_point,
-)
-from atr_tamp.sim.scripted import SCRIPTED_POLICIES
-from atr_tamp.sim.success import check, fallen, goal_atom
+from atr_tamp.sim.success import check, fallen
 from atr_tamp.sim.tasks import (
     _random_scene,
     applicable,
     applicable_actions,
-    fits_under,
+    effect_realisable,
     sample_task,
     task_from_problem,
 )
 from atr_tamp.sim.world import ARM_JOINTS, World
-from atr_tamp.vocabulary import BUILTIN_SKILLS, default_domain_path
+from atr_tamp.skill import get_skill
+from atr_tamp.skill_action import skill_action
+from atr_tamp.vocabulary import default_domain_path
+
+push_stages = push_under_skill.push_stages
+
+
+def scripted(skill: str, world, i: str, j: str) -> np.ndarray:
+    """Return the skill's scripted action."""
+    return get_skill(skill).scripted_action(world, i, j)
 
 
 def run(env: SkillEnv, seed: int, action: np.ndarray | None = None) -> tuple[float, dict]:
     env.reset(seed=seed)
     if action is None:
-        action = SCRIPTED_POLICIES[env.skill](env.world, env.task.i, env.task.j)
+        action = scripted(env.skill, env.world, env.task.i, env.task.j)
     _, reward, _, _, info = env.step(action)
     return reward, info
 
@@ -83,7 +89,7 @@ def test_applicable_actions_renamed_for_the_cache_are_the_groundings_of_the_scen
     domain = load_domain(default_domain_path())
     rng = np.random.default_rng(3)
     for _ in range(60):
-        graph = _random_scene(rng, skill, beside_rack_chance=0.3)
+        graph = _random_scene(rng, skill_action(skill), beside_rack_chance=0.3)
         facts = graph.to_propositions()
         problem = make_problem(domain, graph.objects(), facts, sorted(facts)[:1])
         direct = [(args[0], args[1])
@@ -97,7 +103,7 @@ def test_sampled_tasks_are_symbolically_applicable(skill: str) -> None:
         task = sample_task(skill, rng)
         assert applicable(task.scene, skill, task.i, task.j)
         assert 3 <= len(task.scene.objects()) <= 6
-        assert not task.scene.has(*task.goal)
+        assert not skill_action(skill).goal_held(task.scene, task.i, task.j)
 
 
 def test_every_single_step_push_under_problem_fits_under_its_rack(repo) -> None:
@@ -107,13 +113,14 @@ def test_every_single_step_push_under_problem_fits_under_its_rack(repo) -> None:
     assert paths
     for path in paths:
         task = task_from_problem(path)
-        assert fits_under(task.scene, task.i, task.j), path.name
+        assert effect_realisable(task.scene, skill_action("push-under"), task.i, task.j), \
+            path.name
 
 
 def test_problem_file_gives_its_targets(repo) -> None:
     task = task_from_problem(repo / "problems/single_step/place-onto/cream_onto_sugar.pddl")
     assert (task.skill, task.i, task.j) == ("place-onto", "cream", "sugar")
-    assert task.goal == ("on", "cream", "sugar")
+    assert task.goal == (("on", "cream", "sugar"),)
 
 
 # ------------------------------------------------------------- scripted policies
@@ -132,7 +139,7 @@ def test_scripted_push_moves_the_object_toward_the_rack(envs) -> None:
         env.reset(seed=seed)
         i, j = env.task.i, env.task.j
         before = np.linalg.norm(bbox_pose(env.world, i)[0][:2] - bbox_pose(env.world, j)[0][:2])
-        env.step(SCRIPTED_POLICIES["push-under"](env.world, i, j))
+        env.step(scripted("push-under", env.world, i, j))
         after = np.linalg.norm(bbox_pose(env.world, i)[0][:2] - bbox_pose(env.world, j)[0][:2])
         closer += after < before - 0.05
     assert closer >= 2
@@ -150,11 +157,11 @@ def test_a_carried_object_passes_above_what_stands_in_its_way() -> None:
     world = _rack_and_box((0.55, -0.35))
     try:
         grasp, release = np.array([0.55, -0.35, 0.06]), np.array([0.55, 0.35, 0.06])
-        height = primitives._carry_height(world, "box", grasp, release)
-        assert height == pytest.approx(0.13 + primitives.CARRY_CLEARANCE + 0.06, abs=2e-3)
+        height = motions.carry_height(world, "box", grasp, release)
+        assert height == pytest.approx(0.13 + motions.CARRY_CLEARANCE + 0.06, abs=2e-3)
         # Carried beside the rack instead, only the table is below it.
-        assert primitives._carry_height(world, "box", grasp, np.array([0.30, -0.35, 0.06])) \
-            == pytest.approx(primitives.CARRY_CLEARANCE + 0.06, abs=2e-3)
+        assert motions.carry_height(world, "box", grasp, np.array([0.30, -0.35, 0.06])) \
+            == pytest.approx(motions.CARRY_CLEARANCE + 0.06, abs=2e-3)
     finally:
         world.close()
 
@@ -205,11 +212,11 @@ def test_a_push_that_loses_the_object_stops_before_pushing_it_in(monkeypatch) ->
             set_bbox_pose(world, "box", np.array([0.30, 0.36, 0.04]), 0.0)
             return ""
 
-        monkeypatch.setattr(primitives, "_push", lose_it)
+        monkeypatch.setattr(push_under_skill, "push_line", lose_it)
         start, end = np.array([0.40, 0.45, 0.05]), np.array([0.55, 0.23, 0.05])
         action = np.concatenate([start - reference_point(world, "box"),
                                  end - reference_point(world, "rack")])
-        outcome = PRIMITIVES["push-under"](world, arm, "box", "rack", action)
+        outcome = get_skill("push-under").execute(world, arm, "box", "rack", action)
         assert not outcome.completed and "beside the opening" in outcome.message
         assert len(pushes) == 1  # lined up only; not pushed into the leg
     finally:
@@ -220,13 +227,13 @@ def test_a_push_that_leaves_the_object_short_of_the_plate_finishes_it_under() ->
     # The box's centre 1 cm outside the rack's -x edge (x = 0.44), its front under the plate.
     world = _rack_and_box((0.43, 0.0))
     try:
-        run = primitives._Run(world, Panda(world), np.zeros(6), False)
+        run = PrimitiveRun(*handles(world, Panda(world)), np.zeros(6))
         run.arm.close_gripper()  # as push-under pushes
         # The pushes' end: the hand's front (the plate, 0.11-0.13 m high, meets it above
         # the fingers) 2 mm short of the plate's edge.
-        end = np.array([0.44 - scripted._hand_reach(0.06, 0.08) - 0.002, 0.0, 0.05])
+        end = np.array([0.44 - push_under_skill._hand_reach(0.06, 0.08) - 0.002, 0.0, 0.05])
         assert not under(world, "box", "rack")
-        assert primitives._finish_under(run, "box", "rack", end) == ""
+        assert push_under_skill._finish_under(run, "box", "rack", end) == ""
         assert under(world, "box", "rack")
         assert bbox_pose(world, "box")[0][0] > 0.44 + 0.005
     finally:
@@ -238,13 +245,13 @@ def test_an_object_left_half_under_the_plate_is_pushed_straight_in() -> None:
     # middle: its front is under the plate, as a push that fell short leaves it.
     world = _rack_and_box((0.425, 0.10))
     try:
-        action = scripted.push_under(world, "box", "rack")
+        action = scripted("push-under", world, "box", "rack")
         start = reference_point(world, "box") + action[:3]
         end = reference_point(world, "rack") + action[3:]
         # Straight in along +x from behind the box; not slanted toward the rack's middle.
         assert start[0] < 0.425 - 0.03 and abs(start[1] - 0.10) < 1e-6
         assert abs(end[1] - 0.10) < 1e-6 and end[0] < 0.44
-        outcome = PRIMITIVES["push-under"](world, Panda(world), "box", "rack", action)
+        outcome = get_skill("push-under").execute(world, Panda(world), "box", "rack", action)
         assert outcome.completed, outcome.message
         assert under(world, "box", "rack")
     finally:
@@ -256,9 +263,9 @@ def test_no_finishing_push_for_an_object_beside_the_opening_or_already_under() -
     for box_xy in ((0.43, 0.19), (0.50, 0.0)):
         world = _rack_and_box(box_xy)
         try:
-            run = primitives._Run(world, Panda(world), np.zeros(6), False)
+            run = PrimitiveRun(*handles(world, Panda(world)), np.zeros(6))
             steps = world.steps
-            assert primitives._finish_under(run, "box", "rack",
+            assert push_under_skill._finish_under(run, "box", "rack",
                                             np.array([0.42, box_xy[1], 0.05])) == ""
             assert world.steps == steps  # the arm did not move
         finally:
@@ -270,10 +277,10 @@ def test_a_push_whose_path_crosses_another_object_is_not_clear() -> None:
     try:
         stages = push_stages(world, "box", "rack", np.array([0.24, 0.05, 0.05]),
                              np.array([0.41, 0.05, 0.05]))
-        assert scripted._path_clear(world, "box", "rack", stages)
+        assert push_under_skill._path_clear(world, "box", "rack", stages)
         # A can beside the box, within the hand's width of the push: it would be swept.
         create_object(world, "can", "can", (0.05, 0.05, 0.10), (0.36, 0.13, 0.05), 0.0)
-        assert not scripted._path_clear(world, "box", "rack", stages)
+        assert not push_under_skill._path_clear(world, "box", "rack", stages)
     finally:
         world.close()
 
@@ -288,7 +295,7 @@ def test_failed_primitives_leave_the_hand_where_it_was_above_the_scene() -> None
         # not lift the hand any higher each time.
         action = np.array([0.0, 0.25, 0.0, 0.0, 0.35, 0.0])
         for _ in range(3):
-            outcome = PRIMITIVES["push-under"](world, arm, "box", "rack", action)
+            outcome = get_skill("push-under").execute(world, arm, "box", "rack", action)
             assert not outcome.completed and "reach" in outcome.message
             assert abs(arm.grasp_pose()[0][2] - height) < 0.01
     finally:
@@ -310,7 +317,7 @@ def test_the_grasp_descent_near_the_base_stays_on_its_line() -> None:
         create_object(world, "box", "box", (0.06, 0.06, 0.07), (0.174, -0.304, 0.035), -1.78)
         target = np.array([0.174, -0.304, 0.039])
         arm.open_gripper()
-        assert arm.move_to(primitives._above(target), -1.78)
+        assert arm.move_to(motions.above(target), -1.78)
         drift = []
         step = world.step
 
@@ -319,8 +326,8 @@ def test_the_grasp_descent_near_the_base_stays_on_its_line() -> None:
             drift.append(float(np.linalg.norm(arm.grasp_pose()[0][:2] - target[:2])))
 
         world.step = tracked_step
-        run = primitives._Run(world, arm, np.zeros(6), clipped=False)
-        assert primitives._pick(run, "box", target, -1.78) == ""
+        run = PrimitiveRun(*handles(world, arm), np.zeros(6))
+        assert motions.pick(run, "box", target, -1.78) == ""
         assert arm.holding == "box"
         assert max(drift) < 0.01
     finally:
@@ -343,7 +350,7 @@ def test_the_grasp_descent_keeps_the_yaw_the_hand_has_above_the_object(monkeypat
             return turn + np.pi if symmetric and abs(turn) < 0.05 else turn
 
         monkeypatch.setattr(Panda, "_plan_turn", flipping)
-        above = primitives._above(target)
+        above = motions.above(target)
         yaws = []
         step = world.step
 
@@ -353,8 +360,8 @@ def test_the_grasp_descent_keeps_the_yaw_the_hand_has_above_the_object(monkeypat
                 yaws.append(arm.grasp_yaw())
 
         world.step = tracked_step
-        run = primitives._Run(world, arm, np.zeros(6), clipped=False)
-        assert primitives._pick(run, "box", target, 0.3) == ""
+        run = PrimitiveRun(*handles(world, arm), np.zeros(6))
+        assert motions.pick(run, "box", target, 0.3) == ""
         assert arm.holding == "box"
         assert yaws and max(abs(math.remainder(y - yaws[0], 2 * math.pi)) for y in yaws) < 0.05
     finally:
@@ -403,16 +410,16 @@ def test_a_container_carried_by_its_wall_lands_where_the_action_puts_it(skill: s
         create_object(world, "bin", "container", (0.18, 0.24, 0.08), (0.45, 0.25, 0.04), 0.2)
         create_object(world, "box", "box", (0.06, 0.06, 0.08), (0.45, -0.30, 0.04), 0.0)
         target = "box" if skill == "place-nextto" else "table"
-        action = SCRIPTED_POLICIES[skill](world, "bin", target)
-        assert np.linalg.norm(action[:2]) > primitives.OFF_CENTRE_GRASP  # at a wall
-        start, start_yaw = reference_point(world, "bin"), primitives.object_yaw(world, "bin")
-        outcome = PRIMITIVES[skill](world, Panda(world), "bin", target, action)
+        action = scripted(skill, world, "bin", target)
+        assert np.linalg.norm(action[:2]) > motions.OFF_CENTRE_GRASP  # at a wall
+        start, start_yaw = reference_point(world, "bin"), motions.object_yaw(world, "bin")
+        outcome = get_skill(skill).execute(world, Panda(world), "bin", target, action)
         assert outcome.completed and outcome.grasped, outcome.message
         end = reference_point(world, "bin")
         assert np.linalg.norm(end[:2] - start[:2]) > 0.1
         expected = reference_point(world, target)[:2] + action[3:5] - action[:2]
         assert np.linalg.norm(end[:2] - expected) < 0.03
-        turned = math.remainder(primitives.object_yaw(world, "bin") - start_yaw, 2 * math.pi)
+        turned = math.remainder(motions.object_yaw(world, "bin") - start_yaw, 2 * math.pi)
         assert abs(turned) < 0.15
         assert check(world, skill, "bin", target).success
     finally:
@@ -428,12 +435,12 @@ def test_scripted_place_nextto_puts_a_large_object_where_all_of_it_lands_clear()
         create_object(world, "box", "box", (0.06, 0.06, 0.08), (0.45, 0.0, 0.04), 0.0)
         create_object(world, "cream", "box", (0.05, 0.05, 0.08), (0.54, 0.17, 0.04), 0.0)
         facing = np.array([0.45, 0.165, 0.0])
-        assert primitives.clearance(world, facing, {"bin", "box"}) > scripted.NEXTTO_ROOM
-        assert scripted._landing_room(world, "bin", "box", facing) == 0.0
-        action = scripted.place_nextto(world, "bin", "box")
+        assert motions.clearance(world, facing, {"bin", "box"}) > place_nextto_skill.NEXTTO_ROOM
+        assert place_nextto_skill._landing_room(world, "bin", "box", facing) == 0.0
+        action = scripted("place-nextto", world, "bin", "box")
         spot = reference_point(world, "box")[:2] + action[3:5] - action[:2]
         assert np.linalg.norm(spot - facing[:2]) > 0.05
-        assert scripted._landing_room(world, "bin", "box", spot) > 0.0
+        assert place_nextto_skill._landing_room(world, "bin", "box", spot) > 0.0
     finally:
         world.close()
 
@@ -441,8 +448,6 @@ def test_scripted_place_nextto_puts_a_large_object_where_all_of_it_lands_clear()
 def test_scripted_place_nextto_picks_the_end_of_the_side_of_j_nearer_i() -> None:
     # Every side of the box in the open has room: i goes on the one it stands beyond, at
     # that side's end nearer i, its footprint ending where j's does.
-    from atr_tamp.sim.scripted import NEXTTO_GAP, place_nextto
-
     for where, side, along in (((0.45, -0.25), (0.0, -1.0), (-1.0, 0.0)),
                                ((0.62, 0.05), (1.0, 0.0), (0.0, 1.0)),
                                ((0.40, 0.22), (0.0, 1.0), (-1.0, 0.0))):
@@ -450,10 +455,10 @@ def test_scripted_place_nextto_picks_the_end_of_the_side_of_j_nearer_i() -> None
         try:
             create_object(world, "j", "box", (0.08, 0.12, 0.08), (0.48, 0.0, 0.04), 0.0)
             create_object(world, "i", "box", (0.05, 0.05, 0.07), (*where, 0.035), 0.0)
-            p_j = place_nextto(world, "i", "j")[3:5]
+            p_j = scripted("place-nextto", world, "i", "j")[3:5]
             half_j, half_along = (0.04, 0.06) if side[0] else (0.06, 0.04)
             np.testing.assert_allclose(
-                p_j, np.array(side) * (half_j + 0.025 + NEXTTO_GAP)
+                p_j, np.array(side) * (half_j + 0.025 + place_nextto_skill.NEXTTO_GAP)
                 + np.array(along) * (half_along - 0.025), atol=1e-6)
         finally:
             world.close()
@@ -468,7 +473,7 @@ def test_scripted_pull_succeeds_on_some_seeded_tasks(envs) -> None:
 def test_a_grasp_or_push_far_from_the_object_fails(envs, skill: str) -> None:
     env = envs[skill]
     env.reset(seed=3)
-    action = SCRIPTED_POLICIES[skill](env.world, env.task.i, env.task.j)
+    action = scripted(skill, env.world, env.task.i, env.task.j)
     # Aim everything at the far corner of the action bounds: nothing is grasped or pushed
     # where it should be.
     wrong = np.array(env.action_space.high, dtype=float)
@@ -503,8 +508,8 @@ def test_fresh_scene_does_not_count_as_success(envs) -> None:
     env.reset(seed=4)
     verdict = check(env.world, "place-onto", env.task.i, env.task.j)
     assert not verdict
-    assert f"({' '.join(goal_atom('place-onto', env.task.i, env.task.j))}) is not perceived" \
-        in verdict.reasons
+    [goal] = skill_action("place-onto").goal(env.task.i, env.task.j)
+    assert f"({' '.join(goal)}) is not perceived" in verdict.reasons
 
 
 def test_an_object_knocked_off_the_table_fails_every_skill(envs) -> None:
@@ -546,17 +551,14 @@ def test_a_toppled_object_fails_the_skill(envs, skill: str) -> None:
     ("pull-with", "box", "table"),        # only a hook pulls
 ])
 def test_impossible_targets_fail_at_once_without_moving(world, skill, i, j):
-    from atr_tamp.sim.objects import create_object
-    from atr_tamp.sim.primitives import PRIMITIVES
-    from atr_tamp.sim.scripted import SCRIPTED_POLICIES
 
     world.reset(seed=0)
     create_object(world, "box", "box", (0.05, 0.05, 0.08), (0.45, 0.0, 0.04))
     world.settle()
     before = world.steps
-    action = SCRIPTED_POLICIES[skill](world, i, j)
-    assert np.all(action == 0)
-    outcome = PRIMITIVES[skill](world, None, i, j, action)
+    action = scripted(skill, world, i, j)
+    assert np.all(action == get_skill(skill).bounds.clip(np.zeros(6))[0])
+    outcome = get_skill(skill).execute(world, None, i, j, action)
     assert not outcome.completed and outcome.steps == 0 and world.steps == before
     assert "cannot use" in outcome.message or "twice" in outcome.message
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from conftest import BUILTIN_SKILLS
 
 from atr_tamp.scene_graph import SceneGraph, TaskVectorLayout
 from atr_tamp.task import TaskParams, TaskPrior, to_vectors
 from atr_tamp.task_encoder import EncoderConfig, TaskEncoder
-from atr_tamp.vocabulary import BUILTIN_SKILLS
 
 pytestmark = pytest.mark.usefixtures("torch_single_thread")
 

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import BUILTIN_SKILLS
 
 from atr_tamp.scene_graph import SceneGraph, SceneGraphError, TaskVectorLayout
 from atr_tamp.sim.generate import InfeasibleScene, check_realisable
 from atr_tamp.sim.objects import SIZE_RANGES
 from atr_tamp.sim.tasks import SkillTask, applicable
 from atr_tamp.task import PRIOR_TYPES, PriorConfig, TaskParams, TaskPrior, to_vectors
-from atr_tamp.vocabulary import BUILTIN_SKILLS, MOVABLE_TYPES
+from atr_tamp.vocabulary import MOVABLE_TYPES
 
 
 def _feasible(task: TaskParams) -> bool:
@@ -92,7 +93,7 @@ def test_task_params_copies_its_scene_and_checks_contexts():
     assert "salt" in task.objects
     assert (task.skill, task.i, task.j) == ("place-onto", "salt", "table")
     skill_task = task.to_skill_task()
-    assert isinstance(skill_task, SkillTask) and skill_task.goal == ("on", "salt", "table")
+    assert isinstance(skill_task, SkillTask) and skill_task.goal == (("on", "salt", "table"),)
     with pytest.raises(SceneGraphError, match="not in the scene"):
         TaskParams(task.scene, (("place-onto", "salt", "milk"),))
     with pytest.raises(ValueError, match="no skill context"):

@@ -15,7 +15,8 @@ TINY = ["--points-per-object", "16", "--eval-episodes", "1", "--eval-sampled-epi
 
 
 def _tiny(**changes):
-    config = TrainConfig(iterations=6, eval_every=3, eval_episodes=1, eval_sampled_episodes=1,
+    config = TrainConfig(skill="place-onto", iterations=6, eval_every=3, eval_episodes=1,
+                         eval_sampled_episodes=1,
                          points_per_object=16, sampler_batch=8, log_every=0, seed=3)
     for key, value in changes.items():
         setattr(config, key, value)
@@ -367,8 +368,9 @@ def test_settings_override_the_config_and_name_what_is_wrong():
 
 def test_cli_set_reaches_the_saved_config(tmp_path, capsys):
     out = tmp_path / "run"
-    assert train_main(["--iterations", "1", "--out", str(out), "--quiet", *TINY,
-                       "--set", "policy.components=2", "--set", "sampler_batch=8"]) == 0
+    assert train_main(["--skill", "place-onto", "--iterations", "1", "--out", str(out),
+                       "--quiet", *TINY, "--set", "policy.components=2",
+                       "--set", "sampler_batch=8"]) == 0
     saved = TrainConfig.from_yaml(out / "config.yaml")
     assert saved.policy.components == 2 and saved.sampler_batch == 8
     assert train_main(["--out", str(out), "--set", "nope=1"]) == 2

@@ -1,9 +1,10 @@
-"""Each skill as a one-step ``gymnasium.Env``.
+"""Each registered skill as a one-step ``gymnasium.Env``.
 
 ``reset(seed=..., options={"task": w})`` builds the task ``w`` (a
 :class:`~atr_tamp.sim.tasks.SkillTask`; without one, a feasible task is drawn with
 :func:`~atr_tamp.sim.tasks.sample_task`) and returns the observation; ``step(action)``
-runs the skill's primitive once, returns reward 1.0 on success and 0.0 otherwise
+runs the skill once (``Skill.execute``: the action clipped into its bounds, then its
+primitive), returns reward 1.0 on success and 0.0 otherwise
 (:func:`~atr_tamp.sim.success.check`), and always terminates.
 
 The observation is a ``Dict`` space of :func:`~atr_tamp.sim.observation.skill_observation`'s
@@ -18,24 +19,26 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from atr_tamp.scene_graph import SceneGraph
+from atr_tamp.scene_graph import SceneGraph, TaskVectorLayout
 from atr_tamp.sim.control import ControlConfig, Panda
 from atr_tamp.sim.generate import InfeasibleScene, generate_scene
 from atr_tamp.sim.layout import PHYSICS_HZ
-from atr_tamp.sim.observation import LAYOUT, POINT_LIMIT, SCENE_LIMIT, skill_observation
-from atr_tamp.sim.primitives import ACTION_BOUNDS, PRIMITIVES
+from atr_tamp.sim.observation import POINT_LIMIT, SCENE_LIMIT, skill_observation
 from atr_tamp.sim.recording import Recorder, RecordingWorld
 from atr_tamp.sim.success import check
 from atr_tamp.sim.tasks import SkillTask, sample_task
+from atr_tamp.skill import REGISTRY
 from atr_tamp.vocabulary import MAX_OBJECTS
 
 #: Sampled tasks whose scene cannot be built are drawn again, at most this often.
 _MAX_DRAWS = 20
+
+
 class SkillEnv(gymnasium.Env):
     """One skill as a single-step environment; see the module docstring.
 
     Args:
-        skill: The skill, a key of ``PRIMITIVES``.
+        skill: The name of a registered skill.
         points_per_object: Points in each object's cloud.
         render_mode: ``"rgb_array"`` to allow :meth:`render`, or ``None``.
         record_every: When set, keep a rendered frame every this many physics steps
@@ -43,9 +46,11 @@ class SkillEnv(gymnasium.Env):
         gui: Open PyBullet's GUI.
         physics_hz: The world's physics rate (``World``'s ``physics_hz``).
         control: The arm's controller settings; ``ControlConfig()`` when omitted.
+        layout: The task-vector layout of the observation's ``scene`` (one skill
+            context); the registry's when omitted.
 
     Raises:
-        KeyError: If the skill is unknown.
+        SkillError: If the skill is not registered (or its plugin failed to load).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 12}
@@ -53,16 +58,16 @@ class SkillEnv(gymnasium.Env):
     def __init__(self, skill: str, points_per_object: int = 128,
                  render_mode: str | None = None, record_every: int | None = None,
                  gui: bool = False, physics_hz: int = PHYSICS_HZ,
-                 control: ControlConfig | None = None) -> None:
-        if skill not in PRIMITIVES:
-            raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(PRIMITIVES)}")
+                 control: ControlConfig | None = None,
+                 layout: TaskVectorLayout | None = None) -> None:
+        self.plugin = REGISTRY.get(skill)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.skill = skill
         self.render_mode = render_mode
         self.points_per_object = points_per_object
-        self.layout = LAYOUT
-        bounds = ACTION_BOUNDS[skill]
+        self.layout = TaskVectorLayout(max_skill_contexts=1) if layout is None else layout
+        bounds = self.plugin.bounds
         self.action_space = spaces.Box(np.array(bounds.low, dtype=np.float32),
                                        np.array(bounds.high, dtype=np.float32),
                                        dtype=np.float32)
@@ -134,8 +139,8 @@ class SkillEnv(gymnasium.Env):
         if recording:
             self._recorder.__enter__()
         try:
-            outcome = PRIMITIVES[self.skill](self.world, self.arm, task.i, task.j,
-                                             np.asarray(action, dtype=float))
+            outcome = self.plugin.execute(self.world, self.arm, task.i, task.j,
+                                          np.asarray(action, dtype=float))
             verdict = check(self.world, self.skill, task.i, task.j, before=self._before)
         finally:
             if recording:
@@ -161,5 +166,5 @@ class SkillEnv(gymnasium.Env):
         task = self.task
         observation, self._scene = skill_observation(
             self.world, self.skill, task.i, task.j, task.env_context,
-            self.points_per_object, self._rng)
+            self.points_per_object, self._rng, self.layout)
         return observation

@@ -163,14 +163,10 @@ def bbox_pose(world: World, name: str) -> tuple[np.ndarray, np.ndarray]:
     """Return the world centre (3,) and rotation (3, 3) of an object's bounding box.
 
     The rotation's columns are the object's x, y, z axes; with the centre and
-    ``SimObject.size`` they give the object's oriented bounding box.
+    ``SimObject.size`` they give the object's oriented bounding box (``World.frame``;
+    ``world`` may be a skill's view of the world as well).
     """
-    obj = world.objects[name]
-    position, orientation = pybullet.getBasePositionAndOrientation(
-        obj.body, physicsClientId=world.client)
-    rotation = np.asarray(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
-    offset = np.asarray(obj.properties.get("bbox_center", (0.0, 0.0, 0.0)))
-    return np.asarray(position) + rotation @ offset, rotation
+    return world.frame(name)
 
 
 def footprint_excess(world: World, name: str, points: np.ndarray) -> np.ndarray:

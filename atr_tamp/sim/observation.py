@@ -9,8 +9,8 @@ in slot 0:
   the robot's base frame; zeros for empty slots and unseen objects;
 * ``mask``: ``(MAX_OBJECTS,)`` int8, 1 where a slot holds an object;
 * ``targets``: the slot indices of the skill's targets ``(i, j)``;
-* ``scene``: the task vector (``TaskVectorLayout``, one skill context) of the perceived
-  scene, float32.
+* ``scene``: the task vector (a ``TaskVectorLayout`` of one skill context) of the
+  perceived scene, float32.
 """
 
 from __future__ import annotations
@@ -25,23 +25,23 @@ from atr_tamp.vocabulary import MAX_OBJECTS
 #: Bound on every coordinate of a point and every task-vector entry.
 POINT_LIMIT = 5.0
 SCENE_LIMIT = 100.0
-#: The layout of the ``scene`` entry: one skill context.
-LAYOUT = TaskVectorLayout(max_skill_contexts=1)
 
 
 def skill_observation(world: World, skill: str, i: str, j: str,
                       env_context: EnvironmentContext, points_per_object: int,
-                      rng: np.random.Generator,
+                      rng: np.random.Generator, layout: TaskVectorLayout,
                       ) -> tuple[dict[str, np.ndarray], SceneGraph]:
     """Return the observation of skill ``(skill, i, j)`` and the perceived scene graph.
 
-    The camera is the environment context's; ``rng`` draws the points of each cloud.
+    The camera is the environment context's; ``rng`` draws the points of each cloud;
+    ``layout`` (one skill context) encodes ``scene``: the layout the observing policy
+    was trained with.
 
     Raises:
         ValueError: if ``i`` or ``j`` is not an object of the perceived scene.
     """
     scene = perceive(world)
-    order = LAYOUT.slot_order(scene)
+    order = layout.slot_order(scene)
     for role, name in (("i", i), ("j", j)):
         if name not in order:
             raise ValueError(f"{skill}: target {role}={name!r} is not in the perceived scene "
@@ -53,7 +53,7 @@ def skill_observation(world: World, skill: str, i: str, j: str,
     for slot, name in enumerate(order):
         points[slot] = np.clip(clouds[name], -POINT_LIMIT, POINT_LIMIT)
         mask[slot] = 1
-    vector = LAYOUT.encode(scene, [(skill, i, j)], env_context)
+    vector = layout.encode(scene, [(skill, i, j)], env_context)
     observation = {
         "points": points,
         "mask": mask,

@@ -1,26 +1,29 @@
 """Success predicates: did a skill reach its symbolic effect, physically sound?
 
-A skill succeeds when, after the world has settled, the perceived scene graph holds the
-skill's goal atom and the physical checks pass:
+A skill succeeds when, after the world has settled, the perceived scene graph shows the
+effect of the skill's PDDL action and the physical checks every skill shares pass:
 
-* ``place-onto(i, j)``: ``(on i j)``, every object at rest;
-* ``place-nextto(i, j)``: ``(nextto i j)`` and ``(on i table)``;
-* ``push-under(i, j)``: ``(under i j)``;
-* ``pull-with(i, j)``: ``(inworkspace i)``;
-* every skill: every object upright (the scene graph cannot say that a can lies on its
-  side, but the next skill fails on it), and none fell off the table (its lowest point
-  above ``-perception.FALL_DEPTH`` and its bounding-box centre over the table top).
+* every atom the grounded action adds is perceived (``place-onto(i, j)``: ``(on i j)``;
+  ``place-nextto(i, j)``: ``(nextto i j)`` and ``(on i table)``), and none of the atoms
+  its goal deletes (see :class:`~atr_tamp.skill_action.SkillAction`);
+* the goal did not hold before the skill ran (nothing would have been achieved: any
+  action would count as a success on such a task and be imitated);
+* every object upright (the scene graph cannot say that a can lies on its side, but the
+  next skill fails on it), and none fell off the table (its lowest point above
+  ``-perception.FALL_DEPTH`` and its bounding-box centre over the table top);
+* the skill's own success predicate, when it has one (``Skill.succeeded``; place-onto's
+  asks that every object be at rest).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim.objects import bbox_pose
-from atr_tamp.sim.perception import TABLE, off_table, perceive
-from atr_tamp.sim.world import World
+from atr_tamp.sim.perception import off_table, perceive
 
 #: Largest tilt of an object's z axis from vertical that still counts as upright, degrees.
 UPRIGHT_TILT = 15.0
@@ -40,77 +43,81 @@ class Verdict:
         return self.success
 
 
-def goal_atom(skill: str, i: str, j: str) -> tuple[str, ...]:
-    """Return the atom that skill ``(skill, i, j)`` makes true.
-
-    Raises:
-        KeyError: If the skill is unknown.
-    """
-    atoms = {
-        "place-onto": ("on", i, j),
-        "place-nextto": ("nextto", i, j),
-        "push-under": ("under", i, j),
-        "pull-with": ("inworkspace", i),
-    }
-    if skill not in atoms:
-        raise KeyError(f"unknown skill {skill!r}; known skills: {', '.join(atoms)}")
-    return atoms[skill]
-
-
-def upright(world: World, name: str, tilt: float = UPRIGHT_TILT) -> bool:
+def upright(world: Any, name: str, tilt: float = UPRIGHT_TILT) -> bool:
     """Return whether the object's z axis is within ``tilt`` degrees of the world's."""
     _, rotation = bbox_pose(world, name)
     return bool(rotation[2, 2] >= math.cos(math.radians(tilt)))
 
 
-def fallen(world: World) -> list[str]:
+def fallen(world: Any) -> list[str]:
     """Return the objects that are no longer on the table top (see ``perception.off_table``)."""
     return [name for name in world.objects if off_table(world, name)]
 
 
-def check(world: World, skill: str, i: str, j: str, settle: bool = True,
-          before: SceneGraph | None = None) -> Verdict:
+def still_moving(world: Any, speed: float = REST_SPEED) -> list[str]:
+    """Return, sorted, the objects moving at ``speed`` or faster (see ``object_speeds``)."""
+    return sorted(name for name, value in world.object_speeds().items() if value >= speed)
+
+
+def _text(literal: tuple) -> str:
+    if literal[0] == "not":
+        return f"(not {_text(literal[1])})"
+    return f"({' '.join(literal)})"
+
+
+def check(world: Any, skill: str, i: str, j: str, settle: bool = True,
+          before: SceneGraph | None = None, registry: Any = None) -> Verdict:
     """Return whether skill ``(skill, i, j)`` succeeded in the world's current state.
 
     Args:
         world: The world after the primitive ran.
-        skill: The skill name.
+        skill: The skill's name.
         i: The first target object.
         j: The second target object.
         settle: Step the physics until the objects are at rest first.
-        before: The scene perceived before the skill ran. When its goal atom held there
-            already, nothing was achieved and the check fails: otherwise any action
-            would count as a success on such a task and be imitated.
+        before: The scene perceived before the skill ran; when its goal held there
+            already, nothing was achieved and the check fails.
+        registry: The skill registry the skill is in (``atr_tamp.skill.REGISTRY`` when
+            None).
 
     Raises:
-        KeyError: If the skill is unknown.
+        SkillError: If the skill is not registered.
     """
-    atom = goal_atom(skill, i, j)
+    from atr_tamp.sim.handles import SkillWorld
+    from atr_tamp.skill import REGISTRY
+    from atr_tamp.skill_action import skill_action
+
+    registry = REGISTRY if registry is None else registry
+    plugin = registry.get(skill)
+    action = skill_action(plugin)
     if settle:
         world.settle(max_seconds=1.0, tolerance=REST_SPEED / 2)
     reasons = []
-    if before is not None and before.has(*atom):
-        reasons.append(f"({' '.join(atom)}) held before the skill ran")
+    if before is not None and action.goal_held(before, i, j):
+        goal = " and ".join(_text(literal) for literal in action.goal(i, j))
+        reasons.append(f"{goal} held before the skill ran")
     scene = perceive(world)
-    if not scene.has(*atom):
-        reasons.append(f"({' '.join(atom)}) is not perceived")
+    present, absent = action.expected(before if before is not None else scene, i, j)
+    reasons += [f"{_text(atom)} is not perceived" for atom in sorted(present)
+                if not scene.has(*atom)]
+    reasons += [f"{_text(atom)} still holds" for atom in sorted(absent) if scene.has(*atom)]
     toppled = sorted(name for name in world.objects if not upright(world, name))
     if toppled:
         reasons.append(f"not upright: {', '.join(toppled)}")
-    if skill == "place-onto":
-        moving = sorted(name for name, speed in world.object_speeds().items()
-                        if speed >= REST_SPEED)
-        if moving:
-            reasons.append(f"still moving: {', '.join(moving)}")
-    if skill == "place-nextto" and not scene.has("on", i, TABLE):
-        reasons.append(f"{i} is not on the table")
     off = fallen(world)
     if off:
         reasons.append(f"off the table: {', '.join(off)}")
+    if plugin.succeeded is not None:
+        verdict = plugin.succeeded(before, SkillWorld(world), i, j)
+        if isinstance(verdict, Verdict):
+            reasons += verdict.reasons if not verdict.success else []
+            if not verdict.success and not verdict.reasons:
+                reasons.append(f"{skill}'s success predicate failed")
+        elif not verdict:
+            reasons.append(f"{skill}'s success predicate failed")
     return Verdict(not reasons, reasons, scene)
 
 
-def succeeded(world: World, skill: str, i: str, j: str) -> bool:
+def succeeded(world: Any, skill: str, i: str, j: str) -> bool:
     """Return whether skill ``(skill, i, j)`` succeeded; see :func:`check`."""
     return check(world, skill, i, j).success
-

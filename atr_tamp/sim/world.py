@@ -230,6 +230,23 @@ class World:
             self.objects[name].body, physicsClientId=self.client)
         return np.asarray(position), np.asarray(orientation)
 
+    def base_frame(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Return the position (3,) and rotation matrix (3, 3) of a task object's base."""
+        position, orientation = pybullet.getBasePositionAndOrientation(
+            self.objects[name].body, physicsClientId=self.client)
+        rotation = np.asarray(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        return np.asarray(position), rotation
+
+    def frame(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Return the world centre (3,) and rotation (3, 3) of an object's bounding box.
+
+        The rotation's columns are the object's x, y, z axes; with the centre and
+        ``SimObject.size`` they give the object's oriented bounding box.
+        """
+        position, rotation = self.base_frame(name)
+        offset = np.asarray(self.objects[name].properties.get("bbox_center", (0.0, 0.0, 0.0)))
+        return position + rotation @ offset, rotation
+
     def aabb(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Return the world axis-aligned bounding box (low, high) over all links of an object."""
         obj = self.objects[name]

@@ -2,8 +2,10 @@
 
 It registers the skill ``push-nextto(i, j)`` through the ``atr_tamp.skills`` entry-point
 group (see this package's ``pyproject.toml``): its PDDL action (``push_nextto.pddl``, a
-fragment that extends the tabletop domain), its primitive, its success predicate and a
-scripted policy. Nothing in atr-tamp itself changes.
+fragment that extends the tabletop domain), its primitive, its action bounds and a
+scripted policy. Its success is the action's effect, ``(nextto i j)``, which atr-tamp
+checks in the perceived scene (with the checks every skill shares), so it needs no
+success predicate of its own. It imports nothing from atr-tamp but ``atr_tamp.plugin``.
 """
 
 from __future__ import annotations
@@ -13,10 +15,19 @@ from pathlib import Path
 
 import numpy as np
 
-from atr_tamp.sim.perception import perceive
-from atr_tamp.sim.primitives import ActionBounds, Outcome, reference_point
-from atr_tamp.sim.success import fallen
-from atr_tamp.skill import Skill
+from atr_tamp.plugin import (
+    ActionBounds,
+    Arm,
+    Outcome,
+    PrimitiveRun,
+    Skill,
+    SkillWorld,
+    push_line,
+    reference_point,
+    require_api,
+)
+
+require_api("1.0")
 
 #: Height of the fingertips above the table while pushing, m.
 PUSH_HEIGHT = 0.04
@@ -29,35 +40,29 @@ BOUNDS = ActionBounds((-0.25, -0.25, -0.10, -0.40, -0.40, -0.15),
                       (0.25, 0.25, 0.10, 0.40, 0.40, 0.10))
 
 
-def _reach(world, name: str, direction: np.ndarray) -> float:
-    """Return the object's half extent along a horizontal direction (from its AABB)."""
-    low, high = world.aabb(name) if name != "table" else (np.zeros(3), np.zeros(3))
+def _reach(world: SkillWorld, name: str, direction: np.ndarray) -> float:
+    """Return the object's half extent along a horizontal direction (from its bounding box)."""
+    if name == "table":
+        return 0.0
+    low, high = world.aabb(name)
     half = (np.asarray(high) - np.asarray(low)) / 2
     return float(abs(direction[0]) * half[0] + abs(direction[1]) * half[1])
 
 
-def push_nextto(world, arm, i: str, j: str, action: np.ndarray) -> Outcome:
+def push_nextto(world: SkillWorld, arm: Arm, i: str, j: str, action: np.ndarray) -> Outcome:
     """Push i in a straight line from ``ref_i + p_i`` to ``ref_j + p_j``, fingers closed."""
-    start_steps = world.steps
+    run = PrimitiveRun(world, arm, action)
     start = reference_point(world, i) + action[:3]
     end = reference_point(world, j) + action[3:]
     direction = end[:2] - start[:2]
-    yaw = math.atan2(direction[1], direction[0])
-    arm.close_gripper()
-    completed = (arm.move_to(start + [0, 0, 0.1], yaw) and arm.move_linear(start)
-                 and arm.move_linear(end, speed=0.25))
-    arm.move_linear(arm.grasp_pose()[0] + [0, 0, 0.08])
-    world.settle(max_seconds=1.0)
-    return Outcome(completed, False, np.asarray(action), world.steps - start_steps,
-                   "" if completed else f"the push of {i} toward {j} was blocked")
+    if np.linalg.norm(direction) < 1e-3:
+        return run.outcome(False, "the push has no length")
+    arm.close_gripper(wait=False)
+    error = push_line(run, i, j, start, end, math.atan2(direction[1], direction[0]))
+    return run.outcome(not error, error)
 
 
-def succeeded(before, world, i: str, j: str) -> bool:
-    """Return whether i now stands next to j and nothing fell off the table."""
-    return perceive(world).has("nextto", i, j) and not fallen(world)
-
-
-def scripted_policy(world, i: str, j: str) -> np.ndarray:
+def scripted_policy(world: SkillWorld, i: str, j: str) -> np.ndarray:
     """Start behind i on the line to j and stop when i's side is GAP from j's."""
     ref_i, ref_j = reference_point(world, i), reference_point(world, j)
     direction = ref_j[:2] - ref_i[:2]
@@ -70,13 +75,15 @@ def scripted_policy(world, i: str, j: str) -> np.ndarray:
                      *(end - ref_j[:2]), PUSH_HEIGHT - ref_j[2]])
 
 
+_CHECKPOINT = Path(__file__).with_name("push_nextto.pt")
+
 #: The skill this plugin registers.
 skill = Skill(
     name="push-nextto",
     primitive=push_nextto,
-    succeeded=succeeded,
     bounds=BOUNDS,
     scripted_policy=scripted_policy,
     domain=Path(__file__).with_name("push_nextto.pddl"),
+    checkpoint=_CHECKPOINT if _CHECKPOINT.is_file() else None,
     description="Push object i along the table until it stands next to object j.",
 )
