@@ -38,6 +38,44 @@ def _task(count: int) -> TaskParams:
     return TaskParams(scene, ((SKILL, "can_1", "table"),))
 
 
+class EchoSampler(UniformSampler):
+    """A user's sampler: the uniform one under another name, from a package of its own."""
+
+    Config = UniformConfig
+
+
+def _with_entry_points(monkeypatch, *extra):
+    from importlib import metadata
+
+    import atr_tamp.samplers as samplers
+
+    original = metadata.entry_points
+    installed = list(original(group=samplers.ENTRY_POINT_GROUP))
+    fakes = [metadata.EntryPoint(name, value, samplers.ENTRY_POINT_GROUP)
+             for name, value in extra]
+    monkeypatch.setattr(samplers.metadata, "entry_points",
+                        lambda group: installed + fakes if group == samplers.ENTRY_POINT_GROUP
+                        else original(group=group))
+
+
+def test_a_user_sampler_registers_through_the_entry_point_group(monkeypatch):
+    from atr_tamp.samplers import SamplerError, available_samplers
+    from atr_tamp.train import TrainConfig
+
+    _with_entry_points(monkeypatch, ("echo", "test_samplers:EchoSampler"),
+                       ("broken", "no_such_package.module:Sampler"),
+                       ("not-one", "test_samplers:_task"))
+    assert SAMPLERS["echo"] is EchoSampler and "echo" in SAMPLERS
+    sampler = make_sampler("echo", SKILL, np.random.default_rng(0))
+    assert len(sampler.propose(2)) == 2
+    TrainConfig(skill=SKILL, sampler="echo").validate()
+    found, failures = available_samplers()
+    assert "broken" not in found and "failed to load: ModuleNotFoundError" in failures["broken"]
+    assert "is not a TaskSampler subclass" in failures["not-one"]
+    with pytest.raises(SamplerError, match="'broken' .* failed to load"):
+        make_sampler("broken", SKILL, np.random.default_rng(0))
+
+
 def test_factory_and_interface():
     assert set(SAMPLERS) == {"uniform", "atr", "vds", "plr", "feasibility-only",
                              "diversity-only"}
@@ -51,7 +89,8 @@ def test_factory_and_interface():
         assert sampler.propose(0) == []
     assert isinstance(make_sampler("uniform", SKILL, np.random.default_rng(0),
                                    UniformConfig()), UniformSampler)
-    with pytest.raises(KeyError, match="known samplers: uniform, atr, vds, plr"):
+    with pytest.raises(KeyError, match="known samplers: atr, diversity-only, feasibility-only, "
+                                       "plr, uniform, vds"):
         make_sampler("poet", SKILL, np.random.default_rng(0))
     with pytest.raises(TypeError, match="ATRConfig"):
         make_sampler("atr", SKILL, np.random.default_rng(0), UniformConfig())
