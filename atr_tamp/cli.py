@@ -349,6 +349,11 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     except PolicyUnavailable as error:
         print(f"atr-eval: error: {error}", file=sys.stderr)
         return EXIT_USAGE
+    network = policies.learned.get(skill.name)
+    aids = network.aids if network is not None else None
+    if network is not None:
+        print(f"{skill.name} checkpoint {skill.checkpoint}: trained with "
+              f"{_aids_text(aids)}")
     tasks = None
     if args.tasks is not None:
         files = sorted(args.tasks.glob("*.pddl")) if args.tasks.is_dir() else []
@@ -396,9 +401,19 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         print(f"wrote {len(frames)} frames to {args.record}")
     if args.json:
         print(json.dumps({"skill": args.skill, "policy": args.policy,
+                          "source": policies.source(skill), "aids": aids,
                           "episodes": args.episodes, "success_rate": rate,
                           "seconds": round(seconds, 3)}))
     return EXIT_OK
+
+
+def _aids_text(aids: list[dict] | None) -> str:
+    """Return the aids a checkpoint was trained with, as ``name=value`` pairs."""
+    if aids is None:
+        return "aids not recorded"
+    if not aids:
+        return "no aids"
+    return "aids " + ", ".join(f"{aid['name']}={aid['value']}" for aid in aids)
 
 
 if __name__ == "__main__":  # pragma: no cover

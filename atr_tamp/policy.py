@@ -234,6 +234,9 @@ class PointCloudPolicy(nn.Module):
         self.skill = skill
         self.bounds = bounds
         self.layout = layout
+        self.aids: list[dict[str, Any]] | None = []
+        """The aids of the run that trained it (``TrainConfig.aids``), saved with it; None
+        for a checkpoint that does not record them."""
         self.points_per_object = int(points_per_object)
         self.max_objects = int(max_objects)
         self.scene_length = layout.length
@@ -565,6 +568,7 @@ class PointCloudPolicy(nn.Module):
             "task_vector_length": self.scene_length,
             "skills": list(self.layout.skills),
             "action_bounds": [list(self.bounds.low), list(self.bounds.high)],
+            "aids": None if self.aids is None else list(self.aids),
             "package_version": _package_version(),
         }
 
@@ -779,6 +783,7 @@ def policy_from_checkpoint(data: Mapping[str, Any], skill: str, *,
                                   int(meta["max_objects"]), layout,
                                   ActionBounds(tuple(low), tuple(high)))
         policy.load_state_dict(data["state_dict"])
+        policy.aids = meta.get("aids")
     except (KeyError, TypeError, ValueError, RuntimeError, AttributeError) as error:
         # A config this version does not know (an action frame or a field of a newer
         # one), or weights of other shapes, is as unusable as a mismatched checkpoint.

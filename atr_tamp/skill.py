@@ -100,6 +100,9 @@ class Skill:
     """A trained policy checkpoint, when one ships with the skill."""
     domain: Path | None = None
     """A PDDL fragment declaring the action, for skills beyond the tabletop domain."""
+    problems: Path | None = None
+    """A folder of single-step problems (``*.pddl``) that training and evaluation run
+    the skill on; None uses atr-tamp's ``problems/single_step/<name>/`` when it exists."""
     description: str = ""
     metadata: Mapping[str, Any] = field(default_factory=dict)
 

@@ -147,7 +147,8 @@ class TrainConfig:
     replay_capacity: int | None = None
     """Most transitions kept in the replay buffer (oldest dropped); None keeps all."""
     problems_dir: str | None = None
-    """Folder of single-step problems to evaluate on; None means problems/single_step/<skill>."""
+    """Folder of single-step problems to evaluate on; None means the skill's own
+    (``Skill.problems``), else problems/single_step/<skill>."""
     log_every: int = 10
     """Refresh the progress bar's success rate and counts every this many iterations (0
     shows no bar, only the evaluations' lines)."""
@@ -217,6 +218,25 @@ class TrainConfig:
             if value is not None and value < 1:
                 raise ValueError(f"{name} must be at least 1 or null, got {value}")
         self.sampler_config()
+
+    def aids(self) -> list[dict[str, Any]]:
+        """Return the aids this run uses: simulator truth that chooses what the learner sees.
+
+        Each is ``{"name": ..., "value": ...}``; none of the options is on by default.
+        ``p_generator`` draws tasks from the feasible-task generator (a feasibility
+        oracle), ``scripted_warmup_iterations`` lets the scripted heuristic (which reads
+        true poses and sizes) act, with ``scripted_fraction``. ``true_object_sizes`` is
+        not an option: the perceived scene graph in every observation carries the
+        simulator's object sizes, so every run lists it until perception estimates them.
+        """
+        aids: list[dict[str, Any]] = [{"name": "true_object_sizes", "value": True}]
+        if self.p_generator > 0:
+            aids.append({"name": "p_generator", "value": self.p_generator})
+        if self.scripted_warmup_iterations > 0 and self.scripted_fraction > 0:
+            aids.append({"name": "scripted_warmup_iterations",
+                         "value": self.scripted_warmup_iterations})
+            aids.append({"name": "scripted_fraction", "value": self.scripted_fraction})
+        return aids
 
     def sampler_config(self) -> Any:
         """Return the sampler's own config (``SAMPLERS[sampler].Config``) for this run.
@@ -524,11 +544,14 @@ class TrainResult:
     rest)."""
     out_dir: Path
     """Where the files are."""
+    aids: list[dict[str, Any]] = field(default_factory=list)
+    """The aids the run used (``TrainConfig.aids``)."""
 
     def to_json(self) -> dict[str, Any]:
         """Return the summary as plain data."""
         final = self.curve[-1] if self.curve else {}
         return {"iterations": self.iterations,
+                "aids": self.aids,
                 "problem_success": final.get("problem_success"),
                 "sampled_success": final.get("sampled_success"),
                 "train_successes": self.train_successes,
@@ -540,9 +563,11 @@ class TrainResult:
 def _problem_tasks(config: TrainConfig) -> list[Any]:
     from atr_tamp.resources import single_step_dir
     from atr_tamp.sim.tasks import task_from_problem
+    from atr_tamp.skill import REGISTRY
 
+    shipped = REGISTRY.get(config.skill).problems
     folder = (Path(config.problems_dir) if config.problems_dir is not None
-              else single_step_dir(config.skill))
+              else Path(shipped) if shipped is not None else single_step_dir(config.skill))
     if not folder.is_dir():
         return []
     return [task_from_problem(path, config.skill) for path in sorted(folder.glob("*.pddl"))]
@@ -665,6 +690,7 @@ class _Run:
             self.policy = PointCloudPolicy(config.skill, config.points_per_object,
                                            config.policy, layout=self.layout)
         self.policy.winner_search = config.winner_search
+        self.policy.aids = config.aids()
         self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=config.learning_rate)
         self.replay = ReplayBuffer(config.points_per_object, self.layout.length,
                                    config.replay_capacity)
@@ -714,6 +740,7 @@ class _Run:
         sampler = self.sampler
         save_checkpoint({
             "config": self.config.to_dict(),
+            "aids": self.config.aids(),
             "layout": self.layout.to_dict(),
             "iteration": iteration,
             "policy": self.policy.state_dict(),
@@ -952,7 +979,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     config.write_yaml(out / CONFIG_FILE)
     run.run(entered)
     result = TrainResult(max(config.iterations, run.start), run.curve, run.train_successes,
-                         run.infeasible, run.timings, out)
+                         run.infeasible, run.timings, out, config.aids())
     _atomic_write_text(out / SUMMARY_FILE, json.dumps(result.to_json(), indent=2) + "\n")
     return result
 

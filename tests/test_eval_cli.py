@@ -17,10 +17,21 @@ REPO = Path(__file__).resolve().parent.parent
 def test_json_line_reports_the_success_rate(capsys: pytest.CaptureFixture[str]) -> None:
     assert eval_main(["--skill", "place-onto", "--episodes", "2", "--seed", "3", "--json"]) == 0
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert set(report) == {"skill", "policy", "episodes", "success_rate", "seconds"}
+    assert set(report) == {"skill", "policy", "source", "aids", "episodes", "success_rate",
+                           "seconds"}
     assert report["skill"] == "place-onto" and report["policy"] == "scripted"
+    assert report["source"] == "scripted" and report["aids"] is None
     assert report["episodes"] == 2 and report["success_rate"] == 1.0
     assert report["seconds"] > 0
+
+
+def test_a_checkpoint_s_aids_are_printed(capsys: pytest.CaptureFixture[str]) -> None:
+    assert eval_main(["--skill", "pull-with", "--policy", "learned", "--episodes", "1",
+                      "--json"]) == 0
+    out = capsys.readouterr().out
+    assert "trained with aids true_object_sizes=True, p_generator=0.5" in out
+    report = json.loads(out.strip().splitlines()[-1])
+    assert {"name": "p_generator", "value": 0.5} in report["aids"]
 
 
 def test_tasks_folder_cycles_over_problem_files(capsys: pytest.CaptureFixture[str]) -> None:
