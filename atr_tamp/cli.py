@@ -119,7 +119,9 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
         domain, problem = _load(args.domain, args.problem)
         load_seconds = time.perf_counter() - started
         if args.planner == "fast-downward":
-            result = _fast_downward(args, domain_path)
+            fragments = [] if args.domain is not None else _plugin_fragments("atr-plan",
+                                                                             quiet=True)
+            result = _fast_downward(args, domain_path, fragments)
         else:
             result = plan(domain, problem, search=args.planner, time_limit=args.timeout)
     except PDDLError as error:
@@ -133,11 +135,9 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
     return EXIT_OK if result.solved else EXIT_FAILED
 
 
-def _fast_downward(args: argparse.Namespace, domain_path: Path) -> PlanResult:
+def _fast_downward(args: argparse.Namespace, domain_path: Path,
+                   fragments: list[Path]) -> PlanResult:
     """Run Fast Downward on the problem, with plugin actions added to the default domain."""
-    from atr_tamp.skill import domain_fragments
-
-    fragments = domain_fragments() if args.domain is None else []
     if not fragments:
         return fast_downward.solve_files(domain_path, args.problem, time_limit=args.timeout)
     with tempfile.TemporaryDirectory(prefix="atr-domain-") as folder:
@@ -154,12 +154,39 @@ def _load(domain_path: Path | None, problem_path: Path) -> tuple[Domain, Problem
     """
     if domain_path is not None:
         return load(domain_path, problem_path)
-    from atr_tamp.skill import domain_fragments
+    domain = _plugin_domain("atr-plan")
+    return domain, load_problem(problem_path, domain)
+
+
+def _plugin_domain(prog: str) -> Domain:
+    """Return the tabletop domain with the actions of the skill plugins that load."""
+    usable = _plugin_fragments(prog)
+    return (extend_domain(default_domain_path(), usable) if usable
+            else load_domain(default_domain_path()))
+
+
+def _plugin_fragments(prog: str, quiet: bool = False) -> list[Path]:
+    """Return the PDDL fragments of the skill plugins that load and whose PDDL is valid.
+
+    A plugin that fails to import, or whose fragment is invalid, is left out with a
+    warning on stderr (unless ``quiet``) that names it and the reason.
+    """
+    from atr_tamp.skill import domain_fragments, load_warnings
 
     fragments = domain_fragments()
-    domain = (extend_domain(default_domain_path(), fragments) if fragments
-              else load_domain(default_domain_path()))
-    return domain, load_problem(problem_path, domain)
+    warnings = load_warnings()
+    usable = []
+    for fragment in fragments:
+        try:
+            extend_domain(default_domain_path(), [fragment])
+        except PDDLError as error:
+            warnings.append(f"warning: the skill plugin fragment {fragment} is invalid, its "
+                            f"action is left out: {error}")
+            continue
+        usable.append(fragment)
+    for line in [] if quiet else warnings:
+        print(f"{prog}: {line}", file=sys.stderr)
+    return usable
 
 
 def _plan_in_simulation(args: argparse.Namespace) -> int:
@@ -332,11 +359,13 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     from atr_tamp.sim.env import SkillEnv
     from atr_tamp.sim.recording import frame_every, write_gif
     from atr_tamp.sim.tasks import task_from_problem
-    from atr_tamp.skill import REGISTRY, SkillError
+    from atr_tamp.skill import REGISTRY, SkillError, load_warnings
 
     try:
         skill = REGISTRY.get(args.skill)
     except SkillError as error:
+        for line in load_warnings():
+            print(f"atr-eval: {line}", file=sys.stderr)
         print(f"atr-eval: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     if args.checkpoint is not None:

@@ -353,6 +353,15 @@ def domain_fragments(registry: SkillRegistry | None = None) -> list[Path]:
             if registry.get(name).domain is not None]
 
 
+def load_warnings(registry: SkillRegistry | None = None) -> list[str]:
+    """Return a warning for each skill plugin that failed to load (if the registry loaded)."""
+    registry = registry or REGISTRY
+    if not registry._loaded:
+        return []
+    return [f"warning: {message}; its skill is unavailable"
+            for _, message in sorted(registry._failures.items())]
+
+
 def entry_point_names() -> list[str]:
     """Return, sorted, the names of the installed skill plugins' entry points.
 

@@ -614,6 +614,21 @@ def _rng_state(rng: np.random.Generator) -> dict[str, Any]:
     return rng.bit_generator.state
 
 
+#: The files a run writes (``clear_run`` deletes exactly these).
+RUN_FILES = (CONFIG_FILE, CURVE_CSV, CURVE_PNG, CHECKPOINT_FILE, POLICY_FILE, SUMMARY_FILE)
+
+
+def clear_run(out: str | Path) -> list[str]:
+    """Delete a run's files from ``out`` (other files stay); return the names deleted."""
+    deleted = []
+    for name in RUN_FILES:
+        path = Path(out) / name
+        if path.is_file():
+            path.unlink()
+            deleted.append(name)
+    return deleted
+
+
 def _run_layout(state: dict[str, Any], path: Path) -> Any:
     """Return the task-vector layout a checkpointed run used (its skill codes).
 
@@ -989,9 +1004,11 @@ def _rate(rate: float | None) -> str:
 
 
 __all__ = [
+    "RUN_FILES",
     "ReplayBuffer",
     "TrainConfig",
     "TrainResult",
+    "clear_run",
     "seed_everything",
     "train",
     "write_curve_csv",

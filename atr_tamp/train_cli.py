@@ -1,7 +1,8 @@
 """``atr-train``: train one skill's policy with a task sampler.
 
-Exit codes: 0 the run completed; 2 bad input (unknown skill or sampler, bad flag,
-unreadable or invalid config file, nothing to resume).
+Exit codes: 0 the run completed; 2 bad input (no or unknown skill, unknown sampler, bad
+flag, unreadable or invalid config file, nothing to resume, a checkpoint that cannot be
+read, an ``--out`` folder that holds files without ``--resume`` or ``--overwrite``).
 """
 
 from __future__ import annotations
@@ -23,7 +24,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     # Defaults are None so that a flag given overrides the config file, and an absent
     # flag leaves the file's value (or the TrainConfig default) in place.
-    parser.add_argument("--skill", default=None, help="the skill to train (e.g. place-onto)")
+    from atr_tamp.skill import entry_point_names
+
+    parser.add_argument("--skill", default=None, metavar="SKILL",
+                        help="the skill to train (required, here or in --config): "
+                             f"{', '.join(entry_point_names())}")
     from atr_tamp.samplers import SAMPLERS
 
     parser.add_argument("--sampler", default=None,
@@ -61,6 +66,9 @@ def _parser() -> argparse.ArgumentParser:
                              f"(default {PHYSICS_HZ})")
     parser.add_argument("--resume", action="store_true",
                         help="continue the run in --out from its checkpoint")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="start a new run in an --out that holds an earlier run's files "
+                             "(they are deleted; other files stay)")
     parser.add_argument("--quiet", action="store_true",
                         help="show no progress bar (each evaluation still prints a line)")
     parser.add_argument("--json", action="store_true",
@@ -80,8 +88,10 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     """Run ``atr-train`` and return its exit code."""
     parser = _parser()
     args = parser.parse_args(argv)
+    if args.resume and args.overwrite:
+        parser.error("--resume continues the run in --out, --overwrite replaces it: give one")
     # Torch and PyBullet are imported after parsing, so that --help is instant.
-    from atr_tamp.train import CONFIG_FILE, TrainConfig, train
+    from atr_tamp.train import CONFIG_FILE, TrainConfig, clear_run, train
 
     try:
         if args.config is not None:
@@ -98,6 +108,8 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         if args.quiet:
             config.log_every = 0
         config.validate()
+        if not args.resume:
+            _check_fresh(args.out, args.overwrite, clear_run)
     except (OSError, ValueError, TypeError) as error:
         print(f"atr-train: error: {error}", file=sys.stderr)
         return EXIT_USAGE
@@ -118,6 +130,25 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         print(json.dumps(summary))
     return EXIT_OK
+
+
+def _check_fresh(out: Path, overwrite: bool, clear_run) -> None:
+    """Refuse an ``--out`` that holds files, unless ``overwrite`` (which clears a run's).
+
+    Raises:
+        ValueError: Naming what the folder holds and what to do.
+    """
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    held = sorted(path.name for path in out.iterdir()) if out.is_dir() else []
+    if not held:
+        return
+    if not overwrite:
+        shown = ", ".join(held[:5]) + (", ..." if len(held) > 5 else "")
+        raise ValueError(f"--out {out} is not empty (it holds {shown}); continue its run "
+                         f"with --resume, start over in it with --overwrite, or give "
+                         f"another folder")
+    clear_run(out)
 
 
 if __name__ == "__main__":

@@ -405,3 +405,30 @@ def test_freed_memory_is_reused_without_page_faults():
     # allocations fault every time without the setting, and hardly at all with it.
     assert faults(keep=False) > 4 * 16000
     assert faults(keep=True) < 1000
+
+
+def test_a_folder_with_a_run_is_kept_unless_resumed_or_overwritten(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["--skill", "place-onto", "--iterations", "2", "--eval-every", "2", "--out",
+            str(out), "--quiet", *TINY]
+    assert train_main(args) == 0
+    before = (out / "checkpoint.pt").read_bytes()
+    (out / "notes.txt").write_text("mine")
+    capsys.readouterr()
+    assert train_main(args) == 2
+    err = capsys.readouterr().err
+    assert "is not empty" in err and "--resume" in err and "--overwrite" in err
+    assert (out / "checkpoint.pt").read_bytes() == before
+    assert train_main([*args, "--overwrite", "--seed", "5"]) == 0
+    assert (out / "checkpoint.pt").read_bytes() != before
+    assert (out / "notes.txt").read_text() == "mine"  # only the run's own files go
+    with pytest.raises(SystemExit):
+        train_main([*args, "--overwrite", "--resume"])
+
+
+def test_the_skill_is_required_and_help_lists_the_registered_ones(tmp_path, capsys):
+    assert train_main(["--out", str(tmp_path / "run")]) == 2
+    assert "no skill to train" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        train_main(["--help"])
+    assert "place-onto" in capsys.readouterr().out
