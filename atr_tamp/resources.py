@@ -119,7 +119,7 @@ def single_step_dir(skill: str) -> Path:
     """Return the folder of a skill's shipped single-step problems.
 
     Args:
-        skill: The skill's PDDL action name, e.g. ``"place-onto"``.
+        skill: The skill's PDDL action name, e.g. ``place-onto``.
 
     Returns:
         ``problems/single_step/<skill>``; the folder does not exist for a skill that ships

@@ -85,7 +85,7 @@ class Skill:
     """
 
     name: str
-    """The PDDL action this skill executes, e.g. ``"place-onto"``."""
+    """The PDDL action this skill executes, e.g. ``place-onto``."""
     primitive: Primitive
     """Runs the motion for an action already validated and clipped."""
     bounds: ActionBounds
