@@ -12,7 +12,7 @@ from atr_tamp.sim.generate import generate_scene
 from atr_tamp.skill import ENTRY_POINT_GROUP, SkillRegistry
 
 PLUGIN = REPO / "examples" / "plugin_skill"
-PROBLEM = PLUGIN / "problems" / "container_beside_rack.pddl"
+PROBLEM = PLUGIN / "src" / "atr_push_nextto" / "problems" / "container_beside_rack.pddl"
 TABLETOP = REPO / "domains" / "tabletop.pddl"
 
 
@@ -80,3 +80,31 @@ def test_a_broken_fragment_is_reported_with_its_own_file_and_line(tmp_path):
         extend_domain(TABLETOP, [fragment])
     assert error.value.path == str(fragment) and error.value.line == 3
     assert "shiny" in str(error.value)
+
+
+def test_the_plugin_ships_a_trained_checkpoint_that_acts(registry, monkeypatch):
+    """Trained by atr-train with ATR (examples/plugin_skill/training.yaml, with aids)."""
+    from atr_tamp import skill as skill_module
+    from atr_tamp.acting import SkillPolicies
+    from atr_tamp.sim.env import SkillEnv
+
+    monkeypatch.setattr(skill_module, "REGISTRY", registry)
+    skill = registry.get("push-nextto")
+    assert skill.checkpoint is not None and skill.checkpoint.is_file()
+    policies = SkillPolicies("learned", [skill])
+    network = policies.learned["push-nextto"]
+    assert "push-nextto" in network.layout.skills
+    assert {"name": "p_generator", "value": 0.5} in network.aids
+    env = SkillEnv("push-nextto", points_per_object=network.points_per_object,
+                   layout=network.layout)
+    try:
+        successes = 0
+        for seed in range(1000, 1010):
+            env.reset(seed=seed)
+            policies.reseed(seed)
+            action = policies(skill, env.world, env.task.i, env.task.j, env.task.env_context)
+            successes += env.execute(action)[0]
+    finally:
+        env.close()
+    # On 50 generated tasks it succeeds on 0.72-0.78 (README); on these ten, seeded, on 8.
+    assert successes >= 6

@@ -16,12 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from atr_tamp.plugin import (
+    FINGER_REACH,
     ActionBounds,
     Arm,
     Outcome,
     PrimitiveRun,
     Skill,
     SkillWorld,
+    object_reach,
     push_line,
     reference_point,
     require_api,
@@ -30,23 +32,14 @@ from atr_tamp.plugin import (
 require_api("1.0")
 
 #: Height of the fingertips above the table while pushing, m.
-PUSH_HEIGHT = 0.04
+PUSH_HEIGHT = 0.03
 #: How far behind the object the push starts, beyond its half extent, m.
 BEHIND = 0.03
 #: The gap left between the pushed object and its neighbour, m.
-GAP = 0.015
+GAP = -0.01
 
 BOUNDS = ActionBounds((-0.25, -0.25, -0.10, -0.40, -0.40, -0.15),
                       (0.25, 0.25, 0.10, 0.40, 0.40, 0.10))
-
-
-def _reach(world: SkillWorld, name: str, direction: np.ndarray) -> float:
-    """Return the object's half extent along a horizontal direction (from its bounding box)."""
-    if name == "table":
-        return 0.0
-    low, high = world.aabb(name)
-    half = (np.asarray(high) - np.asarray(low)) / 2
-    return float(abs(direction[0]) * half[0] + abs(direction[1]) * half[1])
 
 
 def push_nextto(world: SkillWorld, arm: Arm, i: str, j: str, action: np.ndarray) -> Outcome:
@@ -63,16 +56,21 @@ def push_nextto(world: SkillWorld, arm: Arm, i: str, j: str, action: np.ndarray)
 
 
 def scripted_policy(world: SkillWorld, i: str, j: str) -> np.ndarray:
-    """Start behind i on the line to j and stop when i's side is GAP from j's."""
+    """Start ``BEHIND`` i on the line to j; end where i's side stops ``GAP`` from j's.
+
+    The fingertips, ``FINGER_REACH`` ahead of the grasp point, stay on i's back while
+    it is pushed, so the grasp point ends that far and i's reach behind i's final place.
+    """
     ref_i, ref_j = reference_point(world, i), reference_point(world, j)
-    direction = ref_j[:2] - ref_i[:2]
-    direction = direction / max(np.linalg.norm(direction), 1e-6)
-    behind = _reach(world, i, direction) + BEHIND
-    stop = _reach(world, i, direction) + _reach(world, j, direction) + GAP
-    start = ref_i[:2] - direction * behind
-    end = ref_j[:2] - direction * (stop + behind)
-    return np.array([*(start - ref_i[:2]), PUSH_HEIGHT - ref_i[2],
-                     *(end - ref_j[:2]), PUSH_HEIGHT - ref_j[2]])
+    direction = np.array([*(ref_j[:2] - ref_i[:2]), 0.0])
+    direction /= max(float(np.linalg.norm(direction)), 1e-6)
+    reach_i = object_reach(world, i, direction)
+    reach_j = object_reach(world, j, -direction) if j != "table" else 0.0
+    start = ref_i - direction * (reach_i + BEHIND)
+    final = ref_j - direction * (reach_i + reach_j + GAP)  # i's centre at the end
+    end = final - direction * (reach_i + FINGER_REACH)
+    start[2] = end[2] = PUSH_HEIGHT
+    return np.concatenate([start - ref_i, end - ref_j])
 
 
 _CHECKPOINT = Path(__file__).with_name("push_nextto.pt")
@@ -84,6 +82,7 @@ skill = Skill(
     bounds=BOUNDS,
     scripted_policy=scripted_policy,
     domain=Path(__file__).with_name("push_nextto.pddl"),
+    problems=Path(__file__).with_name("problems"),
     checkpoint=_CHECKPOINT if _CHECKPOINT.is_file() else None,
     description="Push object i along the table until it stands next to object j.",
 )
