@@ -138,7 +138,7 @@ class TrainConfig:
     physics_hz: int = PHYSICS_HZ
     """Physics steps per simulated second of the training and evaluation worlds (see
     ``World(physics_hz=...)``); the shipped checkpoints were trained at 120 Hz, the
-    default, except push-under's, at 240 Hz (the README says why)."""
+    default, except push-under's, at 240 Hz (``docs/training.md`` says why)."""
     scripted_warmup_iterations: int = 0
     """Data bootstrap: during the first this many iterations, some episodes act with the
     scripted heuristic instead of the policy (0, the default, follows the paper)."""

@@ -3,7 +3,7 @@
 # (skills/training_place_nextto.yaml); every field is a TrainConfig field. Reproduce it with
 #   atr-train --skill pull-with --sampler atr --seed 0 --config skills/training.yaml \
 #             --iterations 2500 --out runs/shipped/pull-with
-# and copy runs/shipped/pull-with/policy.pt to skills/pull_with.pt. The README gives
+# and copy runs/shipped/pull-with/policy.pt to skills/pull_with.pt. docs/training.md gives
 # each shipped checkpoint's exact command.
 # It is the small-budget recipe of benchmarks/skill_learning_bootstrap.yaml (each
 # deviation from the paper is explained there and in docs/benchmarks.md) at 1500
