@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -64,3 +65,17 @@ def repo() -> Path:
 @pytest.fixture(scope="session")
 def tabletop_domain_path() -> Path:
     return REPO / "domains" / "tabletop.pddl"
+
+
+@dataclass
+class FakeEntryPoint:
+    """An entry point as importlib.metadata gives one; ``load()`` returns or raises ``target``."""
+
+    name: str
+    value: str
+    target: object
+
+    def load(self):
+        if isinstance(self.target, Exception):
+            raise self.target
+        return self.target

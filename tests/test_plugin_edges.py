@@ -1,28 +1,16 @@
 """Broken plugins: reported by name and reason, and only the commands that need them fail."""
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from importlib import metadata
 
 import pytest
-from conftest import REPO
+from conftest import REPO, FakeEntryPoint
 
 from atr_tamp import skill as skill_module
 from atr_tamp.skill import ENTRY_POINT_GROUP, SkillRegistry
 
 PLUGIN = REPO / "examples" / "plugin_skill"
 PROBLEM = PLUGIN / "src" / "atr_push_nextto" / "problems" / "container_beside_rack.pddl"
-
-
-@dataclass
-class FakeEntryPoint:
-    name: str
-    value: str
-    target: object
-
-    def load(self):
-        if isinstance(self.target, Exception):
-            raise self.target
-        return self.target
 
 
 @pytest.fixture

@@ -1,9 +1,9 @@
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import BUILTIN_SKILLS, REPO
+from conftest import BUILTIN_SKILLS, REPO, FakeEntryPoint
 
 from atr_tamp.pddl import load_domain
 from atr_tamp.plugin import Outcome
@@ -21,18 +21,6 @@ def _skill(name="wipe", **changes) -> Skill:
                   bounds=get_skill("place-onto").bounds,
                   scripted_policy=lambda w, i, j: np.zeros(6))
     return replace(skill, **changes)
-
-
-@dataclass
-class FakeEntryPoint:
-    name: str
-    value: str
-    target: object
-
-    def load(self):
-        if isinstance(self.target, Exception):
-            raise self.target
-        return self.target
 
 
 def test_builtin_skills_register_through_the_entry_point_group():
