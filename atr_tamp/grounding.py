@@ -586,24 +586,40 @@ def ground_effect(domain: Domain, problem: Problem, action: str, args: tuple[str
         KeyError: if the domain has no such action.
         ValueError: if ``args`` does not give one object per parameter.
     """
+    return ground_effects(domain, problem, action, [args])[0]
+
+
+def ground_effects(domain: Domain, problem: Problem, action: str,
+                   instances: Iterable[tuple[str, ...]]
+                   ) -> list[tuple[frozenset[Atom], frozenset[Atom]]]:
+    """Return :func:`ground_effect` of each argument tuple, grounding the problem once.
+
+    Raises:
+        KeyError: if the domain has no such action.
+        ValueError: if an argument tuple does not give one object per parameter.
+    """
     grounder = _Grounder(domain, problem, only=action)
     if action not in grounder.actions:
         raise KeyError(f"the domain {domain.name!r} has no action {action!r}")
     lifted, _, leaves = grounder.actions[action]
-    if len(args) != len(lifted.parameters):
-        raise ValueError(f"{action} takes {len(lifted.parameters)} arguments, got {len(args)}")
-    binding = {v.lower(): a for (v, _), a in zip(lifted.parameters, args, strict=True)}
-    adds: set[Atom] = set()
-    deletes: set[Atom] = set()
-    for leaf in leaves:
-        variables, condition, is_add, pred, leaf_args = leaf
-        names = [v for v, _ in variables]
-        for combo in itertools.product(*(grounder.objects_of_type(t) for _, t in variables)):
-            full = {**binding, **dict(zip(names, combo, strict=True))}
-            if condition is not None and not grounder.holds(condition, full):
-                continue
-            (adds if is_add else deletes).add((pred, *[full.get(a, a) for a in leaf_args]))
-    return frozenset(adds), frozenset(deletes - adds)
+    variables = [v.lower() for v, _ in lifted.parameters]
+    effects = []
+    for args in instances:
+        if len(args) != len(variables):
+            raise ValueError(f"{action} takes {len(variables)} arguments, got {len(args)}")
+        binding = dict(zip(variables, args, strict=True))
+        adds: set[Atom] = set()
+        deletes: set[Atom] = set()
+        for variables_of_leaf, condition, is_add, pred, leaf_args in leaves:
+            names = [v for v, _ in variables_of_leaf]
+            domains = [grounder.objects_of_type(t) for _, t in variables_of_leaf]
+            for combo in itertools.product(*domains):
+                full = {**binding, **dict(zip(names, combo, strict=True))}
+                if condition is not None and not grounder.holds(condition, full):
+                    continue
+                (adds if is_add else deletes).add((pred, *[full.get(a, a) for a in leaf_args]))
+        effects.append((frozenset(adds), frozenset(deletes - adds)))
+    return effects
 
 
 def effect_leaves(action) -> list[tuple]:

@@ -28,7 +28,7 @@ from atr_tamp.sim.tasks import (
     _random_scene,
     applicable,
     applicable_actions,
-    effect_realisable,
+    realisable_effects,
     sample_task,
     task_from_problem,
 )
@@ -113,7 +113,8 @@ def test_every_single_step_push_under_problem_fits_under_its_rack(repo) -> None:
     assert paths
     for path in paths:
         task = task_from_problem(path)
-        assert effect_realisable(task.scene, skill_action("push-under"), task.i, task.j), \
+        pair = (task.i, task.j)
+        assert realisable_effects(task.scene, skill_action("push-under"), [pair]) == [pair], \
             path.name
 
 

@@ -17,12 +17,13 @@ out of attempts); callers draw again then.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from atr_tamp.grounding import ground_effect
+from atr_tamp.grounding import ground_effects
 from atr_tamp.pddl import make_problem
 from atr_tamp.scene_graph import EnvironmentContext, SceneGraph, from_pddl_problem
 from atr_tamp.sim.generate import InfeasibleScene, check_realisable
@@ -80,22 +81,27 @@ def applicable(graph: SceneGraph, skill: str, i: str, j: str) -> bool:
     return (i, j) in applicable_actions(graph, skill)
 
 
-def successor(graph: SceneGraph, action: SkillAction, i: str, j: str) -> SceneGraph:
-    """Return the scene that the action ``(i, j)``'s effect leaves of ``graph`` (sizes kept)."""
+def successors(graph: SceneGraph, action: SkillAction, pairs: Sequence[tuple[str, str]]
+               ) -> list[SceneGraph]:
+    """Return the scene each action ``(i, j)``'s effect leaves of ``graph`` (sizes kept)."""
     facts = graph.to_propositions()
     problem = make_problem(action.domain, graph.objects(), facts, [])
-    adds, deletes = ground_effect(action.domain, problem, action.name, (i, j))
-    return SceneGraph.from_propositions(graph.objects(), (facts - deletes) | adds,
-                                        graph.sizes())
+    effects = ground_effects(action.domain, problem, action.name, pairs)
+    return [SceneGraph.from_propositions(graph.objects(), (facts - deletes) | adds,
+                                         graph.sizes()) for adds, deletes in effects]
 
 
-def effect_realisable(graph: SceneGraph, action: SkillAction, i: str, j: str) -> bool:
-    """Return whether the scene the action ``(i, j)`` leaves passes ``check_realisable``."""
-    try:
-        check_realisable(successor(graph, action, i, j))
-    except InfeasibleScene:
-        return False
-    return True
+def realisable_effects(graph: SceneGraph, action: SkillAction,
+                       pairs: Sequence[tuple[str, str]]) -> list[tuple[str, str]]:
+    """Return the pairs whose effect leaves a scene that passes ``check_realisable``."""
+    kept = []
+    for pair, after in zip(pairs, successors(graph, action, pairs), strict=True):
+        try:
+            check_realisable(after)
+        except InfeasibleScene:
+            continue
+        kept.append(pair)
+    return kept
 
 
 def _jittered(rng: np.random.Generator, type_: str, name: str) -> tuple[float, float, float]:
@@ -188,9 +194,9 @@ def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200,
             check_realisable(graph)
         except InfeasibleScene:
             continue
-        pairs = [(i, j) for i, j in action.applicable_actions(graph)
-                 if not action.goal_held(graph, i, j)
-                 and effect_realisable(graph, action, i, j)]
+        candidates = [(i, j) for i, j in action.applicable_actions(graph)
+                      if not action.goal_held(graph, i, j)]
+        pairs = realisable_effects(graph, action, candidates) if candidates else []
         if not pairs:
             continue
         i, j = pairs[int(rng.integers(len(pairs)))]
