@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from pddlpy import pddl as _pp
 
+from atr_tamp import skill as _skills
 from atr_tamp.acting import POLICIES, PolicyUnavailable, SkillPolicies
 from atr_tamp.grounding import _formula, _Grounder
 from atr_tamp.pddl import Domain, Problem, make_problem
@@ -39,7 +40,7 @@ from atr_tamp.sim.control import Panda
 from atr_tamp.sim.generate import perceive_generated
 from atr_tamp.sim.success import check, fallen
 from atr_tamp.sim.world import World
-from atr_tamp.skill import REGISTRY, Skill, SkillRegistry
+from atr_tamp.skill import Skill, SkillRegistry
 
 __all__ = ["MAX_SKILLS", "POLICIES", "Execution", "Executor", "Goal", "Policy",
            "PolicyUnavailable", "Step", "execute_problem", "goal_atoms", "goal_holds",
@@ -126,16 +127,18 @@ class Executor:
     """Runs skills in closed loop in a simulated world."""
 
     def __init__(self, world: World, domain: Domain, policy: str = "auto",
-                 registry: SkillRegistry = REGISTRY, arm: Panda | None = None,
+                 registry: SkillRegistry | None = None, arm: Panda | None = None,
                  max_skills: int = MAX_SKILLS, planner: str = "astar") -> None:
         self.world = world
         self.arm = arm if arm is not None else Panda(world)
         self.domain = domain
-        self.registry = registry
+        # The process-wide registry unless one is given (looked up now, not at import).
+        self.registry = registry if registry is not None else _skills.REGISTRY
         self.max_skills = max_skills
         self.planner = planner
-        registered = set(registry.names())
-        skills = [registry.get(action) for action in domain.actions if action in registered]
+        registered = set(self.registry.names())
+        skills = [self.registry.get(action) for action in domain.actions
+                  if action in registered]
         self.policies = SkillPolicies(policy, skills)
         #: Picks each skill's action; replace it to act with a policy of your own.
         self.policy: Policy = self.policies

@@ -27,7 +27,7 @@ from atr_tamp.sim.observation import POINT_LIMIT, SCENE_LIMIT, skill_observation
 from atr_tamp.sim.recording import Recorder, RecordingWorld
 from atr_tamp.sim.success import check
 from atr_tamp.sim.tasks import SkillTask, sample_task
-from atr_tamp.skill import REGISTRY
+from atr_tamp.skill import get_skill
 from atr_tamp.vocabulary import MAX_OBJECTS
 
 #: Sampled tasks whose scene cannot be built are drawn again, at most this often.
@@ -60,7 +60,7 @@ class SkillEnv(gymnasium.Env):
                  gui: bool = False, physics_hz: int = PHYSICS_HZ,
                  control: ControlConfig | None = None,
                  layout: TaskVectorLayout | None = None) -> None:
-        self.plugin = REGISTRY.get(skill)
+        self.plugin = get_skill(skill)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.skill = skill
