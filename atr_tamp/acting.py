@@ -23,6 +23,7 @@ from atr_tamp.skill import Skill
 
 if TYPE_CHECKING:
     from atr_tamp.policy import PointCloudPolicy
+    from atr_tamp.sim.handles import SkillWorld
     from atr_tamp.sim.world import World
 
 #: The policies a caller may ask for.
@@ -84,7 +85,6 @@ class SkillPolicies:
                     warnings.warn(f"{error}; {skill.name} acts with its scripted policy",
                                   stacklevel=2)
 
-
     def source(self, skill: Skill) -> str:
         """Return ``"learned"`` or ``"scripted"``: which policy picks ``skill``'s action."""
         return "learned" if skill.name in self.learned else "scripted"
@@ -98,27 +98,58 @@ class SkillPolicies:
                  explore: bool = False) -> np.ndarray:
         """Return the 6-D action of ``skill`` on targets ``(i, j)`` in ``world``.
 
-        ``env_context`` gives the camera a learned policy observes through (the default
-        ``EnvironmentContext()`` when None); the scripted heuristics read the world.
-        With ``explore`` a learned policy samples its Gaussian (seeded from this
-        object's generator) instead of acting with its mean; the scripted heuristics
-        ignore it.
+        See :meth:`act`, which also returns the view the action is meant for.
         """
+        return self.act(skill, world, i, j, env_context, explore=explore)[0]
+
+    def act(self, skill: Skill, world: World, i: str, j: str,
+            env_context: EnvironmentContext | None = None, *, explore: bool = False,
+            view: SkillWorld | None = None, observation: dict[str, np.ndarray] | None = None
+            ) -> tuple[np.ndarray, SkillWorld]:
+        """Return the 6-D action of ``skill`` on ``(i, j)`` and the view to execute it on.
+
+        One camera image (``env_context``'s; the default ``EnvironmentContext()`` when
+        None) gives perception's view of the scene, and a learned policy's observation
+        from the same image. The scripted heuristics read the simulator's truth and
+        express their offsets from the view's reference points. With ``explore`` a
+        learned policy samples its Gaussian (seeded from this object's generator)
+        instead of acting with its mean; the scripted heuristics ignore it.
+
+        Args:
+            skill: The skill.
+            world: The world it acts in.
+            i: Its first target.
+            j: Its second target.
+            env_context: The camera and point noise.
+            explore: Sample a learned policy's Gaussian instead of its mean.
+            view: An image's view to act on instead of taking one (a scripted policy
+                needs only it).
+            observation: With ``view``, the observation of the same image for a learned
+                policy (its layout and cloud size); taken afresh when None.
+
+        Raises:
+            PolicyUnavailable: If the skill has neither a checkpoint nor a scripted policy.
+        """
+        from atr_tamp.sim.handles import perceived_view
+
+        context = env_context or EnvironmentContext()
         network = self.learned.get(skill.name)
         if network is None:
             if skill.scripted_policy is None:
                 raise PolicyUnavailable(f"{skill.name} has neither a learned checkpoint nor a "
                                         f"scripted policy; train one with atr-train and give "
                                         f"the skill its checkpoint")
-            return np.asarray(skill.scripted_action(world, i, j), dtype=float)
+            view = view if view is not None else perceived_view(world, context, self.rng)
+            return np.asarray(skill.scripted_action(world, i, j, view), dtype=float), view
         from atr_tamp.sim.observation import skill_observation
 
-        observation, _ = skill_observation(
-            world, skill.name, i, j, env_context or EnvironmentContext(),
-            network.points_per_object, self.rng, network.layout)
+        if observation is None or view is None:
+            observation, _, view = skill_observation(
+                world, skill.name, i, j, context, network.points_per_object, self.rng,
+                network.layout)
         if not explore:
-            return network.act(observation, deterministic=True)
+            return network.act(observation, deterministic=True), view
         import torch
 
         generator = torch.Generator().manual_seed(int(self.rng.integers(2**63)))
-        return network.act(observation, deterministic=False, generator=generator)
+        return network.act(observation, deterministic=False, generator=generator), view

@@ -396,19 +396,24 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
             print(f"atr-eval: error: {error}", file=sys.stderr)
             return EXIT_USAGE
     recording = args.record is not None
+    # A learned policy observes through its own layout and cloud size: the environment's
+    # observation is then the one the policy acts on.
+    observing = {"layout": network.layout, "points_per_object": network.points_per_object
+                 } if network is not None else {}
     env = SkillEnv(args.skill, render_mode="rgb_array" if recording else None,
                    record_every=frame_every(args.physics_hz) if recording else None,
-                   physics_hz=args.physics_hz)
+                   physics_hz=args.physics_hz, **observing)
     frames = []
     successes = 0
     started = time.perf_counter()
     try:
         for episode in range(args.episodes):
             options = {"task": tasks[episode % len(tasks)]} if tasks else None
-            _, reset_info = env.reset(seed=args.seed + episode, options=options)
+            observation, reset_info = env.reset(seed=args.seed + episode, options=options)
             task = reset_info["task"]
             policies.reseed(args.seed + episode)
-            action = policies(skill, env.world, task.i, task.j, task.env_context)
+            action, _ = policies.act(skill, env.world, task.i, task.j, task.env_context,
+                                     view=env.view, observation=observation)
             reward, info = env.execute(action)
             successes += reward > 0
             verdict = "success" if reward > 0 else "failure: " + "; ".join(

@@ -83,7 +83,7 @@ def run_episode(env: Any, policy: PointCloudPolicy, job: Job,
     action = None
     if job.warm:
         try:
-            action = env.plugin.scripted_action(env.world, env.task.i, env.task.j)
+            action = env.scripted_action()
         except (KeyError, ValueError):
             pass  # no heuristic, or it has no answer (i is the table): the policy acts
     if action is None:

@@ -38,6 +38,7 @@ from atr_tamp.planner import plan
 from atr_tamp.scene_graph import GoalAtoms, SceneGraph
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.generate import perceive_generated
+from atr_tamp.sim.handles import perceived_view
 from atr_tamp.sim.success import check, fallen
 from atr_tamp.sim.world import World
 from atr_tamp.skill import Skill, SkillRegistry
@@ -211,11 +212,12 @@ class Executor:
         """
         action = np.zeros(6)
         try:
-            action = np.asarray(
-                self.policies(skill, self.world, i, j, explore=retry)
-                if self.policy is self.policies else self.policy(skill, self.world, i, j),
-                dtype=float)
-            outcome = skill.execute(self.world, self.arm, i, j, action)
+            if self.policy is self.policies:
+                action, view = self.policies.act(skill, self.world, i, j, explore=retry)
+            else:
+                action = np.asarray(self.policy(skill, self.world, i, j), dtype=float)
+                view = perceived_view(self.world, rng=self.policies.rng)
+            outcome = skill.execute(self.world, self.arm, i, j, action, view)
             verdict = check(self.world, skill.name, i, j, before=before,
                             registry=self.registry)
         except PolicyUnavailable:

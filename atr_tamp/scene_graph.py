@@ -234,6 +234,14 @@ class SceneGraph:
         self._require(name)
         self._graph.remove_node(name)
 
+    def set_size(self, name: str, size: Iterable[float] | None) -> None:
+        """Set an object's size ``(x, y, z)`` in metres (``None`` or zeros: unknown).
+
+        Raises:
+            SceneGraphError: If the object is not in the scene or the size is invalid.
+        """
+        self._require(name)["size"] = _check_size(name, size)
+
     def set_workspace(self, name: str, workspace: str | None) -> None:
         """Set (or, with ``None``, clear) an object's workspace fact.
 

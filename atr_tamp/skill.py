@@ -106,26 +106,31 @@ class Skill:
     description: str = ""
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
-    def execute(self, world: Any, arm: Any, i: str, j: str, action: np.ndarray) -> Any:
+    def execute(self, world: Any, arm: Any, i: str, j: str, action: np.ndarray,
+                view: Any = None) -> Any:
         """Check the call, clip the action into the bounds and run the primitive.
 
         Args:
-            world: The simulated world (a ``World``, or its ``SkillWorld`` handle).
-            arm: Its arm (a ``Panda``, or its ``Arm`` handle).
+            world: The simulated world (a ``World``).
+            arm: Its arm (a ``Panda``).
             i: The first target object.
             j: The second target object.
             action: The 6-D action ``(p_i, p_j)``.
+            view: The world handle the primitive reads (a ``SkillWorld``): perception's
+                estimates in the environment and the closed loop
+                (``atr_tamp.sim.handles.perceived_view``); None reads the simulator's
+                truth (for tests of a primitive's geometry).
 
         Returns:
             The primitive's outcome; its ``clipped`` flag also reports clipping here.
-            Targets the skill's action cannot take (types its parameters exclude) give a
-            failed outcome without a motion.
+            Targets the skill's action cannot take (types its parameters exclude), or
+            that the view does not see, give a failed outcome without a motion.
 
         Raises:
             SkillError: if an object is unknown, the targets coincide, or the action has
                 the wrong size or non-finite entries.
         """
-        from atr_tamp.sim.handles import SkillWorld, handles
+        from atr_tamp.sim.handles import handles
         from atr_tamp.sim.motions import Outcome
 
         for role, name in (("i", i), ("j", j)):
@@ -143,11 +148,14 @@ class Skill:
             raise SkillError(f"{self.name}: the action has non-finite entries: {values}")
         clipped, was_clipped = self.bounds.clip(values)
         problem = self.target_problem(world, i, j)
+        if not problem and view is not None:
+            unseen = [name for name in (i, j) if name != "table" and name not in view.objects]
+            if unseen:
+                problem = f"{self.name}: the camera does not see {', '.join(unseen)}"
         if problem:
             return Outcome(False, was_clipped, clipped, 0, problem)
-        if not isinstance(world, SkillWorld):
-            world, arm = handles(world, arm)
-        outcome = self.primitive(world, arm, i, j, clipped)
+        world_view, arm_view = handles(world, arm, view)
+        outcome = self.primitive(world_view, arm_view, i, j, clipped)
         if was_clipped and hasattr(outcome, "clipped"):
             outcome.clipped = True
         return outcome
@@ -160,22 +168,32 @@ class Skill:
         types["table"] = "table"
         return skill_action(self).target_problem(types, i, j)
 
-    def scripted_action(self, world: Any, i: str, j: str) -> np.ndarray:
+    def scripted_action(self, world: Any, i: str, j: str, view: Any = None) -> np.ndarray:
         """Return the scripted policy's action for ``(i, j)``, clipped into the bounds.
 
-        Targets the action cannot take get the neutral action (zeros, clipped).
+        The scripted policy is an oracle: it reads the simulator's truth. Its offsets
+        are from the objects' true reference points; with ``view`` (perception's
+        estimates, which the primitive will act on) they are re-expressed from the
+        view's, so that the action points where the oracle meant. Targets the action
+        cannot take get the neutral action (zeros, clipped).
 
         Raises:
             SkillError: If the skill has no scripted policy.
         """
         from atr_tamp.sim.handles import SkillWorld
+        from atr_tamp.sim.motions import reference_point
 
         if self.scripted_policy is None:
             raise SkillError(f"{self.name} has no scripted policy")
         if self.target_problem(world, i, j):
             return self.bounds.clip(np.zeros(ACTION_SIZE))[0]
-        view = world if isinstance(world, SkillWorld) else SkillWorld(world)
-        return self.bounds.clip(self.scripted_policy(view, i, j))[0]
+        truth = SkillWorld(world)
+        action = np.asarray(self.scripted_policy(truth, i, j), dtype=float).copy()
+        if view is not None and view.perceived:
+            for name, part in ((i, slice(0, 3)), (j, slice(3, 6))):
+                if name in view.objects or name == "table":
+                    action[part] += reference_point(truth, name) - reference_point(view, name)
+        return self.bounds.clip(action)[0]
 
 
 def _check(skill: Any, origin: str) -> Skill:

@@ -222,14 +222,14 @@ class TrainConfig:
     def aids(self) -> list[dict[str, Any]]:
         """Return the aids this run uses: simulator truth that chooses what the learner sees.
 
-        Each is ``{"name": ..., "value": ...}``; none of the options is on by default.
-        ``p_generator`` draws tasks from the feasible-task generator (a feasibility
-        oracle), ``scripted_warmup_iterations`` lets the scripted heuristic (which reads
-        true poses and sizes) act, with ``scripted_fraction``. ``true_object_sizes`` is
-        not an option: the perceived scene graph in every observation carries the
-        simulator's object sizes, so every run lists it until perception estimates them.
+        Each is ``{"name": ..., "value": ...}``; none is on by default (``[]``: the
+        paper's regime). ``p_generator`` draws tasks from the feasible-task generator (a
+        feasibility oracle), ``scripted_warmup_iterations`` lets the scripted heuristic
+        (which reads true poses and sizes) act, with ``scripted_fraction``. What the
+        policy observes and the frames its actions are taken in come from perception
+        (segmented point clouds) in every run.
         """
-        aids: list[dict[str, Any]] = [{"name": "true_object_sizes", "value": True}]
+        aids: list[dict[str, Any]] = []
         if self.p_generator > 0:
             aids.append({"name": "p_generator", "value": self.p_generator})
         if self.scripted_warmup_iterations > 0 and self.scripted_fraction > 0:

@@ -52,7 +52,14 @@ PULL_SPEED = 0.35
 
 
 def pull_with(world: SkillWorld, arm: Arm, i: str, j: str, action: np.ndarray) -> Outcome:
-    """Grasp hook j, put its head beyond object i and pull i toward the robot."""
+    """Grasp hook j at ``ref_j + p_j``, put its head's inner face at ``ref_i + p_i``, pull.
+
+    The rules for what the action cannot say: the grasp's yaw is the hook's own (or half
+    a turn off, where the wrist cannot reach it: ``hook_grasp_yaw``); the hook is turned
+    so its handle points away from the robot along i's bearing, carried above everything
+    on the table, and pulled straight toward the robot until the head is
+    ``PULL_END_RADIUS`` from the base.
+    """
     run = PrimitiveRun(world, arm, action)
     grasp_point = reference_point(world, j) + action[3:]
     target = reference_point(world, i)
@@ -61,6 +68,9 @@ def pull_with(world: SkillWorld, arm: Arm, i: str, j: str, action: np.ndarray) -
                   symmetric=False)
     if error:
         return run.outcome(False, error)
+    # Where the head's inner face is from the grasp point, as the hook lies gripped: held
+    # rigidly, it keeps that offset (turned with the hand) all the way.
+    head_offset = hook_inner_face(world, j) - arm.grasp_pose()[0]
     # Turn the hook so that its handle points away from the robot along i's bearing.
     turn = math.remainder(bearing - object_yaw(world, j), 2 * math.pi)
     # Carry the hook above everything else on the table: it sweeps a wide area.
@@ -76,16 +86,13 @@ def pull_with(world: SkillWorld, arm: Arm, i: str, j: str, action: np.ndarray) -
 
     if not arm.move_linear(np.array([*grasp_point[:2], lift])):
         return give_up(f"could not lift {j}")
-    # Turn the hook while carrying it beyond i, in one motion: it is held rigidly, so its
-    # head's offset from the grasp point turns with it. The grasp point goes where that
-    # turned offset puts the head's inner face at ref_i + p_i.
+    # Turn the hook while carrying it beyond i, in one motion: the grasp point goes where
+    # the turned offset puts the head's inner face at ref_i + p_i.
     head_target = target + action[:3]
-    grasp_target = head_target - turned(hook_inner_face(world, j) - arm.grasp_pose()[0], turn)
+    grasp_target = head_target - turned(head_offset, turn)
     if not arm.move_to(np.array([*grasp_target[:2], lift]), arm.grasp_yaw() + turn,
                        symmetric=False):
         return give_up(f"could not bring {j} beyond {i}")
-    # Lower it where the head actually is: the grasp may have yielded a little on the way.
-    grasp_target = head_target - (hook_inner_face(world, j) - arm.grasp_pose()[0])
     if not arm.move_linear(grasp_target):
         return give_up(f"could not lower {j} behind {i}")
     toward_robot = -np.array([math.cos(bearing), math.sin(bearing), 0.0])

@@ -2,10 +2,11 @@
 
 Its PDDL action is ``push-under`` of the tabletop domain (``?j - rack``; effect
 ``(under i j)``). The primitive closes the gripper, lowers it at ``ref_i + p_i`` (behind
-i) and pushes in a straight line to ``ref_j + p_j`` (relative to rack j); a push that
-would enter the rack steeply first lines i up in front of the rack's side
-(:func:`push_stages`), and a push that leaves i's centre short of the plate is finished
-square to the side (``_finish_under``).
+i) and pushes in one straight line to ``ref_j + p_j`` (relative to rack j): where the
+push starts and ends is the action's. What the action cannot say follows one rule from
+the perceived geometry: the hand leads with its thin side, square to the side of the
+rack the push enters when it enters within ``SQUARE_ANGLE`` of square (the hand's front
+then gets nearest the plate's edge), else along the push.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ from atr_tamp.plugin import (
     SkillWorld,
     clearance,
     footprint_distance,
-    footprint_excess,
     half_extents,
     heading,
     object_reach,
@@ -42,19 +42,11 @@ from atr_tamp.plugin import (
 #: Bounds of the action (p_i xyz, p_j xyz), m.
 BOUNDS = ActionBounds((-0.25, -0.25, -0.05, -0.35, -0.35, -0.15),
                       (0.25, 0.25, 0.08, 0.35, 0.35, 0.05))
-#: Largest angle from a rack side's normal at which a push enters it in one go, rad.
+#: Largest angle from a rack side's normal at which the hand turns square to the side, rad.
 SQUARE_ANGLE = math.radians(12.0)
-#: Least share of a lining-up push that goes along the rack's side, toward the line.
-LINE_UP_SLANT = 0.3
-#: How far inside the plate's footprint i's centre must be for no finishing push, m.
-FINISH_MARGIN = 0.01
-#: Room between the fingers and i where a finishing push starts, m.
-FINISH_START_GAP = 0.02
-#: Least horizontal room around the hand where it is lowered for a finishing push, m.
-FINISH_LOWERING_CLEARANCE = 0.04
 
 
-def _entry_side(world: SkillWorld, rack: str, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def entry_side(world: SkillWorld, rack: str, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return the inward normal and the lateral axis of the rack side ``end`` lies before.
 
     That is the side whose edge ``end`` (x, y) is farthest out from.
@@ -67,73 +59,24 @@ def _entry_side(world: SkillWorld, rack: str, end: np.ndarray) -> tuple[np.ndarr
     return inward, np.array([-inward[1], inward[0]])
 
 
-def _square_push(centre: np.ndarray, inward: np.ndarray, distance: float, end: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return the push along ``inward`` from ``distance`` behind ``centre`` to ``end``'s depth."""
-    start = np.array([*(centre[:2] - inward * distance), end[2]])
-    finish = start.copy()
-    finish[:2] += inward * float((end[:2] - start[:2]) @ inward)
-    return start, finish, inward
+def push_yaw(world: SkillWorld, rack: str, start: np.ndarray, end: np.ndarray) -> float:
+    """Return the gripper yaw of a push from ``start`` to ``end`` into ``rack``.
 
-
-def push_stages(world: SkillWorld, i: str, j: str, start: np.ndarray, end: np.ndarray
-                ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Return the straight pushes of a push under rack j: (start, end, lead) of the grasp point.
-
-    ``lead`` is the direction the hand's thin side faces. A push that enters the rack side
-    ``end`` lies before within ``SQUARE_ANGLE`` of square is one push, the hand square to
-    the side. A steeper one is two: first the hand pushes i from ``start`` straight on,
-    away from ``start``, until i's centre is on the side's normal through ``end`` (along
-    the side instead when that push would not get it there); then, with as much room
-    between the hand and i as the first push started with, straight in along the normal
-    to ``end``. The second push is planned for where the first should leave i.
+    The hand leads with its thin side: square to the rack side ``end`` lies before when
+    the push enters it within ``SQUARE_ANGLE`` of square, else along the push.
     """
-    direction = end[:2] - start[:2]
-    inward, lateral = _entry_side(world, j, end)
+    direction = np.asarray(end[:2]) - np.asarray(start[:2])
+    inward, lateral = entry_side(world, rack, end)
     if math.atan2(abs(float(direction @ lateral)), float(direction @ inward)) <= SQUARE_ANGLE:
-        return [(start, end, inward)]
-    centre = reference_point(world, i)
-    distance = float(np.linalg.norm(centre[:2] - start[:2]))
-    shift = float((end[:2] - centre[:2]) @ lateral)
-    lead = (centre[:2] - start[:2]) / max(distance, 1e-6)
-    first = start
-    if float(lead @ lateral) * math.copysign(1.0, shift) < LINE_UP_SLANT:
-        lead = lateral * math.copysign(1.0, shift)
-        first = np.array([*(centre[:2] - lead * distance), start[2]])
-    # How far i must go to be on the line, and the fingers with it, just behind it.
-    travel = shift / float(lead @ lateral)
-    reach = float((centre[:2] - first[:2]) @ lead) - object_reach(world, i, -lead) - FINGER_REACH
-    lined = centre.copy()
-    lined[:2] += lead * travel
-    room = distance - object_reach(world, i, -lead)
-    return [(first, first + np.array([*(lead * (travel + reach)), 0.0]), lead),
-            _square_push(lined, inward, object_reach(world, i, -inward) + room, end)]
-
-
-def _beside_opening(world: SkillWorld, i: str, rack: str, inward: np.ndarray) -> float:
-    """Return how far i's centre, pushed in along ``inward``, passes beside the legs, m.
-
-    That is its distance, across the push, beyond the inner face of the nearer leg of
-    the rack side it faces; zero or less when its centre passes between the legs (its
-    sides may still brush one: lined up a little off, the push often gets it in).
-    """
-    centre, rotation = world.frame(rack)
-    lateral = np.array([-inward[1], inward[0]])
-    half = float(np.abs(rotation[:2, :2].T @ lateral) @ np.asarray(world.objects[rack].size[:2])
-                 ) / 2
-    opening = half - world.objects[rack].properties["leg_width"]
-    return abs(float((reference_point(world, i)[:2] - centre[:2]) @ lateral)) - opening
+        return heading(inward)
+    return heading(direction)
 
 
 def push_under(world: SkillWorld, arm: Arm, i: str, j: str, action: np.ndarray) -> Outcome:
-    """Push object i from behind it to a point under rack j, the last push square to j.
+    """Push object i in one straight line from ``ref_i + p_i`` to ``ref_j + p_j``.
 
-    The pushes are those of ``push_stages``: i lined up with the end first when the push
-    would enter the rack steeply. The hand leads with its thin side, the last push square
-    to the rack's side: its front then gets as close to the plate's edge as the hand can,
-    which takes i, ahead of the fingers, farthest under the plate. When the lining-up
-    push leaves i's centre beside the opening between the side's legs, the skill fails
-    there, without the last push: the next try plans from where i is.
+    The grasp point keeps at least ``MIN_PUSH_HEIGHT`` above the table; both ends must
+    be within the arm's reach to lower the gripper (``within_reach``).
     """
     run = PrimitiveRun(world, arm, action)
     start = reference_point(world, i) + action[:3]
@@ -142,60 +85,13 @@ def push_under(world: SkillWorld, arm: Arm, i: str, j: str, action: np.ndarray) 
     end[2] = max(end[2], MIN_PUSH_HEIGHT)
     if np.linalg.norm(end[:2] - start[:2]) < 1e-3:
         return run.outcome(False, "the push has no length")
-    stages = push_stages(world, i, j, start, end)
-    if not all(within_reach(point) for first, last, _ in stages for point in (first, last)):
+    if not (within_reach(start) and within_reach(end)):
         return run.outcome(False, f"the push of {i} toward {j} is out of the arm's reach")
-    # Close the fingers during the move to the first push's start, not before it.
+    # Close the fingers during the move to the push's start, not before it.
     arm.close_gripper(wait=False)
-    # The room between the hand and i where the first push starts; the last push
-    # starts with as much room behind i, along its own direction.
-    room = float(np.linalg.norm(action[:2])) - object_reach(world, i, -stages[0][2])
-    for stage, (first, last, lead) in enumerate(stages):
-        if stage:
-            # A long lining-up push can lose i off the fingers (it slid 0.2 m aside);
-            # pushed in from there, i would hit a leg or the rack's side, topple what it
-            # carries, and leave the next try a worse scene than the first push did.
-            beside = _beside_opening(world, i, j, lead)
-            if beside > 0.0:
-                return run.outcome(False, f"{i} ended {beside:.3f} m beside the opening "
-                                          f"of {j} it was lined up for")
-            # Aim the last push from where the first one really left i.
-            first, last, lead = _square_push(reference_point(world, i), lead,
-                                             object_reach(world, i, -lead) + room, end)
-        error = push_line(run, i, j, first, last, heading(lead))
-        if error:
-            return run.outcome(False, error)
-    error = _finish_under(run, i, j, end)
-    if error:
-        return run.outcome(False, error)
+    error = push_line(run, i, j, start, end, push_yaw(world, j, start, end))
     # The gripper stays closed: the next grasp opens it first.
-    return run.outcome(True)
-
-
-def _finish_under(run: PrimitiveRun, i: str, j: str, end: np.ndarray) -> str:
-    """Push i the rest of the way under rack j when the pushes left its centre outside.
-
-    A long or slanted push lets i slide along the fingers, and its centre can end a few
-    centimetres short of the plate's edge (measured: 1-5 cm on 5 of 18 failed episodes).
-    When i's centre is then in front of the opening between a side's legs, one more push,
-    square to that side, from just behind i to the depth of ``end`` (where the hand's front
-    meets the plate), takes it in. Return an error, or '' when i is under, was not in front
-    of an opening, or the finishing push arrived.
-    """
-    world = run.world
-    centre = reference_point(world, i)
-    if np.all(footprint_excess(world, j, centre) <= -FINISH_MARGIN):
-        return ""
-    inward, _ = _entry_side(world, j, centre)
-    if _beside_opening(world, i, j, inward) > 0.0:
-        return ""
-    start, finish, _ = _square_push(
-        centre, inward, object_reach(world, i, -inward) + FINGER_REACH + FINISH_START_GAP, end)
-    travel = float((finish[:2] - start[:2]) @ inward)
-    if (travel <= FINISH_START_GAP or not (within_reach(start) and within_reach(finish))
-            or clearance(world, start, {i, j}) < FINISH_LOWERING_CLEARANCE):
-        return ""
-    return push_line(run, i, j, start, finish, heading(inward))
+    return run.outcome(not error, error)
 
 
 # -- the scripted policy (an oracle: it reads true sizes and poses) ----------------
@@ -215,9 +111,6 @@ HAND_PROFILE = ((-0.008, 0.035, 0.040, 0.095, 0.105, 0.110, 0.115, 0.300),
 FINGER_BAND = 0.035
 #: Half the width of the Panda hand along the fingers' closing axis, with a margin, m.
 HAND_HALF_WIDTH = HAND_HALF_EXTENTS[1] + 0.014
-#: How far in front of a rack's side (beyond the object's reach) a push may line the object
-#: up before pushing it in square, m.
-STAGING_STANDOFFS = (0.03, 0.06, 0.10, 0.15, 0.20, 0.30)
 #: Least distance from where the gripper is lowered for a push to any other object, m.
 LOWERING_CLEARANCE = 0.04
 #: Gap between the fingers and the object where a push starts, m.
@@ -231,16 +124,15 @@ LEG_CLEARANCE = 0.01
 
 
 def scripted_action(world: SkillWorld, i: str, j: str) -> np.ndarray:
-    """Push i into the rack square through a side whose opening it can be lined up with.
+    """Push i into the rack in one straight line through the opening of one of its sides.
 
     The hand is taller than the gap under the plate, so the push ends with the hand's
     front at the plate's edge: i, ahead of the fingers, is then under the plate. The push
     goes as high as keeps i upright: the hand is narrowest just above the fingers, so the
-    lower on it the plate meets it, the farther i gets under. Of the sides and the points
-    in front of them that i can be lined up on first (see :func:`push_stages`), the
-    push takes one the arm can reach whose path is clear of the other objects, then the
-    one in the fewest pushes, then the squarest (a slanted push slides i along the
-    fingers), then the shortest.
+    lower on it the plate meets it, the farther i gets under. Of the pushes aimed at each
+    side's opening (:func:`_pushes`' first), the push takes one the arm can reach whose
+    path is clear of the other objects, then the squarest (a slanted push slides i along
+    the fingers), then the shortest.
     """
     height = _push_height(world, i, j)
     plate_top = world.aabb(j)[1][2]
@@ -248,19 +140,24 @@ def scripted_action(world: SkillWorld, i: str, j: str) -> np.ndarray:
     hand = _hand_reach(plate_bottom - height, plate_top - height)
     pushes = []
     for side in _SIDES:
-        for start, end in _pushes(world, i, j, side, hand, height):
-            stages = push_stages(world, i, j, start, end)
-            if _feasible(world, i, j, stages):
-                first, last, inward = stages[-1]
-                skew = _skew(last - first, inward)
-                length = sum(float(np.linalg.norm(b - a)) for a, b, _ in stages)
-                blocked = not _path_clear(world, i, j, stages)
-                pushes.append((blocked, len(stages), skew, length, start, end))
+        push = _aimed_push(world, i, j, side, hand, height)
+        if push is None or not _feasible(world, i, j, *push):
+            continue
+        start, end = push
+        inward, _ = entry_side(world, j, end)
+        blocked = not _path_clear(world, i, j, [(start, end, _unit(end - start))])
+        pushes.append((blocked, _skew(end - start, inward), float(np.linalg.norm(end - start)),
+                       start, end))
     if pushes:
-        start, end = min(pushes, key=lambda push: push[:4])[4:]
+        start, end = min(pushes, key=lambda push: push[:3])[3:]
     else:
         start, end = (np.array([*point, height]) for point in _toward_centre(world, i, j))
     return np.concatenate([start - reference_point(world, i), end - reference_point(world, j)])
+
+
+def _unit(vector: np.ndarray) -> np.ndarray:
+    """Return the horizontal unit vector along ``vector``."""
+    return vector[:2] / max(float(np.linalg.norm(vector[:2])), 1e-9)
 
 
 def _skew(direction: np.ndarray, inward: np.ndarray) -> float:
@@ -269,31 +166,18 @@ def _skew(direction: np.ndarray, inward: np.ndarray) -> float:
                       float(direction[:2] @ inward))
 
 
-def _feasible(world: SkillWorld, i: str, rack: str,
-              stages: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> bool:
-    """Return whether the arm can make the pushes ``stages`` of i into ``rack``.
+def _feasible(world: SkillWorld, i: str, rack: str, start: np.ndarray, end: np.ndarray) -> bool:
+    """Return whether the arm can make the push of i from ``start`` to ``end``.
 
-    The arm must reach every push and lower the gripper clear of the other objects; a
-    single push must have i ahead of it. While i is lined up in front of the rack, the
-    hand's wide side sweeps across the push and must pass the plate, and i itself must
-    stay out of the rack's footprint.
+    The arm must reach both ends and lower the gripper clear of the other objects, and
+    i must be ahead of the push.
     """
-    if not all(within_reach(point) for first, last, _ in stages for point in (first, last)):
+    if not (within_reach(start) and within_reach(end)):
         return False
-    if any(clearance(world, first, ignore={i, rack}) < LOWERING_CLEARANCE
-           for first, _, _ in stages):
+    if clearance(world, start, ignore={i, rack}) < LOWERING_CLEARANCE:
         return False
-    if len(stages) == 1:
-        # A lining-up start that turned out square to the side may lie ahead of i.
-        first, last, _ = stages[0]
-        ahead = world.frame(i)[0][:2] - first[:2]
-        return float(ahead @ (last[:2] - first[:2])) > 0.0
-    (first, last, _), (square_start, _, inward) = stages
-    centre = world.frame(i)[0]
-    lined = square_start[:2] + inward * float(np.linalg.norm(first[:2] - centre[:2]))
-    return (footprint_distance(world, rack, first, last) >= HAND_HALF_WIDTH
-            and footprint_distance(world, rack, centre, lined)
-            >= min(world.objects[i].size[:2]) / 2 + STAGING_STANDOFFS[0])
+    ahead = world.frame(i)[0][:2] - start[:2]
+    return float(ahead @ (end[:2] - start[:2])) > 0.0
 
 
 def _path_clear(world: SkillWorld, i: str, rack: str,
@@ -317,18 +201,15 @@ def _path_clear(world: SkillWorld, i: str, rack: str,
     return True
 
 
-def _pushes(world: SkillWorld, i: str, rack: str, side: tuple[int, float], hand: float,
-            height: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Return (start, end) of pushes of i into ``rack`` through ``side`` at ``height``.
+def _aimed_push(world: SkillWorld, i: str, rack: str, side: tuple[int, float], hand: float,
+                height: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """Return (start, end) of the push of i into ``rack`` through ``side`` at ``height``.
 
-    Every push ends with the hand's front, ``hand`` ahead of the grasp point, at the side's
-    edge. One aims i straight at the opening between the legs: on the side's normal
-    through i's centre, or through the opening's nearest point when i stands beside it.
-    The others line i up first, for the middle of the opening (a lining-up push leaves i
-    off its line by a few centimetres), at ``STAGING_STANDOFFS`` out from the side or
-    where it stands now. There are none when i is not in front of the side or does not
-    fit between its legs. When i's front is under the plate already (a push left it
-    short), there is only the first: lining i up would drag it along the plate's edge.
+    It ends with the hand's front, ``hand`` ahead of the grasp point, at the side's edge,
+    and aims i straight at the opening between the legs: on the side's normal through
+    i's centre, or through the opening's nearest point when i stands beside it (straight
+    in when i's front is under the plate already). None when i is not in front of the
+    side or does not fit between its legs.
     """
     axis, sign = side
     centre, rotation = world.frame(rack)
@@ -343,29 +224,21 @@ def _pushes(world: SkillWorld, i: str, rack: str, side: tuple[int, float], hand:
     # i's front can reach in under the plate only between the legs.
     reaches_in = out <= edge and abs(across) <= room
     if room < 0 or out <= depth or (out <= edge and not reaches_in):
-        return []
-    middle = centre[:2] + outward * (depth + hand + PUSH_END_GAP)
-    ahead = middle + lateral * float(np.clip(across, -room, room))
-    # (where the grasp point ends, what i is aimed at); from under the plate's edge, i
-    # is aimed straight in (its centre may already be beyond where the grasp point ends).
-    targets = [(ahead, position - outward if reaches_in else ahead)]
-    if not reaches_in:
-        targets.append((middle, middle + outward * (out - depth - hand - PUSH_END_GAP)))
-        targets += [(middle, middle + outward * (edge + standoff - depth - hand - PUSH_END_GAP))
-                    for standoff in STAGING_STANDOFFS]
+        return None
+    end = centre[:2] + outward * (depth + hand + PUSH_END_GAP)
+    end = end + lateral * float(np.clip(across, -room, room))
+    # From under the plate's edge, i is aimed straight in (its centre may already be
+    # beyond where the grasp point ends).
+    direction = -outward if reaches_in else end - position
+    if np.linalg.norm(direction) < 1e-3:
+        return None
+    direction = direction / np.linalg.norm(direction)
     # Lowered behind a tall object, the hand above the fingers, which reaches farther
     # ahead, must clear it too.
     hand_ahead = _hand_reach(-FINGERTIP_DEPTH, world.aabb(i)[1][2] - height)
-    pushes = []
-    for end, target in targets:
-        direction = target - position
-        if np.linalg.norm(direction) < 1e-3:
-            continue
-        direction /= np.linalg.norm(direction)
-        behind = object_reach(world, i, -direction) + hand_ahead + PUSH_START_GAP
-        pushes.append((np.array([*(position - direction * behind), height]),
-                       np.array([*end, height])))
-    return pushes
+    behind = object_reach(world, i, -direction) + hand_ahead + PUSH_START_GAP
+    return (np.array([*(position - direction * behind), height]),
+            np.array([*end, height]))
 
 
 def _push_height(world: SkillWorld, i: str, rack: str) -> float:

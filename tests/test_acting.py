@@ -56,7 +56,7 @@ def test_learned_policy_acts_with_the_mean_of_its_checkpoint(world, checkpoint):
     action = policies(skill, world, "sugar", "container")
 
     network = PointCloudPolicy.load(checkpoint, "place-onto")
-    observation, _ = skill_observation(world, "place-onto", "sugar", "container",
+    observation, _, _ = skill_observation(world, "place-onto", "sugar", "container",
                                        EnvironmentContext(), 64, np.random.default_rng(4),
                                        network.layout)
     np.testing.assert_allclose(action, network.act(observation, deterministic=True))
@@ -121,8 +121,10 @@ def test_exploring_samples_the_gaussian_under_the_policies_seed(world, checkpoin
     np.testing.assert_array_equal(samples[0], samples[1])  # seeded
     assert np.abs(samples[0] - means[0]).max() > 1e-3
     scripted = SkillPolicies("scripted", [skill])
-    np.testing.assert_array_equal(scripted(skill, world, "sugar", "container", explore=True),
-                                  skill.scripted_action(world, "sugar", "container"))
+    action, view = scripted.act(skill, world, "sugar", "container", explore=True)
+    assert view.perceived  # the oracle's offsets are from perception's reference points
+    np.testing.assert_array_equal(action, skill.scripted_action(world, "sugar", "container",
+                                                                view))
 
 
 def test_a_learned_skill_retried_on_the_same_targets_explores(world, checkpoint, monkeypatch):
@@ -136,13 +138,13 @@ def test_a_learned_skill_retried_on_the_same_targets_explores(world, checkpoint,
     _scene(world)
     executor = Executor(world, DOMAIN, policy="auto", registry=registry, max_skills=3)
     asked = []
-    act = executor.policies.__class__.__call__
+    act = executor.policies.__class__.act
 
     def recording(self, *args, explore=False, **kwargs):
         asked.append(explore)
         return act(self, *args, explore=explore, **kwargs)
 
-    monkeypatch.setattr(executor.policies.__class__, "__call__", recording)
+    monkeypatch.setattr(executor.policies.__class__, "act", recording)
     execution = executor.run(goal_atoms(PROBLEM))
     assert [step.success for step in execution.steps] == [False, False, False]
     assert asked == [False, True, True]

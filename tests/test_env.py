@@ -43,7 +43,7 @@ def test_reset_returns_the_task_and_an_observation_in_the_space(env: SkillEnv) -
 
 def test_step_terminates_with_a_binary_reward_and_the_outcome(env: SkillEnv) -> None:
     env.reset(seed=11)
-    action = env.plugin.scripted_action(env.world, env.task.i, env.task.j)
+    action = env.scripted_action()
     obs, reward, terminated, truncated, info = env.step(action.astype(np.float32))
     assert reward in (0.0, 1.0)
     assert terminated is True and truncated is False
@@ -57,7 +57,7 @@ def test_execute_is_step_without_the_final_observation(env: SkillEnv) -> None:
     outcomes = []
     for run in (env.step, env.execute):
         env.reset(seed=11)
-        action = env.plugin.scripted_action(env.world, env.task.i, env.task.j)
+        action = env.scripted_action()
         result = run(action.astype(np.float32))
         reward, info = (result[1], result[4]) if len(result) == 5 else result
         obs, _ = env.reset(seed=12)

@@ -44,7 +44,7 @@ def test_sampled_tasks_start_together_and_the_scripted_push_separates_them(move_
         for seed in range(6):
             env.reset(seed=seed)
             reward, info = env.execute(
-                move_apart.scripted_action(env.world, env.task.i, env.task.j))
+                env.scripted_action())
             rewards.append(reward)
             reasons += info["reasons"]
         assert sum(rewards) >= 4, reasons

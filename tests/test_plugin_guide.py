@@ -59,5 +59,5 @@ def test_following_the_guide_gives_a_trained_installed_skill(tmp_path):
     assert "push-away with the scripted policy" in install
     assert "Goal of milk-away reached" in install
     assert (tmp_path / "runs/push-away/policy.pt").is_file()
-    assert "push-away checkpoint" in ship and "trained with aids" in ship
+    assert "push-away checkpoint" in ship and "trained with no aids" in ship
     assert "push-away with the learned policy" in ship

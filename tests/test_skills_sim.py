@@ -14,14 +14,14 @@ from conftest import BUILTIN_SKILLS
 
 from atr_tamp.grounding import applicable_groundings
 from atr_tamp.pddl import load_domain, make_problem
-from atr_tamp.plugin import FINGER_REACH, PrimitiveRun, grasp_yaw, hand_room
+from atr_tamp.plugin import PrimitiveRun, SkillWorld, grasp_yaw, hand_room
 from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim import motions
 from atr_tamp.sim.control import Panda
 from atr_tamp.sim.env import SkillEnv
 from atr_tamp.sim.handles import handles
 from atr_tamp.sim.motions import reference_point
-from atr_tamp.sim.objects import bbox_pose, create_object, set_bbox_pose
+from atr_tamp.sim.objects import bbox_pose, create_object
 from atr_tamp.sim.perception import under
 from atr_tamp.sim.success import check, fallen
 from atr_tamp.sim.tasks import (
@@ -37,8 +37,6 @@ from atr_tamp.skill import get_skill
 from atr_tamp.skill_action import skill_action
 from atr_tamp.vocabulary import default_domain_path
 
-push_stages = push_under_skill.push_stages
-
 
 def scripted(skill: str, world, i: str, j: str) -> np.ndarray:
     """Return the skill's scripted action."""
@@ -48,7 +46,7 @@ def scripted(skill: str, world, i: str, j: str) -> np.ndarray:
 def run(env: SkillEnv, seed: int, action: np.ndarray | None = None) -> tuple[float, dict]:
     env.reset(seed=seed)
     if action is None:
-        action = scripted(env.skill, env.world, env.task.i, env.task.j)
+        action = env.scripted_action()
     _, reward, _, _, info = env.step(action)
     return reward, info
 
@@ -140,7 +138,7 @@ def test_scripted_push_moves_the_object_toward_the_rack(envs) -> None:
         env.reset(seed=seed)
         i, j = env.task.i, env.task.j
         before = np.linalg.norm(bbox_pose(env.world, i)[0][:2] - bbox_pose(env.world, j)[0][:2])
-        env.step(scripted("push-under", env.world, i, j))
+        env.step(env.scripted_action())
         after = np.linalg.norm(bbox_pose(env.world, i)[0][:2] - bbox_pose(env.world, j)[0][:2])
         closer += after < before - 0.05
     assert closer >= 2
@@ -167,76 +165,43 @@ def test_a_carried_object_passes_above_what_stands_in_its_way() -> None:
         world.close()
 
 
-def test_a_push_from_in_front_of_the_rack_goes_straight_in() -> None:
-    world = _rack_and_box((0.30, 0.05))
-    try:
-        start, end = np.array([0.24, 0.05, 0.05]), np.array([0.41, 0.05, 0.05])
-        [(first, last, lead)] = push_stages(world, "box", "rack", start, end)
-        assert np.allclose(first, start) and np.allclose(last, end)
-        assert np.allclose(lead, [1.0, 0.0])
-    finally:
-        world.close()
-
-
-def test_a_push_from_beside_the_rack_lines_the_object_up_first() -> None:
+def test_a_push_is_one_straight_line_from_the_action_s_start_to_its_end(monkeypatch) -> None:
     world = _rack_and_box((0.45, 0.40))
     try:
-        # From beside the rack's +y end, diagonally behind the box, aimed at the opening.
-        start, end = np.array([0.40, 0.45, 0.05]), np.array([0.55, 0.23, 0.05])
-        (first, last, lead), (square, finish, inward) = push_stages(
-            world, "box", "rack", start, end)
-        assert np.allclose(inward, [0.0, -1.0])
-        # The first push goes on diagonally until the box, ahead of the fingers, is on the
-        # side's normal through the end point ...
-        assert np.allclose(first, start) and np.allclose(lead, [0.5**0.5, -(0.5**0.5)])
-        box_reach = 0.03 * 2 * 0.5**0.5
-        assert abs(last[0] + lead[0] * (box_reach + FINGER_REACH) - 0.55) < 1e-6
-        # ... and the last one goes straight in along that normal, to the end point, from
-        # as far behind the lined-up box (at y = 0.30) as the first push started behind
-        # it: its reach along the push plus the same room.
-        room = float(np.linalg.norm(start[:2] - [0.45, 0.40])) - box_reach
-        assert np.allclose(square[:2], [0.55, 0.30 + 0.03 + room])
-        assert np.allclose(finish, end)
-    finally:
-        world.close()
-
-
-def test_a_push_that_loses_the_object_stops_before_pushing_it_in(monkeypatch) -> None:
-    world = _rack_and_box((0.45, 0.40))
-    try:
-        arm = Panda(world)
         pushes = []
 
-        def lose_it(run, i, j, first, last, yaw):
-            pushes.append((first, last))
-            # The box slides off the fingers and ends 0.25 m aside of the opening.
-            set_bbox_pose(world, "box", np.array([0.30, 0.36, 0.04]), 0.0)
+        def record(run, i, j, first, last, yaw):
+            pushes.append((first.copy(), last.copy(), yaw))
             return ""
 
-        monkeypatch.setattr(push_under_skill, "push_line", lose_it)
+        monkeypatch.setattr(push_under_skill, "push_line", record)
+        # From beside the rack's +y end, diagonally behind the box, aimed at the opening:
+        # one push, along that diagonal, with no lining up first and no finishing push.
         start, end = np.array([0.40, 0.45, 0.05]), np.array([0.55, 0.23, 0.05])
         action = np.concatenate([start - reference_point(world, "box"),
                                  end - reference_point(world, "rack")])
-        outcome = get_skill("push-under").execute(world, arm, "box", "rack", action)
-        assert not outcome.completed and "beside the opening" in outcome.message
-        assert len(pushes) == 1  # lined up only; not pushed into the leg
+        outcome = get_skill("push-under").execute(world, Panda(world), "box", "rack", action)
+        assert outcome.completed, outcome.message
+        [(first, last, yaw)] = pushes
+        assert np.allclose(first, start) and np.allclose(last, end)
+        assert yaw == pytest.approx(math.atan2(-0.22, 0.15))  # along the steep push
     finally:
         world.close()
 
 
-def test_a_push_that_leaves_the_object_short_of_the_plate_finishes_it_under() -> None:
-    # The box's centre 1 cm outside the rack's -x edge (x = 0.44), its front under the plate.
-    world = _rack_and_box((0.43, 0.0))
+def test_a_nearly_square_push_turns_the_hand_square_to_the_side() -> None:
+    world = _rack_and_box((0.30, 0.05))
     try:
-        run = PrimitiveRun(*handles(world, Panda(world)), np.zeros(6))
-        run.arm.close_gripper()  # as push-under pushes
-        # The pushes' end: the hand's front (the plate, 0.11-0.13 m high, meets it above
-        # the fingers) 2 mm short of the plate's edge.
-        end = np.array([0.44 - push_under_skill._hand_reach(0.06, 0.08) - 0.002, 0.0, 0.05])
-        assert not under(world, "box", "rack")
-        assert push_under_skill._finish_under(run, "box", "rack", end) == ""
-        assert under(world, "box", "rack")
-        assert bbox_pose(world, "box")[0][0] > 0.44 + 0.005
+        view = SkillWorld(world)
+        # Into the rack's -x side (at x = 0.44): square, and 8 degrees off square.
+        square = push_under_skill.push_yaw(view, "rack", np.array([0.24, 0.05]),
+                                           np.array([0.41, 0.05]))
+        slanted = push_under_skill.push_yaw(view, "rack", np.array([0.24, 0.03]),
+                                            np.array([0.41, 0.03 + 0.17 * math.tan(0.14)]))
+        steep = push_under_skill.push_yaw(view, "rack", np.array([0.24, -0.10]),
+                                          np.array([0.41, 0.05]))
+        assert square == pytest.approx(0.0) and slanted == pytest.approx(0.0)
+        assert steep == pytest.approx(math.atan2(0.15, 0.17))
     finally:
         world.close()
 
@@ -259,25 +224,11 @@ def test_an_object_left_half_under_the_plate_is_pushed_straight_in() -> None:
         world.close()
 
 
-def test_no_finishing_push_for_an_object_beside_the_opening_or_already_under() -> None:
-    # Beside the -x side's opening (legs 2 cm wide at y = +-0.2), and under the plate.
-    for box_xy in ((0.43, 0.19), (0.50, 0.0)):
-        world = _rack_and_box(box_xy)
-        try:
-            run = PrimitiveRun(*handles(world, Panda(world)), np.zeros(6))
-            steps = world.steps
-            assert push_under_skill._finish_under(run, "box", "rack",
-                                            np.array([0.42, box_xy[1], 0.05])) == ""
-            assert world.steps == steps  # the arm did not move
-        finally:
-            world.close()
-
-
 def test_a_push_whose_path_crosses_another_object_is_not_clear() -> None:
     world = _rack_and_box((0.30, 0.05))
     try:
-        stages = push_stages(world, "box", "rack", np.array([0.24, 0.05, 0.05]),
-                             np.array([0.41, 0.05, 0.05]))
+        stages = [(np.array([0.24, 0.05, 0.05]), np.array([0.41, 0.05, 0.05]),
+                   np.array([1.0, 0.0]))]
         assert push_under_skill._path_clear(world, "box", "rack", stages)
         # A can beside the box, within the hand's width of the push: it would be swept.
         create_object(world, "can", "can", (0.05, 0.05, 0.10), (0.36, 0.13, 0.05), 0.0)
@@ -474,7 +425,7 @@ def test_scripted_pull_succeeds_on_some_seeded_tasks(envs) -> None:
 def test_a_grasp_or_push_far_from_the_object_fails(envs, skill: str) -> None:
     env = envs[skill]
     env.reset(seed=3)
-    action = scripted(skill, env.world, env.task.i, env.task.j)
+    action = env.scripted_action()
     # Aim everything at the far corner of the action bounds: nothing is grasped or pushed
     # where it should be.
     wrong = np.array(env.action_space.high, dtype=float)

@@ -4,7 +4,8 @@
 :class:`~atr_tamp.sim.tasks.SkillTask`; without one, a feasible task is drawn with
 :func:`~atr_tamp.sim.tasks.sample_task`) and returns the observation; ``step(action)``
 runs the skill once (``Skill.execute``: the action clipped into its bounds, then its
-primitive), returns reward 1.0 on success and 0.0 otherwise
+primitive, on perception's view of the scene that the observation was taken from),
+returns reward 1.0 on success and 0.0 otherwise
 (:func:`~atr_tamp.sim.success.check`), and always terminates.
 
 The observation is a ``Dict`` space of :func:`~atr_tamp.sim.observation.skill_observation`'s
@@ -22,6 +23,7 @@ from gymnasium import spaces
 from atr_tamp.scene_graph import SceneGraph, TaskVectorLayout
 from atr_tamp.sim.control import ControlConfig, Panda
 from atr_tamp.sim.generate import InfeasibleScene, generate_scene
+from atr_tamp.sim.handles import SkillWorld
 from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.sim.observation import POINT_LIMIT, SCENE_LIMIT, skill_observation
 from atr_tamp.sim.recording import Recorder, RecordingWorld
@@ -84,6 +86,8 @@ class SkillEnv(gymnasium.Env):
         self.task: SkillTask | None = None
         self._before: SceneGraph | None = None
         self._scene: SceneGraph | None = None
+        self.view: SkillWorld | None = None
+        """Perception's view of the scene the last observation saw: what the skill acts on."""
         self.frames: list[np.ndarray] = []
         self.record_every = record_every
         self._recorder = Recorder(self.world, every=record_every)
@@ -140,7 +144,7 @@ class SkillEnv(gymnasium.Env):
             self._recorder.__enter__()
         try:
             outcome = self.plugin.execute(self.world, self.arm, task.i, task.j,
-                                          np.asarray(action, dtype=float))
+                                          np.asarray(action, dtype=float), self.view)
             verdict = check(self.world, self.skill, task.i, task.j, before=self._before)
         finally:
             if recording:
@@ -164,7 +168,18 @@ class SkillEnv(gymnasium.Env):
     def _observation(self) -> dict[str, np.ndarray]:
         assert self.task is not None
         task = self.task
-        observation, self._scene = skill_observation(
+        observation, self._scene, self.view = skill_observation(
             self.world, self.skill, task.i, task.j, task.env_context,
             self.points_per_object, self._rng, self.layout)
         return observation
+
+    def scripted_action(self) -> np.ndarray:
+        """Return the skill's scripted action (an oracle's) for the task, on this view.
+
+        Raises:
+            SkillError: If the skill has no scripted policy.
+            RuntimeError: Before :meth:`reset`.
+        """
+        if self.task is None or self.view is None:
+            raise RuntimeError("call reset() before scripted_action()")
+        return self.plugin.scripted_action(self.world, self.task.i, self.task.j, self.view)

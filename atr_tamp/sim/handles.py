@@ -6,14 +6,19 @@ handle reads the task objects (type, size, frames, bounding boxes, speeds), lets
 physics settle and perceives the scene graph; the arm handle moves the gripper, opens,
 closes, grasps and releases.
 
-Frames: :meth:`SkillWorld.frame` and :meth:`SkillWorld.reference_point` are what a skill
-positions its action against. Today they come from the simulator's object poses; the
-handle is the one place that decides where they come from, so estimating them from
-perception instead changes no skill.
+Frames: :meth:`SkillWorld.frame`, :meth:`SkillWorld.reference_point`, the objects'
+sizes and bounding boxes are what a skill positions its action against. A handle built
+on perception's estimates (:func:`perceived_view`, and every one the environment and the
+closed loop hand a skill) reads them from the segmented point clouds of one camera
+image, taken before the skill acts (``atr_tamp.sim.estimation``); objects the camera
+does not see are not in it. A handle built without estimates reads the simulator's
+truth: the scripted policies (oracles) and the success checks use that one
+(:attr:`SkillWorld.truth`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -23,6 +28,7 @@ import numpy as np
 
 from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.sim.control import ControlConfig, Panda
+from atr_tamp.sim.estimation import ObjectEstimate, estimate_objects
 from atr_tamp.sim.motions import reference_point
 from atr_tamp.sim.world import World
 
@@ -46,14 +52,34 @@ class SkillWorld:
 
     Args:
         world: The world it views; the handle holds it privately.
+        estimates: Perception's estimate of each object; None reads the simulator's truth.
     """
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: World, estimates: Mapping[str, ObjectEstimate] | None = None
+                 ) -> None:
         self._world = world
-        self.objects: Mapping[str, ObjectInfo] = MappingProxyType({
-            name: ObjectInfo(name, obj.type, obj.size, MappingProxyType(dict(obj.properties)))
-            for name, obj in world.objects.items()})
-        """The task objects by name (the table is not one of them)."""
+        self._estimates = None if estimates is None else dict(estimates)
+        if estimates is None:
+            objects = {name: ObjectInfo(name, obj.type, obj.size,
+                                        MappingProxyType(dict(obj.properties)))
+                       for name, obj in world.objects.items()}
+        else:
+            objects = {name: ObjectInfo(name, estimate.type, estimate.size,
+                                        MappingProxyType(dict(estimate.properties)))
+                       for name, estimate in estimates.items()}
+        self.objects: Mapping[str, ObjectInfo] = MappingProxyType(objects)
+        """The task objects by name (the table is not one of them); with estimates, only
+        those the camera sees, with their estimated sizes."""
+
+    @property
+    def perceived(self) -> bool:
+        """Return whether this handle reads perception's estimates (not the truth)."""
+        return self._estimates is not None
+
+    @property
+    def truth(self) -> SkillWorld:
+        """Return a handle on the same world that reads the simulator's truth (oracles)."""
+        return self if self._estimates is None else SkillWorld(self._world)
 
     @property
     def steps(self) -> int:
@@ -70,14 +96,20 @@ class SkillWorld:
 
         The rotation's columns are the object's x, y, z axes in the world.
         """
-        return self._world.frame(name)
+        if self._estimates is None:
+            return self._world.frame(name)
+        estimate = self._estimate(name)
+        return estimate.centre.copy(), estimate.rotation.copy()
 
     def base_frame(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Return the position (3,) and rotation (3, 3) of an object's own frame.
 
         For most objects it is the bounding box's; a hook's is its handle's centre.
         """
-        return self._world.base_frame(name)
+        if self._estimates is None:
+            return self._world.base_frame(name)
+        estimate = self._estimate(name)
+        return estimate.base_position, estimate.rotation.copy()
 
     def reference_point(self, name: str) -> np.ndarray:
         """Return the point an action offset for ``name`` is relative to.
@@ -89,11 +121,24 @@ class SkillWorld:
 
     def aabb(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Return the world axis-aligned bounding box (low, high) of an object."""
-        return self._world.aabb(name)
+        if self._estimates is None:
+            return self._world.aabb(name)
+        return self._estimate(name).aabb()
 
     def pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Return the position and (x, y, z, w) quaternion of an object's own frame."""
-        return self._world.pose(name)
+        if self._estimates is None:
+            return self._world.pose(name)
+        position, rotation = self.base_frame(name)
+        yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+        return position, np.array([0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)])
+
+    def _estimate(self, name: str) -> ObjectEstimate:
+        assert self._estimates is not None
+        if name not in self._estimates:
+            raise KeyError(f"{name!r} is not seen by the camera (seen: "
+                           f"{', '.join(sorted(self._estimates)) or 'nothing'})")
+        return self._estimates[name]
 
     def object_speeds(self) -> dict[str, float]:
         """Return each object's linear speed plus angular speed times its size, m/s."""
@@ -189,10 +234,41 @@ class Arm:
         return self._panda.wrist_after(position, yaw, symmetric=symmetric)
 
 
-def handles(world: World, panda: Panda) -> tuple[SkillWorld, Arm]:
-    """Return a skill's handles on ``world`` and its arm."""
-    view = SkillWorld(world)
+def handles(world: World, panda: Panda, view: SkillWorld | None = None
+            ) -> tuple[SkillWorld, Arm]:
+    """Return a skill's handles on ``world`` and its arm (``view``: the world handle to use)."""
+    view = SkillWorld(world) if view is None else view
     return view, Arm(panda, view)
 
 
-__all__ = ["Arm", "ObjectInfo", "SkillWorld", "handles"]
+def view_from_clouds(world: World, clouds: Any, scene: SceneGraph) -> SkillWorld:
+    """Return the handle of perception's estimates from one image's segmented clouds.
+
+    Args:
+        world: The world the clouds were rendered from.
+        clouds: ``segmented_point_clouds``'s result (its ``pixel_points``).
+        scene: The scene graph perceived at the same time (types, supports).
+    """
+    types = scene.objects()
+    supports = {name: (scene.targets("on", name) or (None,))[0] for name in types}
+    return SkillWorld(world, estimate_objects(clouds.pixel_points, types, supports))
+
+
+def perceived_view(world: World, env_context: Any = None,
+                   rng: np.random.Generator | None = None) -> SkillWorld:
+    """Return the handle of perception's estimates from one camera image of ``world`` now.
+
+    Args:
+        world: The world.
+        env_context: Its camera and point noise (``EnvironmentContext()`` when None).
+        rng: The generator of the point noise (``world.rng`` when None).
+    """
+    from atr_tamp.scene_graph import EnvironmentContext
+    from atr_tamp.sim.perception import Camera, perceive, segmented_point_clouds
+
+    camera = Camera.from_context(env_context or EnvironmentContext())
+    clouds = segmented_point_clouds(world, camera, 1, rng=rng)
+    return view_from_clouds(world, clouds, perceive(world))
+
+
+__all__ = ["Arm", "ObjectInfo", "SkillWorld", "handles", "perceived_view", "view_from_clouds"]

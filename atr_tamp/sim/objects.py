@@ -209,6 +209,32 @@ def set_bbox_pose(world: World, name: str, center: Sequence[float], yaw: float) 
 # ------------------------------------------------------------------------ builders
 
 
+def derived_properties(type: str, size: Sequence[float]) -> dict[str, object]:
+    """Return what an object's builder derives from its type and size alone.
+
+    A rack's ``plate_thickness``, ``leg_width`` and ``underside``; a container's
+    ``wall_thickness``, ``floor_thickness`` and ``interior``; a hook's
+    ``handle_length``, ``head_length``, ``thickness`` and ``bbox_center`` (the bounding
+    box's centre in the hook's base frame, its handle's centre); a can's ``radius``.
+    The builders use these, and perception derives the same from an estimated size.
+    """
+    x, y, z = (float(v) for v in size)
+    if type == "rack":
+        thickness = min(RACK_PLATE_THICKNESS, z / 3.0)
+        return {"plate_thickness": thickness, "leg_width": min(RACK_LEG_WIDTH, x / 4.0, y / 4.0),
+                "underside": z - thickness}
+    if type == "container":
+        wall = min(CONTAINER_WALL, x / 6.0, y / 6.0)
+        return {"wall_thickness": wall, "floor_thickness": min(CONTAINER_FLOOR, z / 3.0),
+                "interior": (x - 2 * wall, y - 2 * wall)}
+    if type == "hook":
+        return {"handle_length": x, "head_length": y, "thickness": z,
+                "bbox_center": (0.0, y / 2 - z / 2, 0.0)}
+    if type == "can":
+        return {"radius": x / 2}
+    return {}
+
+
 def _compound(
     world: World,
     half_extents: list[list[float]],
@@ -229,9 +255,9 @@ def _compound(
 
 def _build_rack(world: World, size: Size, color: Sequence[float]) -> tuple[int, dict, dict]:
     x, y, z = size
-    thickness = min(RACK_PLATE_THICKNESS, z / 3.0)
-    leg = min(RACK_LEG_WIDTH, x / 4.0, y / 4.0)
-    leg_height = z - thickness
+    properties = derived_properties("rack", size)
+    thickness, leg = properties["plate_thickness"], properties["leg_width"]
+    leg_height = properties["underside"]
     halves = [[x / 2, y / 2, thickness / 2]]
     positions = [[0.0, 0.0, z / 2 - thickness / 2]]
     for sx in (-1.0, 1.0):
@@ -241,14 +267,13 @@ def _build_rack(world: World, size: Size, color: Sequence[float]) -> tuple[int, 
                               -z / 2 + leg_height / 2])
     collision, visual = _compound(world, halves, positions, color)
     body = pybullet.createMultiBody(0.0, collision, visual, physicsClientId=world.client)
-    properties = {"plate_thickness": thickness, "leg_width": leg, "underside": leg_height}
     return body, {"plate": -1}, properties
 
 
 def _build_container(world: World, size: Size, color: Sequence[float]) -> tuple[int, dict, dict]:
     x, y, z = size
-    wall = min(CONTAINER_WALL, x / 6.0, y / 6.0)
-    floor = min(CONTAINER_FLOOR, z / 3.0)
+    properties = derived_properties("container", size)
+    wall, floor = properties["wall_thickness"], properties["floor_thickness"]
     wall_height = z - floor
     wall_z = -z / 2 + floor + wall_height / 2
     halves = [
@@ -268,11 +293,6 @@ def _build_container(world: World, size: Size, color: Sequence[float]) -> tuple[
     collision, visual = _compound(world, halves, positions, color)
     body = pybullet.createMultiBody(_CONTAINER_MASS, collision, visual,
                                     physicsClientId=world.client)
-    properties = {
-        "wall_thickness": wall,
-        "floor_thickness": floor,
-        "interior": (x - 2 * wall, y - 2 * wall),
-    }
     return body, {"body": -1}, properties
 
 
@@ -307,13 +327,7 @@ def _build_hook(world: World, size: Size, color: Sequence[float]) -> tuple[int, 
         linkJointTypes=[pybullet.JOINT_FIXED],
         linkJointAxis=[[0, 0, 1]],
         physicsClientId=p)
-    properties = {
-        "handle_length": handle_length,
-        "head_length": head_length,
-        "thickness": thickness,
-        "bbox_center": (0.0, head_length / 2 - thickness / 2, 0.0),
-    }
-    return body, {"handle": -1, "head": 0}, properties
+    return body, {"handle": -1, "head": 0}, derived_properties("hook", size)
 
 
 def _build_box(world: World, size: Size, color: Sequence[float]) -> tuple[int, dict, dict]:
@@ -336,7 +350,7 @@ def _build_can(world: World, size: Size, color: Sequence[float]) -> tuple[int, d
                                         rgbaColor=list(color), physicsClientId=p)
     mass = float(np.clip(_BOX_DENSITY * math.pi * radius**2 * height, *_MASS_RANGE))
     body = pybullet.createMultiBody(mass, shape, visual, physicsClientId=p)
-    return body, {"body": -1}, {"mass": mass, "radius": radius}
+    return body, {"body": -1}, {"mass": mass, **derived_properties("can", size)}
 
 
 _BUILDERS = {

@@ -390,13 +390,16 @@ class PointClouds(dict[str, np.ndarray]):
     """Segmented point clouds by object name, each of shape ``(points_per_object, 3)``.
 
     ``visible[name]`` is ``False`` for an object the camera does not see; its cloud is
-    all zeros. ``pixels[name]`` is the number of pixels the object covers.
+    all zeros. ``pixels[name]`` is the number of pixels the object covers, and
+    ``pixel_points[name]`` (task objects only) are the points of all of them, with the
+    same noise: what perception estimates an object's box from.
     """
 
     def __init__(self) -> None:
         super().__init__()
         self.visible: dict[str, bool] = {}
         self.pixels: dict[str, int] = {}
+        self.pixel_points: dict[str, np.ndarray] = {}
 
 
 def segmented_point_clouds(
@@ -431,15 +434,22 @@ def segmented_point_clouds(
         points = image.points[image.mask == _body(world, name)]
         clouds.pixels[name] = len(points)
         clouds.visible[name] = len(points) > 0
+        if name != TABLE:
+            clouds.pixel_points[name] = points
         if len(points) == 0:
             clouds[name] = np.zeros((points_per_object, 3))
             continue
         clouds[name] = points[rng.choice(len(points), points_per_object,
                                          replace=len(points) < points_per_object)]
     # Noise is drawn after every choice of points, so that under one seed the noise
-    # level changes the points' positions and not which pixels they come from.
+    # level changes the points' positions and not which pixels they come from; the
+    # pixels' own noise after the clouds', so that the clouds are as they were.
     if camera.point_noise > 0.0:
         for name, points in clouds.items():
             if clouds.visible[name]:
                 clouds[name] = points + rng.normal(0.0, camera.point_noise, points.shape)
+        for name, points in clouds.pixel_points.items():
+            if len(points):
+                clouds.pixel_points[name] = points + rng.normal(0.0, camera.point_noise,
+                                                                points.shape)
     return clouds
