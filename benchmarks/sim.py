@@ -276,7 +276,7 @@ def run_episode(env: SkillEnv, meter: Meter, seed: int) -> Episode:
     wall += time.perf_counter() - start
     cpu += time.process_time() - start_cpu
     assert env.task is not None
-    action = env.plugin.scripted_action(env.world, env.task.i, env.task.j)
+    action = env.scripted_action()
     start, start_cpu = time.perf_counter(), time.process_time()
     reward, _ = env.execute(action)
     wall += time.perf_counter() - start
@@ -361,7 +361,7 @@ def profile_episodes(seed: int, top: int) -> str:
             profile.enable()
             env.reset(seed=seed)
             assert env.task is not None
-            env.execute(env.plugin.scripted_action(env.world, env.task.i, env.task.j))
+            env.execute(env.scripted_action())
             profile.disable()
         finally:
             env.close()
