@@ -199,10 +199,11 @@ class PriorConfig:
     """Largest displacement of the camera's look-at point along each axis, m."""
     max_point_noise: float = 0.005
     """Largest standard deviation of the point-cloud noise, m."""
-    typed_targets: bool = False
-    """Draw i and j among the objects whose types fit the skill's targets (a movable i, a
-    rack for push-under's j, a hook for pull-with's j) instead of among all objects: a
-    deviation from the paper's uniform draw that makes feasible tasks less rare."""
+    typed_targets: bool = True
+    """Draw i and j among the objects whose types fit the skill's targets, the types its
+    PDDL action's parameters declare (a movable i, a rack for push-under's j, a hook for
+    pull-with's j), instead of among all objects. The domain's own information, not an
+    oracle; False draws among all objects, as the paper's uniform draw."""
     p_generator: float = 0.0
     """Chance that a draw is instead a feasible task of the evaluation generator
     :func:`~atr_tamp.sim.tasks.sample_task` (its objects renamed to the layout's canonical
@@ -373,7 +374,9 @@ class TaskPrior:
                                                 CONTAINER_CHANCE),
                            beside_rack_chance=_or(cfg.generator_beside_rack_chance,
                                                   BESIDE_RACK_CHANCE))
-        drawn = TaskParams._adopt(task.scene, ((skill, task.i, task.j),), task.env_context)
+        # The environment context comes from the prior's own distribution: the
+        # generator's (its camera target never moves) would tell its tasks apart.
+        drawn = TaskParams._adopt(task.scene, ((skill, task.i, task.j),), self._env_context())
         return drawn.to_vector(self.layout)
 
     def _decoded(self, vector: np.ndarray) -> TaskParams:

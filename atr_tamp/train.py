@@ -120,8 +120,9 @@ class TrainConfig:
     ``batch_size``, which ``typed_targets``, ``p_generator``, the generator chances and
     ``sampler_batch`` set. Missing fields keep the sampler's defaults; the
     ``config.yaml`` a run writes lists them all (:meth:`resolved`)."""
-    typed_targets: bool = False
-    """Let the prior draw i and j among objects that fit the skill (see PriorConfig)."""
+    typed_targets: bool = True
+    """Let the prior draw i and j among the objects whose types fit the skill's PDDL
+    parameters (see PriorConfig; the default)."""
     p_generator: float = 0.0
     """Chance that the prior draws a feasible task of ``sample_task`` instead (see
     ``PriorConfig.p_generator``; 0, the default, is the paper's prior)."""
@@ -421,6 +422,13 @@ def write_curve_csv(path: str | Path, rows: list[dict[str, Any]]) -> Path:
     for row in rows:
         writer.writerow({key: row.get(key, "") for key in CURVE_COLUMNS})
     return _atomic_write_text(path, buffer.getvalue())
+
+
+def run_title(config: TrainConfig) -> str:
+    """Return a run's title for plots and tables: skill, sampler and the aids it used."""
+    aids = config.aids()
+    used = ", ".join(f"{aid['name']}={aid['value']}" for aid in aids) if aids else "no aids"
+    return f"{config.skill}, {config.sampler} ({used})"
 
 
 def write_curve_png(path: str | Path, rows: list[dict[str, Any]], title: str) -> Path:
@@ -788,7 +796,7 @@ class _Run:
                            "seconds": round(self.seconds_before + time.perf_counter() - began,
                                             2)})
         write_curve_csv(self.out / CURVE_CSV, self.curve)
-        write_curve_png(self.out / CURVE_PNG, self.curve, f"{config.skill}, {config.sampler}")
+        write_curve_png(self.out / CURVE_PNG, self.curve, run_title(config))
         self.bar.say(f"[{self.label}] eval at {iteration}: problems "
                      f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}")
 

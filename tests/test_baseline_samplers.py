@@ -15,7 +15,7 @@ from atr_tamp.samplers import (
     VDSSampler,
     make_sampler,
 )
-from atr_tamp.task import TaskParams, TaskPrior, to_vectors
+from atr_tamp.task import PriorConfig, TaskParams, TaskPrior, to_vectors
 
 SKILL = "place-onto"
 
@@ -26,8 +26,12 @@ def _box_rule(task: TaskParams) -> float:
     return float(task.objects[task.i] == "box")
 
 
+#: The paper's uniform draw of the targets: these tests' tasks pick any object as i.
+UNTYPED = PriorConfig(typed_targets=False)
+
+
 def _labelled(count: int, seed: int = 1) -> list[tuple[TaskParams, float]]:
-    prior = TaskPrior(np.random.default_rng(seed))
+    prior = TaskPrior(np.random.default_rng(seed), UNTYPED)
     return [(task, _box_rule(task)) for task in prior.sample_batch(SKILL, count)]
 
 
@@ -70,7 +74,7 @@ def test_vds_draws_each_task_in_proportion_to_the_disagreement(monkeypatch):
 
 
 def test_vds_members_agree_where_they_learned_and_disagree_elsewhere():
-    config = VDSConfig(learning_rate=3e-3, gradient_steps=20)
+    config = VDSConfig(learning_rate=3e-3, gradient_steps=20, prior=UNTYPED)
     sampler = VDSSampler(SKILL, np.random.default_rng(0), config)
     experience = _labelled(320)
     for start in range(0, len(experience), 64):  # 100 steps per member
@@ -78,7 +82,8 @@ def test_vds_members_agree_where_they_learned_and_disagree_elsewhere():
     assert sampler.num_stored == 320 and sampler.last_loss is not None
     seen = to_vectors([task for task, _ in experience[:200]])
     # Tasks of another skill: the members never saw a hook or its skill context.
-    other = to_vectors(TaskPrior(np.random.default_rng(3)).sample_batch("pull-with", 200))
+    other = to_vectors(TaskPrior(np.random.default_rng(3), UNTYPED).sample_batch("pull-with",
+                                                                                 200))
     on_data, off_data = sampler.disagreement(seen).mean(), sampler.disagreement(other).mean()
     print(f"mean disagreement: on the training tasks {on_data:.4f}, elsewhere {off_data:.4f}")
     assert off_data > 2 * on_data

@@ -168,3 +168,23 @@ def test_generator_beside_rack_chance_puts_an_object_next_to_the_rack():
     assert beside_rack(None) == beside_rack(0.0) == 0
     assert beside_rack(1.0) == 20
     assert 5 < beside_rack(0.5) < 15
+
+
+def test_the_generator_s_tasks_have_the_prior_s_environment_contexts():
+    """Its camera and noise come from the prior's distribution, so they reveal nothing."""
+    from atr_tamp.scene_graph import EnvironmentContext
+
+    layout = TaskVectorLayout()
+    env = layout.ranges()["environment"]
+
+    def contexts(p_generator: float) -> np.ndarray:
+        prior = TaskPrior(np.random.default_rng(5), PriorConfig(p_generator=p_generator))
+        return np.array([prior.sample("place-onto").to_vector(layout)[env]
+                         for _ in range(200)])
+
+    generated, prior = contexts(1.0), contexts(0.0)
+    default_target = np.asarray(EnvironmentContext().camera_target)
+    # The generator's own camera target never moves; here every target is jittered.
+    assert not np.any(np.all(np.isclose(generated[:, 3:6], default_target), axis=1))
+    assert np.allclose(generated.mean(0), prior.mean(0), atol=0.01)
+    assert np.allclose(generated.std(0), prior.std(0), atol=0.01)
