@@ -1,15 +1,13 @@
-"""Command-line tools. ``atr-plan`` plans a PDDL problem; ``atr-eval`` evaluates a skill.
+"""``atr-plan``: plan a PDDL problem, symbolically or in closed loop in simulation.
 
-Exit codes of ``atr-plan``: 0 a plan was found; 1 no plan exists or time ran out (the
-message says which); 2 bad input (unreadable or invalid PDDL, bad flag).
-Exit codes of ``atr-eval``: 0 the episodes ran (whatever the success rate); 2 bad input
-(unknown skill or policy, bad flag, unreadable task folder).
+Exit codes: 0 a plan was found (the goal was reached); 1 no plan exists, time ran out or
+the closed loop did not reach the goal (the message says which); 2 bad input (unreadable
+or invalid PDDL, bad flag). ``atr-eval`` is in ``atr_tamp.eval_cli``.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import tempfile
@@ -31,7 +29,6 @@ from atr_tamp.pddl import (
 )
 from atr_tamp.planner import SEARCHES, PlanResult, plan
 from atr_tamp.resources import resolve_problem
-from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.vocabulary import default_domain_path
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -233,221 +230,6 @@ def _plan_in_simulation(args: argparse.Namespace) -> int:
             "reason": execution.reason,
         }))
     return EXIT_OK if execution.success else EXIT_FAILED
-
-
-def _eval_parser() -> argparse.ArgumentParser:
-    from atr_tamp.skill import entry_point_names
-
-    parser = argparse.ArgumentParser(
-        prog="atr-eval",
-        description="Run a skill's policy on feasible single-step tasks and print its "
-                    "success rate (--skill), or run the closed loop on sequential PDDL "
-                    "problems and print each one's success rate and mean number of skills.",
-    )
-    parser.add_argument("problems", nargs="*", metavar="PROBLEM",
-                        help="sequential PDDL problems to evaluate in closed loop: files, or "
-                             "names of shipped problems (e.g. salt_in_container)")
-    parser.add_argument("--skill", metavar="SKILL",
-                        help="the skill to evaluate on single-step tasks, a registered one: "
-                             f"{', '.join(entry_point_names())}")
-    parser.add_argument("--policy", choices=POLICIES,
-                        default="scripted", help="scripted: the heuristic oracle (default); "
-                        "learned: trained checkpoints; auto: learned where one exists")
-    parser.add_argument("--checkpoint", type=Path, default=None, metavar="FILE",
-                        help="with --skill and --policy learned: act with this policy "
-                             "checkpoint (e.g. a run's policy.pt) instead of the shipped one")
-    parser.add_argument("--episodes", type=int, default=10, metavar="N",
-                        help="number of episodes (default 10)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed")
-    parser.add_argument("--tasks", type=Path, default=None, metavar="DIR",
-                        help="cycle over the single-step problem files in DIR instead of "
-                             "sampling tasks")
-    parser.add_argument("--record", type=Path, default=None, metavar="OUT.gif",
-                        help="write an animated GIF of the episodes")
-    parser.add_argument("--physics-hz", type=int, default=PHYSICS_HZ, metavar="HZ",
-                        help=f"physics steps per simulated second (default {PHYSICS_HZ})")
-    parser.add_argument("--json", action="store_true",
-                        help="print one JSON object as the last line of stdout")
-    return parser
-
-
-def _evaluate_sequential(args: argparse.Namespace) -> int:
-    """Run the closed loop on each problem for ``args.episodes`` seeds; print the rates."""
-    from atr_tamp.executor import Executor, PolicyUnavailable, execute_problem, initial_scene
-    from atr_tamp.scene_graph import SceneGraphError, from_pddl_problem
-    from atr_tamp.sim.generate import InfeasibleScene, check_realisable
-    from atr_tamp.sim.recording import RecordingWorld, write_gif
-    from atr_tamp.skill import SkillError
-
-    started = time.perf_counter()
-    rows, frames = [], []
-    world = RecordingWorld(seed=args.seed, physics_hz=args.physics_hz)
-    try:
-        for path in args.problems:
-            domain, problem = _load(None, path)
-            sizes = from_pddl_problem(path.read_text(), str(path)).start.sizes()
-            # A problem no scene can realise is bad input; it fails before any episode.
-            check_realisable(initial_scene(problem, sizes))
-            executor = Executor(world, domain, policy=args.policy)
-            successes, unbuilt, skills = 0, 0, []
-            for episode in range(args.episodes):
-                record = args.record is not None and episode == 0
-                label = f"{problem.name} episode {episode + 1}/{args.episodes}"
-                try:
-                    execution, shot = execute_problem(domain, problem, sizes=sizes,
-                                                      seed=args.seed + episode, record=record,
-                                                      executor=executor)
-                except InfeasibleScene as error:
-                    # Rejection sampling ran out of attempts for this seed: a failed
-                    # episode, counted apart, not a reason to stop the evaluation.
-                    unbuilt += 1
-                    skills.append(0)
-                    print(f"{label}: failure: the initial state could not be built: {error}")
-                    continue
-                frames.extend(shot)
-                successes += execution.success
-                skills.append(execution.skills_used)
-                print(f"{label}: "
-                      f"{'success' if execution.success else 'failure: ' + execution.reason}"
-                      f" ({execution.skills_used} skills)")
-            rows.append({"problem": problem.name, "file": str(path),
-                         "episodes": args.episodes,
-                         "success_rate": successes / args.episodes,
-                         "mean_skills": sum(skills) / len(skills),
-                         "unbuilt_episodes": unbuilt})
-    except (PDDLError, SceneGraphError, InfeasibleScene, PolicyUnavailable, SkillError,
-            ValueError, OSError) as error:
-        print(f"atr-eval: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
-    finally:
-        world.close()
-    seconds = time.perf_counter() - started
-    for row in rows:
-        print(f"{row['problem']}: {row['success_rate']:.0%} of {row['episodes']} episodes "
-              f"reached the goal; {row['mean_skills']:.2f} skills on average")
-    if args.record is not None and frames:
-        write_gif(args.record, frames)
-        print(f"wrote {len(frames)} frames to {args.record}")
-    if args.json:
-        print(json.dumps({"policy": args.policy, "tasks": rows, "seconds": round(seconds, 3)}))
-    return EXIT_OK
-
-
-def eval_main(argv: Sequence[str] | None = None) -> int:
-    """Run ``atr-eval`` and return its exit code."""
-    parser = _eval_parser()
-    args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error("--episodes must be at least 1")
-    if args.physics_hz < 1:
-        parser.error("--physics-hz must be at least 1")
-    if args.record is not None and args.record.suffix.lower() != ".gif":
-        parser.error("--record writes a GIF: give a file name ending in .gif")
-    if bool(args.problems) == (args.skill is not None):
-        parser.error("give either --skill SKILL or sequential PROBLEM files, not both")
-    if args.checkpoint is not None and (args.problems or args.policy != "learned"):
-        parser.error("--checkpoint needs --skill SKILL and --policy learned")
-    if args.problems:
-        try:
-            args.problems = [resolve_problem(problem) for problem in args.problems]
-        except FileNotFoundError as error:
-            print(f"atr-eval: error: {error}", file=sys.stderr)
-            return EXIT_USAGE
-        return _evaluate_sequential(args)
-    # The simulator is imported here so that ``atr-plan`` does not pay for PyBullet.
-    from atr_tamp.acting import PolicyUnavailable, SkillPolicies
-    from atr_tamp.sim.env import SkillEnv
-    from atr_tamp.sim.recording import frame_every, write_gif
-    from atr_tamp.sim.tasks import task_from_problem
-    from atr_tamp.skill import REGISTRY, SkillError, load_warnings
-
-    try:
-        skill = REGISTRY.get(args.skill)
-    except SkillError as error:
-        for line in load_warnings():
-            print(f"atr-eval: {line}", file=sys.stderr)
-        print(f"atr-eval: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
-    if args.checkpoint is not None:
-        if not args.checkpoint.is_file():
-            print(f"atr-eval: error: no checkpoint file {args.checkpoint}", file=sys.stderr)
-            return EXIT_USAGE
-        skill = dataclasses.replace(skill, checkpoint=args.checkpoint)
-    try:
-        policies = SkillPolicies(args.policy, [skill])
-    except PolicyUnavailable as error:
-        print(f"atr-eval: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
-    network = policies.learned.get(skill.name)
-    aids = network.aids if network is not None else None
-    if network is not None:
-        print(f"{skill.name} checkpoint {skill.checkpoint}: trained with "
-              f"{_aids_text(aids)}")
-    tasks = None
-    if args.tasks is not None:
-        files = sorted(args.tasks.glob("*.pddl")) if args.tasks.is_dir() else []
-        if not files:
-            print(f"atr-eval: error: {args.tasks} is not a folder of .pddl problem files",
-                  file=sys.stderr)
-            return EXIT_USAGE
-        try:
-            tasks = [task_from_problem(path, args.skill) for path in files]
-        except (PDDLError, ValueError) as error:
-            print(f"atr-eval: error: {error}", file=sys.stderr)
-            return EXIT_USAGE
-    recording = args.record is not None
-    # A learned policy observes through its own layout and cloud size: the environment's
-    # observation is then the one the policy acts on.
-    observing = {"layout": network.layout, "points_per_object": network.points_per_object
-                 } if network is not None else {}
-    env = SkillEnv(args.skill, render_mode="rgb_array" if recording else None,
-                   record_every=frame_every(args.physics_hz) if recording else None,
-                   physics_hz=args.physics_hz, **observing)
-    frames = []
-    successes = 0
-    started = time.perf_counter()
-    try:
-        for episode in range(args.episodes):
-            options = {"task": tasks[episode % len(tasks)]} if tasks else None
-            observation, reset_info = env.reset(seed=args.seed + episode, options=options)
-            task = reset_info["task"]
-            policies.reseed(args.seed + episode)
-            action, _ = policies.act(skill, env.world, task.i, task.j, task.env_context,
-                                     view=env.view, observation=observation)
-            reward, info = env.execute(action)
-            successes += reward > 0
-            verdict = "success" if reward > 0 else "failure: " + "; ".join(
-                filter(None, [info["message"], *info["reasons"]]))
-            print(f"episode {episode + 1}/{args.episodes} {args.skill}({task.i}, {task.j}) "
-                  f"[{task.name}]: {verdict}")
-            frames.extend(env.frames)
-            if recording:
-                frames.append(env.render())
-    finally:
-        env.close()
-    seconds = time.perf_counter() - started
-    rate = successes / args.episodes
-    print(f"{args.skill} with the {policies.source(skill)} policy: {successes}/{args.episodes} "
-          f"succeeded ({rate:.0%}) in {seconds:.1f} s "
-          f"({args.episodes / seconds:.2f} episodes/s)")
-    if recording:
-        write_gif(args.record, frames)
-        print(f"wrote {len(frames)} frames to {args.record}")
-    if args.json:
-        print(json.dumps({"skill": args.skill, "policy": args.policy,
-                          "source": policies.source(skill), "aids": aids,
-                          "episodes": args.episodes, "success_rate": rate,
-                          "seconds": round(seconds, 3)}))
-    return EXIT_OK
-
-
-def _aids_text(aids: list[dict] | None) -> str:
-    """Return the aids a checkpoint was trained with, as ``name=value`` pairs."""
-    if aids is None:
-        return "aids not recorded"
-    if not aids:
-        return "no aids"
-    return "aids " + ", ".join(f"{aid['name']}={aid['value']}" for aid in aids)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from _markdown import write_section
 
-from atr_tamp.cli import eval_main
+from atr_tamp.eval_cli import eval_main
 from atr_tamp.sim.layout import PHYSICS_HZ
 
 START_MARKER = "<!-- sequential-benchmark:start -->"

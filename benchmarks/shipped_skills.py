@@ -31,7 +31,7 @@ START_MARKER = "<!-- shipped-skills:start -->"
 END_MARKER = "<!-- shipped-skills:end -->"
 BAR = 0.7
 PROBLEM_SEED, SAMPLED_SEED = 1000, 2000
-_EVAL = "import sys; from atr_tamp.cli import eval_main; sys.exit(eval_main(sys.argv[1:]))"
+_EVAL = "import sys; from atr_tamp.eval_cli import eval_main; sys.exit(eval_main(sys.argv[1:]))"
 
 
 def checkpoint_path(folder: Path, skill: str) -> Path:

@@ -12,7 +12,7 @@ import torch
 from conftest import REPO
 
 from atr_tamp.acting import PolicyUnavailable, SkillPolicies
-from atr_tamp.cli import eval_main
+from atr_tamp.eval_cli import eval_main
 from atr_tamp.executor import Executor, goal_atoms, initial_scene
 from atr_tamp.pddl import load_domain, make_problem
 from atr_tamp.policy import PointCloudPolicy, PolicyConfig

@@ -48,7 +48,7 @@ def test_a_crafted_pickle_is_refused_without_running(tmp_path):
 
 
 def test_train_resume_and_eval_refuse_a_crafted_checkpoint(tmp_path, capsys):
-    from atr_tamp.cli import eval_main
+    from atr_tamp.eval_cli import eval_main
     from atr_tamp.train_cli import train_main
 
     marker = tmp_path / "ran"

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from atr_tamp.cli import eval_main
+from atr_tamp.eval_cli import eval_main
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -17,8 +17,9 @@ REPO = Path(__file__).resolve().parent.parent
 def test_json_line_reports_the_success_rate(capsys: pytest.CaptureFixture[str]) -> None:
     assert eval_main(["--skill", "place-onto", "--episodes", "2", "--seed", "3", "--json"]) == 0
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert set(report) == {"skill", "policy", "source", "aids", "episodes", "success_rate",
-                           "seconds"}
+    assert set(report) == {"skill", "policy", "source", "suite", "aids", "episodes",
+                           "success_rate", "interval", "seconds"}
+    assert report["suite"] == "default" and report["interval"][0] < 1.0
     assert report["skill"] == "place-onto" and report["policy"] == "scripted"
     assert report["source"] == "scripted" and report["aids"] is None
     assert report["episodes"] == 2 and report["success_rate"] == 1.0
@@ -100,7 +101,7 @@ def test_empty_task_folder_exits_2(tmp_path: Path) -> None:
 
 def test_console_script_runs() -> None:
     result = subprocess.run(
-        [sys.executable, "-c", "import sys; from atr_tamp.cli import eval_main; "
+        [sys.executable, "-c", "import sys; from atr_tamp.eval_cli import eval_main; "
          "sys.exit(eval_main())", "--skill", "place-nextto", "--episodes", "1", "--json"],
         capture_output=True, text=True, timeout=120, cwd=REPO)
     assert result.returncode == 0, result.stderr

@@ -168,7 +168,7 @@ def test_atr_plan_rejects_an_unrealisable_scene(tmp_path, capsys):
 
 
 def test_atr_eval_reports_sequential_tasks(tmp_path, capsys):
-    from atr_tamp.cli import eval_main
+    from atr_tamp.eval_cli import eval_main
     from atr_tamp.scene_graph import to_pddl_problem
 
     problem = tmp_path / "tidy.pddl"
@@ -183,7 +183,7 @@ def test_atr_eval_reports_sequential_tasks(tmp_path, capsys):
 def test_atr_eval_counts_an_episode_whose_scene_cannot_be_built(tmp_path, capsys,
                                                                 monkeypatch):
     from atr_tamp import executor
-    from atr_tamp.cli import eval_main
+    from atr_tamp.eval_cli import eval_main
     from atr_tamp.scene_graph import to_pddl_problem
     from atr_tamp.sim.generate import InfeasibleScene
 
@@ -205,7 +205,7 @@ def test_atr_eval_counts_an_episode_whose_scene_cannot_be_built(tmp_path, capsys
 
 
 def test_atr_eval_needs_either_a_skill_or_problems(capsys):
-    from atr_tamp.cli import eval_main
+    from atr_tamp.eval_cli import eval_main
 
     for argv in ([], ["--skill", "place-onto", str(REPO / "problems" / "salt_in_container.pddl")]):
         with pytest.raises(SystemExit) as exit_info:

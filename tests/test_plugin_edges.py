@@ -48,7 +48,7 @@ def test_symbolic_planning_runs_without_the_broken_plugins(broken_registry, caps
 
 
 def test_a_command_that_needs_a_broken_plugin_exits_2(broken_registry, capsys, tmp_path):
-    from atr_tamp.cli import eval_main
+    from atr_tamp.eval_cli import eval_main
     from atr_tamp.train_cli import train_main
 
     assert eval_main(["--skill", "mop", "--episodes", "1"]) == 2

@@ -5,7 +5,8 @@ import pytest
 from conftest import BUILTIN_SKILLS, REPO
 
 from atr_tamp import resources
-from atr_tamp.cli import eval_main, plan_main
+from atr_tamp.cli import plan_main
+from atr_tamp.eval_cli import eval_main
 from atr_tamp.pddl import load_domain
 from atr_tamp.vocabulary import default_domain_path
 

@@ -24,9 +24,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet
 
 from atr_tamp.sim import layout
+from atr_tamp.sim._bullet import pybullet
 from atr_tamp.sim.kinematics import SHOULDER_HEIGHT, top_down_joints
 from atr_tamp.sim.world import (
     ARM_JOINTS,

@@ -52,10 +52,10 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet
 
 from atr_tamp.scene_graph import SceneGraph, Size
 from atr_tamp.sim import layout
+from atr_tamp.sim._bullet import pybullet
 from atr_tamp.sim.objects import (
     CONTAINER_FLOOR,
     CONTAINER_WALL,

@@ -29,10 +29,10 @@ import re
 from collections.abc import Sequence
 
 import numpy as np
-import pybullet
 
 from atr_tamp.scene_graph import Size
 from atr_tamp.sim import layout
+from atr_tamp.sim._bullet import pybullet
 from atr_tamp.sim.world import SimObject, World
 from atr_tamp.vocabulary import OBJECT_TYPES
 

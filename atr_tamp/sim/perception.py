@@ -47,10 +47,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pybullet
 
 from atr_tamp.scene_graph import EnvironmentContext, SceneGraph
 from atr_tamp.sim import layout
+from atr_tamp.sim._bullet import pybullet
 from atr_tamp.sim.objects import TABLE_SIZE, bbox_pose
 from atr_tamp.sim.world import World
 from atr_tamp.vocabulary import FIXED_TYPES, MOVABLE_TYPES

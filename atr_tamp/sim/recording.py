@@ -6,9 +6,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
-import pybullet
 
 from atr_tamp.files import atomic_write
+from atr_tamp.sim._bullet import pybullet
 from atr_tamp.sim.perception import Camera
 from atr_tamp.sim.world import World
 

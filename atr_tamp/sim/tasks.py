@@ -27,7 +27,7 @@ from atr_tamp.grounding import ground_effects
 from atr_tamp.pddl import make_problem
 from atr_tamp.scene_graph import EnvironmentContext, SceneGraph, from_pddl_problem
 from atr_tamp.sim.generate import InfeasibleScene, check_realisable
-from atr_tamp.sim.objects import TABLE_SIZE, default_size
+from atr_tamp.sim.objects import TABLE_SIZE, default_size, sample_size
 from atr_tamp.skill_action import SkillAction, skill_action
 
 #: Relative jitter applied to every default size.
@@ -121,8 +121,13 @@ def _env_context(rng: np.random.Generator) -> EnvironmentContext:
 
 def _random_scene(rng: np.random.Generator, action: SkillAction,
                   container_chance: float = CONTAINER_CHANCE,
-                  beside_rack_chance: float = BESIDE_RACK_CHANCE) -> SceneGraph:
-    """Return a random scene that holds what ``action`` needs (a rack, a hook, ...)."""
+                  beside_rack_chance: float = BESIDE_RACK_CHANCE,
+                  wide: bool = False) -> SceneGraph:
+    """Return a random scene that holds what ``action`` needs (a rack, a hook, ...).
+
+    Sizes are the objects' real-world ones jittered by ``SIZE_JITTER``, or with ``wide``
+    drawn over each type's whole range (``sample_size``).
+    """
     needed = action.required_types
     beyond = "beyondworkspace" in action.target_facts
     graph = SceneGraph()
@@ -144,7 +149,8 @@ def _random_scene(rng: np.random.Generator, action: SkillAction,
              for name in names}
     for name in names:
         workspace = None if types[name] == "rack" else "inworkspace"
-        graph.add_object(name, types[name], _jittered(rng, types[name], name), workspace)
+        size = sample_size(types[name], rng) if wide else _jittered(rng, types[name], name)
+        graph.add_object(name, types[name], size, workspace)
     movable = [name for name in names if types[name] != "rack"]
     for name in names:
         support = "table"
@@ -175,13 +181,16 @@ def _random_scene(rng: np.random.Generator, action: SkillAction,
 
 def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200,
                 container_chance: float = CONTAINER_CHANCE,
-                beside_rack_chance: float = BESIDE_RACK_CHANCE) -> SkillTask:
+                beside_rack_chance: float = BESIDE_RACK_CHANCE,
+                wide: bool = False) -> SkillTask:
     """Return a random feasible single-step task for a registered skill (module docstring).
 
     ``container_chance`` is the chance that a scene holds a container (not one with a
     hook), ``beside_rack_chance`` the chance that one of the objects standing on the
     table in a scene with a rack is next to it (as ``place-nextto(i, rack)`` leaves it
     before a push under the rack); the defaults are the evaluation distribution's.
+    ``wide`` draws every size over its type's whole range (``SIZE_RANGES``) instead of
+    jittering the real-world ones.
 
     Raises:
         SkillError: If the skill is not registered.
@@ -189,7 +198,7 @@ def sample_task(skill: str, rng: np.random.Generator, max_tries: int = 200,
     """
     action = skill_action(skill)
     for _ in range(max_tries):
-        graph = _random_scene(rng, action, container_chance, beside_rack_chance)
+        graph = _random_scene(rng, action, container_chance, beside_rack_chance, wide)
         try:
             check_realisable(graph)
         except InfeasibleScene:

@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pybullet
 import pybullet_data
 
 from atr_tamp.sim import layout
+from atr_tamp.sim._bullet import pybullet
 
 #: Joint indices of the Panda in ``franka_panda/panda.urdf``.
 ARM_JOINTS = tuple(range(7))
