@@ -1,14 +1,19 @@
-"""The shipped skill checkpoints against the scripted heuristics, 50 + 50 episodes each.
+"""The shipped skill checkpoints against the baselines, per suite, with 95% intervals.
 
     python benchmarks/shipped_skills.py [--skills place-onto ...] [--episodes 50]
-        [--checkpoint-dir skills] [--physics-hz HZ] [--out docs/benchmarks.md]
+        [--suites default problems wide] [--checkpoint-dir skills] [--physics-hz HZ]
+        [--out docs/benchmarks.md]
 
-For every skill, runs ``atr-eval --skill K --json`` with the scripted policy and, where
-``skills/<skill>.pt`` exists, with the learned one, on the skill's single-step problems
-(``problems/single_step/K``, cycled, seed 1000) and on feasible tasks drawn by the task
-generator (seed 2000); the learned policy acts with its mean action. The bar (issue 5):
-each shipped checkpoint succeeds on at least 70% of both. Numbers go between the markers
-below in ``docs/benchmarks.md``.
+For every skill and suite (``atr_tamp.suites``: ``default``, generated feasible tasks,
+seed 2000; ``problems``, its single-step problems cycled, seed 1000; ``wide``, sizes
+over each type's whole range, the fixed list the scripted policy solves) it runs
+``atr-eval --skill K --suite S --json`` with four policies: the learned one (the shipped
+checkpoint, acting with its mean), the best constant action in the checkpoint's action
+frame and heights (searched once and cached: ``atr_tamp.baselines``), the scripted
+heuristic (an oracle) and the untrained network. The targets (issue 26): learned at
+least 0.8 on ``default`` and ``problems``, and at least the constant plus 0.25 on
+``wide``. The table goes between the markers below in ``docs/benchmarks.md``, with the
+aids each checkpoint was trained with.
 """
 
 from __future__ import annotations
@@ -29,8 +34,11 @@ from atr_tamp.skill import REGISTRY
 REPO = Path(__file__).resolve().parent.parent
 START_MARKER = "<!-- shipped-skills:start -->"
 END_MARKER = "<!-- shipped-skills:end -->"
-BAR = 0.7
-PROBLEM_SEED, SAMPLED_SEED = 1000, 2000
+#: Targets: the learned rate on the default suite and the problems, and its lead over
+#: the constant on the wide suite.
+LEARNED_TARGET, WIDE_LEAD = 0.8, 0.25
+SEEDS = {"default": 2000, "problems": 1000, "wide": 0}
+POLICIES = ("learned", "constant", "scripted", "untrained")
 _EVAL = "import sys; from atr_tamp.eval_cli import eval_main; sys.exit(eval_main(sys.argv[1:]))"
 
 
@@ -39,23 +47,40 @@ def checkpoint_path(folder: Path, skill: str) -> Path:
     return folder / f"{skill.replace('-', '_')}.pt"
 
 
-def success_rate(skill: str, policy: str, episodes: int, problems: bool,
-                 checkpoint: Path | None, physics_hz: int = PHYSICS_HZ) -> float:
-    """Run ``atr-eval`` once and return its success rate."""
-    argv = ["--skill", skill, "--policy", policy, "--episodes", str(episodes),
-            "--physics-hz", str(physics_hz), "--json"]
-    if problems:
-        argv += ["--tasks", str(REPO / "problems" / "single_step" / skill),
-                 "--seed", str(PROBLEM_SEED)]
-    else:
-        argv += ["--seed", str(SAMPLED_SEED)]
+def evaluate(skill: str, policy: str, suite: str, episodes: int, checkpoint: Path | None,
+             physics_hz: int = PHYSICS_HZ) -> dict:
+    """Run ``atr-eval`` once and return its JSON report."""
+    argv = ["--skill", skill, "--policy", policy, "--suite", suite, "--episodes",
+            str(episodes), "--seed", str(SEEDS[suite]), "--physics-hz", str(physics_hz),
+            "--json"]
     if checkpoint is not None:
         argv += ["--checkpoint", str(checkpoint)]
     done = subprocess.run([sys.executable, "-c", _EVAL, *argv], capture_output=True,
                           text=True, cwd=REPO, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"atr-eval {' '.join(argv)} failed:\n{done.stderr}")
-    return float(json.loads(done.stdout.strip().splitlines()[-1])["success_rate"])
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _cell(report: dict | None) -> str:
+    if report is None:
+        return "—"
+    low, high = report["interval"]
+    return f"{report['success_rate']:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def _verdict(reports: dict[str, dict]) -> str:
+    """Return which targets the learned policy meets on this suite."""
+    learned, constant = reports.get("learned"), reports.get("constant")
+    if learned is None:
+        return "—"
+    suite = learned["suite"]
+    if suite == "wide":
+        if constant is None:
+            return "—"
+        lead = learned["success_rate"] - constant["success_rate"]
+        return f"{'yes' if lead >= WIDE_LEAD else 'no'} (lead {lead:+.2f})"
+    return "yes" if learned["success_rate"] >= LEARNED_TARGET else "no"
 
 
 def report(rows: list[dict], episodes: int, physics_hz: int = PHYSICS_HZ) -> str:
@@ -65,25 +90,29 @@ def report(rows: list[dict], episodes: int, physics_hz: int = PHYSICS_HZ) -> str
         START_MARKER,
         "## Shipped skill checkpoints (`benchmarks/shipped_skills.py`)",
         "",
-        f"{episodes} episodes per cell: the skill's single-step problems cycled (seed "
-        f"{PROBLEM_SEED}) and feasible generated tasks (seed {SAMPLED_SEED}); the learned "
-        f"policy acts with its mean; physics at {physics_hz} Hz. Bar: {BAR:.0%} on both. "
-        f"{when}.",
+        f"{episodes} episodes per cell, success rate [95% Wilson interval]; suites: "
+        f"`default` (generated feasible tasks, seed {SEEDS['default']}), `problems` (the "
+        f"single-step problems cycled, seed {SEEDS['problems']}), `wide` (sizes over each "
+        f"type's whole range, the fixed list the scripted policy solves). The learned "
+        f"policy and the untrained one act with their means; the constant is the best "
+        f"single action in the checkpoint's frame (cross-entropy search on other seeds). "
+        f"Targets: learned at least {LEARNED_TARGET} on `default` and `problems`, at least "
+        f"the constant + {WIDE_LEAD} on `wide`. Physics at {physics_hz} Hz. {when}.",
         "",
-        "| skill | checkpoint | problems: scripted | problems: learned | generated: scripted "
-        "| generated: learned | meets the bar |",
+        "| skill | suite | learned | constant | scripted | untrained | target met |",
         "|---|---|---|---|---|---|---|",
     ]
     for row in rows:
-        learned = row.get("learned")
-        meets = ("—" if learned is None
-                 else "yes" if min(learned) >= BAR else "no")
-        cells = [f"{row['scripted'][0]:.2f}",
-                 "—" if learned is None else f"{learned[0]:.2f}",
-                 f"{row['scripted'][1]:.2f}",
-                 "—" if learned is None else f"{learned[1]:.2f}"]
-        lines.append(f"| `{row['skill']}` | {row['checkpoint'] or 'none'} | "
-                     + " | ".join(cells) + f" | {meets} |")
+        for suite, reports in row["suites"].items():
+            cells = [_cell(reports.get(policy)) for policy in POLICIES]
+            lines.append(f"| `{row['skill']}` | {suite} | " + " | ".join(cells)
+                         + f" | {_verdict(reports)} |")
+    lines += ["", "Aids of each checkpoint (the simulator's truth its training used):", ""]
+    for row in rows:
+        aids = row.get("aids")
+        text = ("not recorded" if aids is None else "none (the paper's regime)" if not aids
+                else ", ".join(f"`{aid['name']}={aid['value']}`" for aid in aids))
+        lines.append(f"- `{row['skill']}` ({row['checkpoint'] or 'no checkpoint'}): {text}")
     lines.append(END_MARKER)
     return "\n".join(lines) + "\n"
 
@@ -93,6 +122,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     shipped = [name for name in REGISTRY.names() if REGISTRY.get(name).checkpoint is not None]
     parser.add_argument("--skills", nargs="+", choices=REGISTRY.names(), default=shipped)
+    parser.add_argument("--suites", nargs="+", choices=list(SEEDS),
+                        default=["default", "problems", "wide"])
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--checkpoint-dir", type=Path, default=REPO / "skills")
     parser.add_argument("--physics-hz", type=int, default=PHYSICS_HZ, metavar="HZ",
@@ -105,15 +136,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     for skill in args.skills:
         path = checkpoint_path(args.checkpoint_dir, skill)
         checkpoint = path if path.is_file() else None
-        row = {"skill": skill,
+        row = {"skill": skill, "suites": {}, "aids": None,
                "checkpoint": (str(path.relative_to(REPO)) if checkpoint and path.is_relative_to(
-                   REPO) else str(checkpoint) if checkpoint else None),
-               "scripted": [success_rate(skill, "scripted", args.episodes, suite, None,
-                                         args.physics_hz) for suite in (True, False)]}
-        if checkpoint is not None:
-            row["learned"] = [success_rate(skill, "learned", args.episodes, suite, checkpoint,
-                                           args.physics_hz) for suite in (True, False)]
-        print(json.dumps(row), flush=True)
+                   REPO) else str(checkpoint) if checkpoint else None)}
+        for suite in args.suites:
+            reports = {}
+            for policy in POLICIES:
+                if policy == "learned" and checkpoint is None:
+                    continue
+                reports[policy] = evaluate(skill, policy, suite, args.episodes, checkpoint,
+                                           args.physics_hz)
+            row["suites"][suite] = reports
+            if "learned" in reports:
+                row["aids"] = reports["learned"]["aids"]
+            print(json.dumps({"skill": skill, "suite": suite,
+                              **{k: v["success_rate"] for k, v in reports.items()}}),
+                  flush=True)
         rows.append(row)
     section = report(rows, args.episodes, args.physics_hz)
     print(section)
@@ -122,4 +160,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())
