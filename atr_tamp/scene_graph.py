@@ -93,12 +93,24 @@ class SceneGraphError(ValueError):
 # --------------------------------------------------------------------------- checks
 
 
+#: Words PDDL's grammar reserves: an object of that name writes a problem no reader loads
+#: (each measured with ``to_pddl_problem`` and the PDDL reader).
+RESERVED_NAMES = frozenset({
+    "all", "always", "and", "assign", "decrease", "define", "domain", "either", "end",
+    "exists", "forall", "imply", "increase", "maximize", "minimize", "not", "number", "or",
+    "preference", "problem", "sometime", "start", "when", "within",
+})
+
+
 def _check_name(name: object, what: str = "object name") -> str:
     if not isinstance(name, str) or not _NAME_PATTERN.match(name):
         raise SceneGraphError(
             f"invalid {what} {name!r}: use a lowercase PDDL name (a letter, then letters, "
             "digits, '-' or '_')"
         )
+    if name in RESERVED_NAMES:
+        raise SceneGraphError(f"invalid {what} {name!r}: it is a word PDDL reserves "
+                              f"({', '.join(sorted(RESERVED_NAMES))}); choose another")
     return name
 
 
@@ -113,6 +125,9 @@ def _check_type(name: str, type_: object) -> str:
 def _check_size(name: str, size: Iterable[float] | None) -> Size | None:
     if size is None:
         return None
+    if isinstance(size, (str, bytes)):
+        raise SceneGraphError(f"object {name!r} has invalid size {size!r}: give three lengths "
+                              "(x, y, z) in metres, not a string")
     try:
         # Adding 0.0 turns -0.0 into 0.0, so equal sizes also print the same.
         values = tuple(float(value) + 0.0 for value in size)

@@ -974,8 +974,12 @@ class _CollectorSteps:
 
 
 def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
-          progress: Callable[[str], None] | None = None) -> TrainResult:
+          progress: Callable[[str], None] | None = None, fresh: bool = False,
+          overwrite: bool = False) -> TrainResult:
     """Train ``config.skill``'s policy, writing curve, config and checkpoints to ``out_dir``.
+
+    The run holds the folder's lock (``atr_tamp.runlock``) from start to end: a second
+    run into it is refused.
 
     Args:
         config: The run's hyperparameters.
@@ -984,26 +988,43 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         progress: Where progress lines go (a status line every ``config.log_every``
             iterations, and the evaluations); ``None`` draws a progress bar on stderr
             instead, with the evaluations printed above it.
+        fresh: Refuse a folder that holds files (unless ``overwrite``), as ``atr-train``
+            does without ``--resume``.
+        overwrite: With ``fresh``, delete an earlier run's files (``RUN_FILES``) first.
 
     Raises:
         ValueError: If the config is invalid or does not match the run being resumed
-            (``CheckpointError``, a ValueError, when the checkpoint cannot be read).
+            (``CheckpointError``, a ValueError, when the checkpoint cannot be read), the
+            folder is in use (``RunLocked``) or, with ``fresh``, not empty.
         FileNotFoundError: If ``resume`` is set and there is no checkpoint.
     """
+    from atr_tamp.runlock import LOCK_FILE, RunLock
+
     entered = time.perf_counter()
     config.validate()
     config = config.resolved()
     keep_freed_memory()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    state = _saved_state(config, out / CHECKPOINT_FILE) if resume else None
-    run = _Run(config, out, state, progress)
-    del state
-    config.write_yaml(out / CONFIG_FILE)
-    run.run(entered)
-    result = TrainResult(max(config.iterations, run.start), run.curve, run.train_successes,
-                         run.infeasible, run.timings, out, config.aids())
-    _atomic_write_text(out / SUMMARY_FILE, json.dumps(result.to_json(), indent=2) + "\n")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out} is a file, not a folder")
+    with RunLock(out):
+        held = sorted(path.name for path in out.iterdir() if path.name != LOCK_FILE)
+        if fresh and held:
+            if not overwrite:
+                shown = ", ".join(held[:5]) + (", ..." if len(held) > 5 else "")
+                raise ValueError(f"{out} is not empty (it holds {shown}); continue its run "
+                                 f"with --resume, start over in it with --overwrite, or "
+                                 f"give another folder")
+            clear_run(out)
+        state = _saved_state(config, out / CHECKPOINT_FILE) if resume else None
+        run = _Run(config, out, state, progress)
+        del state
+        config.write_yaml(out / CONFIG_FILE)
+        run.run(entered)
+        result = TrainResult(max(config.iterations, run.start), run.curve,
+                             run.train_successes, run.infeasible, run.timings, out,
+                             config.aids())
+        _atomic_write_text(out / SUMMARY_FILE, json.dumps(result.to_json(), indent=2) + "\n")
     return result
 
 

@@ -91,7 +91,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     if args.resume and args.overwrite:
         parser.error("--resume continues the run in --out, --overwrite replaces it: give one")
     # Torch and PyBullet are imported after parsing, so that --help is instant.
-    from atr_tamp.train import CONFIG_FILE, TrainConfig, clear_run, train
+    from atr_tamp.train import CONFIG_FILE, TrainConfig, train
 
     try:
         if args.config is not None:
@@ -108,13 +108,12 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         if args.quiet:
             config.log_every = 0
         config.validate()
-        if not args.resume:
-            _check_fresh(args.out, args.overwrite, clear_run)
     except (OSError, ValueError, TypeError) as error:
         print(f"atr-train: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     try:
-        result = train(config, args.out, resume=args.resume)
+        result = train(config, args.out, resume=args.resume, fresh=not args.resume,
+                       overwrite=args.overwrite)
     except (FileNotFoundError, ValueError) as error:
         print(f"atr-train: error: {error}", file=sys.stderr)
         return EXIT_USAGE
@@ -130,25 +129,6 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         print(json.dumps(summary))
     return EXIT_OK
-
-
-def _check_fresh(out: Path, overwrite: bool, clear_run) -> None:
-    """Refuse an ``--out`` that holds files, unless ``overwrite`` (which clears a run's).
-
-    Raises:
-        ValueError: Naming what the folder holds and what to do.
-    """
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} is a file, not a folder")
-    held = sorted(path.name for path in out.iterdir()) if out.is_dir() else []
-    if not held:
-        return
-    if not overwrite:
-        shown = ", ".join(held[:5]) + (", ..." if len(held) > 5 else "")
-        raise ValueError(f"--out {out} is not empty (it holds {shown}); continue its run "
-                         f"with --resume, start over in it with --overwrite, or give "
-                         f"another folder")
-    clear_run(out)
 
 
 if __name__ == "__main__":

@@ -61,6 +61,7 @@ from atr_tamp.sim.objects import (
     CONTAINER_WALL,
     RACK_LEG_WIDTH,
     RACK_PLATE_THICKNESS,
+    SIZE_LIMITS,
     TABLE_SIZE,
     bbox_pose,
     create_object,
@@ -265,6 +266,10 @@ def _check(graph: SceneGraph) -> _Request:
         size = size if size is not None else default_size(type_, name)
         if min(size) <= 0.0:
             raise InfeasibleScene(f"{name} has size {_fmt(size)}: every length must be positive")
+        low, high = SIZE_LIMITS[type_]
+        if any(v < lo or v > hi for v, lo, hi in zip(size, low, high, strict=True)):
+            raise InfeasibleScene(f"{name} has size {_fmt(size)}: a {type_} is between "
+                                  f"{_fmt(low)} and {_fmt(high)} m (SIZE_LIMITS)")
         if type_ == "can" and abs(size[0] - size[1]) > 1e-6:
             raise InfeasibleScene(f"can {name} is round, so its x and y must be equal, got "
                                   f"{_fmt(size)}")

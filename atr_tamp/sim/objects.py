@@ -61,6 +61,17 @@ SIZE_RANGES: dict[str, tuple[Size, Size]] = {
     "can": ((0.03, 0.03, 0.04), (0.10, 0.10, 0.20)),
 }
 
+#: Physical bounds ``(low, high)`` on each type's size (x, y, z), metres: what fits on
+#: the table and the robot can see and act on. A scene with a size outside them is refused
+#: before anything is built (they contain ``SIZE_RANGES``).
+SIZE_LIMITS: dict[str, tuple[Size, Size]] = {
+    "rack": ((0.08, 0.08, 0.04), (0.80, 1.00, 0.60)),
+    "container": ((0.05, 0.05, 0.02), (0.60, 0.60, 0.40)),
+    "hook": ((0.05, 0.03, 0.005), (0.80, 0.50, 0.10)),
+    "box": ((0.01, 0.01, 0.01), (0.50, 0.50, 0.60)),
+    "can": ((0.01, 0.01, 0.01), (0.30, 0.30, 0.50)),
+}
+
 #: The paper's named objects: type and real-world default size (x, y, z).
 #: Boxes that the shipped problems push under the rack (sugar, milk) are short enough
 #: to pass under the default rack's plate (underside at 0.11 m).
