@@ -204,6 +204,17 @@ class PriorConfig:
     PDDL action's parameters declare (a movable i, a rack for push-under's j, a hook for
     pull-with's j), instead of among all objects. The domain's own information, not an
     oracle; False draws among all objects, as the paper's uniform draw."""
+    applicable_targets: bool = False
+    """Draw the skill context among the pairs ``(i, j)`` for which the skill's PDDL action
+    applies in the drawn scene, drawing the scene anew (at most ``max_scene_draws``
+    times) while none does: the prior ``p(w | the action applies)``. It reads only the
+    drawn task's own facts against the domain (the planner never calls a skill whose
+    precondition fails), no simulator truth and no feasibility oracle, so it is not an
+    aid. Off, the paper's prior: measured on 2000 typed draws, the action applies to the
+    drawn targets in 19% of place-onto's draws and 3% of pull-with's, whose untrained
+    policy then meets a task it solves a few times in 10,000 iterations."""
+    max_scene_draws: int = 200
+    """Most scenes ``applicable_targets`` draws for one task before it keeps the last."""
     p_generator: float = 0.0
     """Chance that a draw is instead a feasible task of the evaluation generator
     :func:`~atr_tamp.sim.tasks.sample_task` (its objects renamed to the layout's canonical
@@ -266,7 +277,8 @@ class TaskPrior:
       ``inworkspace``;
     * the skill context is ``(skill, i, j)`` with ``i`` and ``j`` two distinct objects
       drawn uniformly from all of them, the table included (or, with
-      ``typed_targets``, among the objects whose types fit the skill's targets);
+      ``typed_targets``, among the objects whose types fit the skill's targets; with
+      ``applicable_targets``, among the pairs the skill's action applies to);
     * the camera position and look-at point are the defaults of
       :class:`~atr_tamp.scene_graph.EnvironmentContext` plus independent uniform
       offsets of at most ``camera_jitter`` and ``target_jitter`` per axis, and the
@@ -323,6 +335,25 @@ class TaskPrior:
         rng, cfg = self.rng, self.config
         if cfg.p_generator and rng.random() < cfg.p_generator:
             return None, self._generated(skill)
+        for _ in range(cfg.max_scene_draws if cfg.applicable_targets else 1):
+            scene, names, types = self._scene()
+            pairs = self._applicable_pairs(skill, scene) if cfg.applicable_targets else []
+            if pairs:
+                i, j = pairs[int(rng.integers(len(pairs)))]
+                break
+        else:
+            i, j = self._targets(skill, names, types)
+        return TaskParams._adopt(scene, ((skill, i, j),), self._env_context()), None
+
+    @staticmethod
+    def _applicable_pairs(skill: str, scene: SceneGraph) -> list[tuple[str, str]]:
+        from atr_tamp.skill_action import skill_action
+
+        return skill_action(skill).applicable_actions(scene)
+
+    def _scene(self) -> tuple[SceneGraph, list[str], list[str]]:
+        """Draw one scene of the prior; return it, its object names and their types."""
+        rng, cfg = self.rng, self.config
         count = int(rng.integers(cfg.min_objects, self._max_objects + 1))
         drawn = [PRIOR_TYPES[k] for k in rng.integers(len(PRIOR_TYPES), size=count - 1)]
         # Slot order is type code order; canonical names then sort in slot order too.
@@ -356,9 +387,7 @@ class TaskPrior:
                 scene.add_relation("under", name, racks[int(rng.integers(len(racks)))])
             if others and rng.random() < cfg.p_nextto:
                 scene.add_relation("nextto", name, others[int(rng.integers(len(others)))])
-
-        i, j = self._targets(skill, names, types)
-        return TaskParams._adopt(scene, ((skill, i, j),), self._env_context()), None
+        return scene, names, types
 
     def _generated(self, skill: str) -> np.ndarray:
         """Return the vector of a feasible task from ``sample_task``.

@@ -117,12 +117,15 @@ class TrainConfig:
     """The sampler's own hyperparameters: fields of ``SAMPLERS[sampler].Config`` (ATR's
     ``beta``, ``k_nearest``, ``neighbour_subset``, ``epsilon``; PLR's
     ``replay_probability``; ``encoder`` as a mapping), except ``prior`` and
-    ``batch_size``, which ``typed_targets``, ``p_generator``, the generator chances and
+    ``batch_size``, which the prior's fields here (``typed_targets`` ...) and
     ``sampler_batch`` set. Missing fields keep the sampler's defaults; the
     ``config.yaml`` a run writes lists them all (:meth:`resolved`)."""
     typed_targets: bool = True
     """Let the prior draw i and j among the objects whose types fit the skill's PDDL
     parameters (see PriorConfig; the default)."""
+    applicable_targets: bool = False
+    """Let the prior draw only tasks whose skill action applies (see
+    ``PriorConfig.applicable_targets``: domain information, not an aid)."""
     p_generator: float = 0.0
     """Chance that the prior draws a feasible task of ``sample_task`` instead (see
     ``PriorConfig.p_generator``; 0, the default, is the paper's prior)."""
@@ -266,7 +269,9 @@ class TrainConfig:
                              f"{', '.join(unknown)}; known: {', '.join(known)}")
         options = _from_dict(config_class, self.sampler_options,
                              f"sampler_options of {self.sampler}")
-        prior = PriorConfig(typed_targets=self.typed_targets, p_generator=self.p_generator,
+        prior = PriorConfig(typed_targets=self.typed_targets,
+                            applicable_targets=self.applicable_targets,
+                            p_generator=self.p_generator,
                             generator_container_chance=self.generator_container_chance,
                             generator_beside_rack_chance=self.generator_beside_rack_chance)
         changes: dict[str, Any] = {"prior": prior}
@@ -351,7 +356,7 @@ class TrainConfig:
 
 #: The fields of a sampler's config that TrainConfig's own fields set.
 SAMPLER_FIELDS_SET_HERE = {
-    "prior": "typed_targets, p_generator and the generator chances",
+    "prior": "typed_targets, applicable_targets, p_generator and the generator chances",
     "batch_size": "sampler_batch",
 }
 

@@ -188,3 +188,18 @@ def test_the_generator_s_tasks_have_the_prior_s_environment_contexts():
     assert not np.any(np.all(np.isclose(generated[:, 3:6], default_target), axis=1))
     assert np.allclose(generated.mean(0), prior.mean(0), atol=0.01)
     assert np.allclose(generated.std(0), prior.std(0), atol=0.01)
+
+
+@pytest.mark.parametrize("skill", ["pull-with", "push-under"])
+def test_applicable_targets_draw_only_tasks_the_skill_applies_to(skill):
+    plain = TaskPrior(np.random.default_rng(3))
+    conditioned = TaskPrior(np.random.default_rng(3), PriorConfig(applicable_targets=True))
+    plain_tasks = [plain.sample(skill) for _ in range(60)]
+    tasks = [conditioned.sample(skill) for _ in range(60)]
+    assert sum(applicable(t.scene, skill, t.i, t.j) for t in plain_tasks) < 20
+    assert all(applicable(t.scene, skill, t.i, t.j) for t in tasks)
+    assert len({t.to_vector().tobytes() for t in tasks}) == 60  # still a spread of scenes
+    again = TaskPrior(np.random.default_rng(3), PriorConfig(applicable_targets=True))
+    assert [again.sample(skill) for _ in range(60)] == tasks  # seeded
+    # Some are still physically unbuildable: that stays the sampler's to learn.
+    assert 0 < sum(_feasible(t) for t in tasks) < 60
