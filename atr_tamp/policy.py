@@ -147,6 +147,13 @@ class PolicyConfig:
     mixture whose weights the head also predicts. A deviation for skills whose successful
     actions form separate clusters: place-nextto's scripted actions put i on whichever
     side of j has room, and a single Gaussian fitted to them lets go on j itself."""
+    initial_action: tuple[float, ...] = ()
+    """Mean action of the untrained policy (p_i xyz, p_j xyz), metres in the action
+    frame and heights; empty, the middle of the skill's bounds. A designer's starting
+    guess (grip just below the top of i, release just above j's support), not an aid:
+    it reads nothing of any task. Where the middle of the bounds is no action at all
+    (``"support"`` heights: it grips i 3 cm above its top), exploring from it at
+    ``initial_std`` finds no success to learn from."""
     initial_std: float = 0.01
     """Standard deviation of the untrained policy in every action dimension, metres.
 
@@ -272,18 +279,33 @@ class PointCloudPolicy(nn.Module):
         self.mean_out = nn.Linear(cfg.head_widths[-1], ACTION_DIM * k)
         self.log_std_out = nn.Linear(cfg.head_widths[-1], ACTION_DIM * k)
         self.logit_out = nn.Linear(cfg.head_widths[-1], k) if k > 1 else None
+        start = self._initial_units()
         with torch.no_grad():
             self.mean_out.weight.mul_(0.1)
-            self.mean_out.bias.zero_()
+            self.mean_out.bias.copy_(start.repeat(k))
             if k > 1:
                 # Distinct starting means, or the components would stay one and the same.
                 spread = torch.randn(k, ACTION_DIM, generator=torch.Generator().manual_seed(k))
-                self.mean_out.bias.copy_((0.2 * spread).flatten())
+                self.mean_out.bias.copy_((start + 0.2 * spread).flatten())
                 self.logit_out.weight.mul_(0.1)
                 self.logit_out.bias.zero_()
             self.log_std_out.weight.mul_(0.1)
             self.log_std_out.bias.copy_((cfg.initial_std / self.action_half).log().clamp(
                 cfg.min_log_std, cfg.max_log_std).repeat(k))
+
+    def _initial_units(self) -> torch.Tensor:
+        """Return the mean output's bias for ``initial_action`` (zeros: the bounds' middle)."""
+        initial = self.config.initial_action
+        if not initial:
+            return torch.zeros(ACTION_DIM)
+        if len(initial) != ACTION_DIM:
+            raise ValueError(f"initial_action needs {ACTION_DIM} values (p_i xyz, p_j xyz), "
+                             f"got {len(initial)}")
+        units = self._normalise(torch.tensor(initial, dtype=torch.float32))
+        if bool((units.abs() >= 1).any()):
+            raise ValueError(f"initial_action {tuple(initial)} is outside the {self.skill} "
+                             f"bounds {self.bounds.low} .. {self.bounds.high}")
+        return torch.atanh(units)
 
     # -- the network -------------------------------------------------------------------
 

@@ -525,3 +525,22 @@ def test_mixture_checkpoints_round_trip(tmp_path):
                                policy.act(obs, deterministic=True))
     with pytest.raises(ValueError, match="components must be at least 1"):
         PointCloudPolicy("place-nextto", 16, PolicyConfig(components=0))
+
+
+def test_initial_action_is_the_untrained_mean_in_the_world_frame():
+    rng = np.random.default_rng(2)
+    start = (0.02, -0.01, -0.02, 0.05, 0.0, 0.02)
+    torch.manual_seed(0)
+    policy = PointCloudPolicy("place-onto", 16, PolicyConfig(
+        point_widths=(16, 32), object_width=32, scene_width=16, head_widths=(64,),
+        initial_action=start))
+    for _ in range(5):
+        action = policy.act(_obs(rng), deterministic=True)
+        np.testing.assert_allclose(action, start, atol=0.015)
+    middle = _policy().act(_obs(rng), deterministic=True)
+    bounds = get_skill("place-onto").bounds
+    np.testing.assert_allclose(middle, (np.array(bounds.low) + bounds.high) / 2, atol=0.015)
+    with pytest.raises(ValueError, match="outside the place-onto bounds"):
+        PointCloudPolicy("place-onto", 16, PolicyConfig(initial_action=(0, 0, 0, 0, 0, 0.5)))
+    with pytest.raises(ValueError, match="needs 6 values"):
+        PointCloudPolicy("place-onto", 16, PolicyConfig(initial_action=(0.0, 0.0)))
