@@ -55,7 +55,7 @@ ACTION_DIM = 6
 #: Task-vector entries are divided by this before they enter the network.
 SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
-ACTION_FRAMES = ("world", "objects", "beside", "corner", "targets", "push", "edge")
+ACTION_FRAMES = ("world", "objects", "handle", "beside", "corner", "targets", "push", "edge")
 #: The values of ``PolicyConfig.heights``.
 HEIGHT_FRAMES = ("reference", "support", "level", "ceiling")
 #: The values of ``PointCloudPolicy.winner_search``.
@@ -68,6 +68,11 @@ SUPPORT_REGION = 0.5
 SUPPORT_FALLBACK_REGION = 0.9
 #: Headings tried when fitting the smallest rectangle around a cloud's footprint.
 RECTANGLE_HEADINGS = 36
+#: Headings over 90 degrees that the ``"handle"`` frame's L fit tries.
+HOOK_HEADINGS = 90
+#: Narrowest band along a rectangle's edge whose points count as on it, m (a hook's
+#: bars are at least this wide; perception's ``EDGE_BAND``).
+HOOK_BAND = 0.012
 #: Format of the checkpoint dictionary; bump when its keys change. Format 2 added the
 #: skill codes (``skills``) and the action bounds to the metadata.
 CHECKPOINT_FORMAT = 2
@@ -100,7 +105,12 @@ class PolicyConfig:
     toward its denser end (a hook's head). Predicting in these frames makes an action
     that serves every pose of the objects one constant: measured on 20 feasible pull-with
     tasks, the scripted actions' mean succeeds on 0.85 as a constant in these frames and
-    on none in the world frame. ``"beside"`` (for place-nextto) keeps p_i's frame and
+    on none in the world frame. ``"handle"`` (for pull-with): p_i's ``"objects"`` axes;
+    p_j's x along the long side of the smallest rectangle around j's footprint (an L's
+    bounding box), toward its denser end (the head), its origin on the handle's line
+    (the median of the points of the half away from the head), so that the middle of
+    the bounds grips the handle rather than the air inside the L (the principal axis of
+    an L is tilted off its handle by the head). ``"beside"`` (for place-nextto) keeps p_i's frame and
     puts p_j's on the side of j that faces i, its origin where i's footprint touches j's
     (see :meth:`PointCloudPolicy.transforms`), so that releasing i beside j is one
     constant whatever the objects' sizes and poses. ``"corner"`` moves that origin along
@@ -427,8 +437,8 @@ class PointCloudPolicy(nn.Module):
 
         For part ``k`` (0 is p_i, 1 is p_j) the world offset ``(x, y)`` is
         ``matrices[:, k] @ local + shifts[:, k]``; ``matrices (B, 2, 2, 2)`` are
-        orthonormal and ``shifts (B, 2, 2)`` in metres, zero but for ``"beside"``'s and
-        ``"corner"``'s p_j, ``"push"``'s p_i and ``"edge"``'s p_i and p_j.
+        orthonormal and ``shifts (B, 2, 2)`` in metres, zero but for ``"handle"``'s,
+        ``"beside"``'s and ``"corner"``'s p_j, ``"push"``'s p_i and ``"edge"``'s p_i and p_j.
 
         In the ``"beside"`` frame, p_j's axes come from the smallest rectangle around the
         horizontal footprint of j's cloud (its top face spans the footprint): x is the
@@ -463,6 +473,8 @@ class PointCloudPolicy(nn.Module):
         first = _rotation(bearing)
         if self.config.action_frame == "objects":
             second = _rotation(_principal_axis(cloud_j[..., :2]))
+        elif self.config.action_frame == "handle":
+            second, shifts[:, 1] = _handle(cloud_j)
         else:
             second, shifts[:, 1] = _beside(cloud_i[..., :2], cloud_j[..., :2],
                                            corner=self.config.action_frame == "corner")
@@ -637,6 +649,60 @@ def _principal_axis(flat: torch.Tensor) -> torch.Tensor:
     middle = (along.max(dim=1).values + along.min(dim=1).values) / 2
     # The centroid (0 here) lies beyond the middle on the denser side.
     return torch.where(middle > 0, axis + math.pi, axis)
+
+
+def _handle(cloud: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Return a hook's ``"handle"`` axes ``(B, 2, 2)`` and origin ``(B, 2)`` from its cloud.
+
+    The hook's L is fitted to the footprint as perception fits it
+    (:func:`atr_tamp.sim.estimation._fit_hook`, here over ``HOOK_HEADINGS`` headings):
+    of the rectangles around the points and the corners where the two bars could meet,
+    the one that puts the most points on the corner's two edges. x runs along the handle
+    toward the head, y along the head; the origin is on the handle's line, half a bar's
+    width in from the rectangle's edge, at the middle of its length. Offsets are from
+    the rectangle's centre, where the hook's estimated frame (its reference) is.
+    """
+    flat = cloud[..., :2]
+    band = (cloud[..., 2].max(1).values - cloud[..., 2].min(1).values).clamp(min=HOOK_BAND)
+    headings = torch.arange(HOOK_HEADINGS, dtype=flat.dtype, device=flat.device) * (
+        math.pi / 2 / HOOK_HEADINGS)
+    u = torch.stack([headings.cos(), headings.sin()], dim=-1)  # (H, 2)
+    v = torch.stack([-u[:, 1], u[:, 0]], dim=-1)
+    local = torch.stack([flat @ u.T, flat @ v.T], dim=-1)  # (B, P, H, 2)
+    low, high = local.min(dim=1).values, local.max(dim=1).values  # (B, H, 2)
+    width = band[:, None, None]
+    near_low = local <= (low + width)[:, None]  # (B, P, H, 2)
+    near_high = local >= (high - width)[:, None]
+    # Corner (side_u, side_v): the bar along v at u's low or high end, the bar along u
+    # at v's low or high end. For a right-handed frame with the handle along the longer
+    # side, only two of the four corners are allowed per heading (see _fit_hook).
+    along_u = (high - low)[..., 0] >= (high - low)[..., 1]  # (B, H): handle along u
+    scores, frames = [], []
+    for side_u in (0, 1):
+        for side_v in (0, 1):
+            on_u = (near_high if side_u else near_low)[..., 0]
+            on_v = (near_high if side_v else near_low)[..., 1]
+            score = (on_u | on_v).to(flat.dtype).mean(dim=1)  # (B, H)
+            # Handle along u: x = +-u toward the corner, y = -+v (away from the v bar).
+            sign_u, sign_v = (1.0 if side_u else -1.0), (1.0 if side_v else -1.0)
+            right_u = sign_u * -sign_v > 0  # det[[su, 0], [0, -sv]] > 0
+            right_v = -sign_u * sign_v < 0  # det[[0, -su], [sv, 0]] = su * sv > 0
+            allowed = torch.where(along_u, torch.tensor(right_u), torch.tensor(right_v))
+            scores.append(torch.where(allowed, score, torch.full_like(score, -1.0)))
+            x_u = sign_u * u[None].expand_as(low)  # (B, H, 2)
+            x_v = sign_v * v[None].expand_as(low)
+            frames.append(torch.where(along_u[..., None], x_u, x_v))
+    score = torch.stack(scores, dim=-1)  # (B, H, 4)
+    area = ((high - low)[..., 0] * (high - low)[..., 1])[..., None]
+    flat_best = (score - 1e-6 * area).flatten(1).argmax(dim=1)  # ties: the smaller box
+    rows = torch.arange(flat.shape[0], device=flat.device)
+    heading, corner = flat_best // 4, flat_best % 4
+    x = torch.stack(frames, dim=2)[rows, heading, corner]  # (B, 2)
+    y = torch.stack([-x[:, 1], x[:, 0]], dim=-1)
+    head = torch.where(along_u[rows, heading], (high - low)[rows, heading, 1],
+                       (high - low)[rows, heading, 0])
+    handle_line = (-head / 2 + band / 2)[:, None] * y
+    return torch.stack([x, y], dim=-1), handle_line
 
 
 def _min_rectangle(flat: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

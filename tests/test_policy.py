@@ -544,3 +544,41 @@ def test_initial_action_is_the_untrained_mean_in_the_world_frame():
         PointCloudPolicy("place-onto", 16, PolicyConfig(initial_action=(0, 0, 0, 0, 0, 0.5)))
     with pytest.raises(ValueError, match="needs 6 values"):
         PointCloudPolicy("place-onto", 16, PolicyConfig(initial_action=(0.0, 0.0)))
+
+
+def _hook_cloud(yaw, centre, handle=0.30, head=0.12, width=0.02, points=128):
+    """Return points on the top of an L: a handle along x, the head at its +x end toward +y.
+
+    Returned with the handle's line (world (x, y) of the handle's middle) and its axis.
+    """
+    rng = np.random.default_rng(4)
+    on_handle = rng.random(points) < handle / (handle + head)
+    x = np.where(on_handle, rng.uniform(-handle / 2, handle / 2, points),
+                 rng.uniform(handle / 2 - width, handle / 2, points))
+    y = np.where(on_handle, rng.uniform(-width / 2, width / 2, points),
+                 rng.uniform(width / 2, head - width / 2, points))
+    c, s = np.cos(yaw), np.sin(yaw)
+    flat = np.stack([c * x - s * y, s * x + c * y], axis=1) + centre
+    cloud = np.concatenate([flat, np.full((points, 1), width)], axis=1).astype(np.float32)
+    cloud[0, 2] = 0.0  # a point of the side, down at the table
+    return cloud, np.asarray(centre), np.array([c, s])
+
+
+def test_handle_frame_runs_along_the_handle_from_its_line():
+    """The L fit finds the handle however the hook lies; the origin sits on its line."""
+    from atr_tamp.policy import _handle
+
+    for yaw in (0.2, 1.9, -2.6):
+        cloud, handle_middle, axis = _hook_cloud(yaw, (0.45, -0.1))
+        axes, origin = _handle(torch.tensor(cloud[None]))
+        x = axes[0, :, 0].numpy()
+        assert x @ axis > 0.999  # along the handle, toward the head
+        # The L's bounding box centre (the hook's reference) plus the origin is on the
+        # handle's line, near its middle.
+        low = cloud[:, :2] @ np.stack([axis, [-axis[1], axis[0]]], axis=1)
+        box_centre_local = (low.min(0) + low.max(0)) / 2
+        box_centre = box_centre_local @ np.stack([axis, [-axis[1], axis[0]]])
+        on_line = box_centre + origin[0].numpy()
+        offset = on_line - handle_middle
+        across = offset @ np.array([-axis[1], axis[0]])
+        assert abs(across) < 0.005, across
