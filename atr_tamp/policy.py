@@ -106,12 +106,12 @@ class PolicyConfig:
     that serves every pose of the objects one constant: measured on 20 feasible pull-with
     tasks, the scripted actions' mean succeeds on 0.85 as a constant in these frames and
     on none in the world frame. ``"handle"`` (for pull-with): p_i's ``"objects"`` axes;
-    p_j's x along the long side of the smallest rectangle around j's footprint (an L's
-    bounding box), toward its denser end (the head), its origin on the handle's line
-    (the median of the points of the half away from the head), so that the middle of
-    the bounds grips the handle rather than the air inside the L (the principal axis of
-    an L is tilted off its handle by the head). ``"beside"`` (for place-nextto) keeps p_i's frame and
-    puts p_j's on the side of j that faces i, its origin where i's footprint touches j's
+    p_j's from the L fitted to j's footprint as perception fits a hook, x along the
+    handle toward the head, the origin on the handle's line at the middle of the L's
+    bounding box, so that the middle of the bounds grips the handle rather than the air
+    inside the L (measured on 40 generated tasks: the untrained policy succeeds on 0.68
+    in this frame, on none in ``"objects"``). ``"beside"`` (for place-nextto) keeps
+    p_i's frame and puts p_j's on the side of j that faces i, its origin where i's footprint touches j's
     (see :meth:`PointCloudPolicy.transforms`), so that releasing i beside j is one
     constant whatever the objects' sizes and poses. ``"corner"`` moves that origin along
     j's side to its end nearer i, where i's side lines up with it: beside a rack, i then
