@@ -112,9 +112,9 @@ class PolicyConfig:
     inside the L (measured on 40 generated tasks: the untrained policy succeeds on 0.68
     in this frame, on none in ``"objects"``). ``"beside"`` (for place-nextto) keeps
     p_i's frame and puts p_j's on the side of j that faces i, its origin where i's
-    footprint touches j's (see :meth:`PointCloudPolicy.transforms`), so that releasing i beside j is one
-    constant whatever the objects' sizes and poses. ``"corner"`` moves that origin along
-    j's side to its end nearer i, where i's side lines up with it: beside a rack, i then
+    footprint touches j's (see :meth:`PointCloudPolicy.transforms`), so that releasing
+    i beside j is one constant whatever the objects' sizes and poses. ``"corner"`` moves
+    that origin along j's side to its end nearer i, where i's side lines up with it: beside a rack, i then
     stands by a leg, clear of the opening a later push-under goes through (measured in the
     closed loop: unstack_and_store reaches its goal on 18 of 20 seeds with the
     ``"beside"`` checkpoint's actions moved there, on 12 as they are). ``"targets"`` (for
