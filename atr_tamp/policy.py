@@ -99,35 +99,34 @@ class PolicyConfig:
     max_log_std: float = 0.0
     """Upper clamp of the log standard deviation, in normalised action units."""
     action_frame: str = "world"
-    """How the Gaussian's horizontal offsets are oriented: ``"world"`` (the paper's
-    offsets along the robot base's axes) or ``"objects"``: p_i's x axis points from the
-    robot base to target i and p_j's along the principal horizontal axis of j's cloud,
-    toward its denser end (a hook's head). Predicting in these frames makes an action
-    that serves every pose of the objects one constant: measured on 20 feasible pull-with
-    tasks, the scripted actions' mean succeeds on 0.85 as a constant in these frames and
-    on none in the world frame. ``"handle"`` (for pull-with): p_i's ``"objects"`` axes;
-    p_j's from the L fitted to j's footprint as perception fits a hook, x along the
-    handle toward the head, the origin on the handle's line at the middle of the L's
-    bounding box, so that the middle of the bounds grips the handle rather than the air
-    inside the L (measured on 40 generated tasks: the untrained policy succeeds on 0.68
-    in this frame, on none in ``"objects"``). ``"beside"`` (for place-nextto) keeps
-    p_i's frame and puts p_j's on the side of j that faces i, its origin where i's
-    footprint touches j's (see :meth:`PointCloudPolicy.transforms`), so that releasing
-    i beside j is one constant whatever the objects' sizes and poses. ``"corner"`` moves
-    that origin along j's side to its end nearer i, where i's side lines up with it: beside a rack, i then
-    stands by a leg, clear of the opening a later push-under goes through (measured in the
-    closed loop: unstack_and_store reaches its goal on 18 of 20 seeds with the
-    ``"beside"`` checkpoint's actions moved there, on 12 as they are). ``"targets"`` (for
-    push-under): p_i's x axis points from target i to target j, p_j's from j to i (cloud
-    centroids); measured on 30 feasible push-under tasks, the scripted actions' mean
-    succeeds on 0.50 as a constant in these frames, on 0.03 in the world frame. ``"push"``: the
-    ``"targets"`` axes with p_i's origin on i's back face (half its cloud's extent
-    behind its middle, away from j), so that where a push starts behind i does not
-    depend on i's size (a container is four times as deep as a box); as a constant,
-    0.60 of the same 30 tasks. ``"edge"``: the ``"push"`` frame with p_j's origin moved
-    from j's middle to the edge of j's cloud that faces i, along the same axis, so that
-    how deep a push ends does not depend on j's size. A deviation from the paper; heights
-    stay as they are."""
+    """How the Gaussian's horizontal offsets are oriented: ``"world"`` (the paper's offsets along
+    the robot base's axes) or ``"objects"``: p_i's x axis points from the robot base to
+    target i and p_j's along the principal horizontal axis of j's cloud, toward its denser
+    end (a hook's head). Predicting in these frames makes an action that serves every pose
+    of the objects one constant: measured on 20 feasible pull-with tasks, the scripted
+    actions' mean succeeds on 0.85 as a constant in these frames and on none in the world
+    frame. ``"handle"`` (for pull-with): p_i's ``"objects"`` axes; p_j's from the L fitted
+    to j's footprint as perception fits a hook, x along the handle toward the head, the
+    origin on the handle's line at the middle of the L's bounding box, so that the middle of
+    the bounds grips the handle rather than the air inside the L (measured on 40 generated
+    tasks: the untrained policy succeeds on 0.68 in this frame, on none in ``"objects"``).
+    ``"beside"`` (for place-nextto) keeps p_i's frame and puts p_j's on the side of j that
+    faces i, its origin where i's footprint touches j's (see
+    :meth:`PointCloudPolicy.transforms`), so that releasing i beside j is one constant
+    whatever the objects' sizes and poses. ``"corner"`` moves that origin along j's side to
+    its end nearer i, where i's side lines up with it: beside a rack, i then stands by a
+    leg, clear of the opening a later push-under goes through (measured in the closed loop:
+    unstack_and_store reaches its goal on 18 of 20 seeds with the ``"beside"`` checkpoint's
+    actions moved there, on 12 as they are). ``"targets"`` (for push-under): p_i's x axis
+    points from target i to target j, p_j's from j to i (cloud centroids); measured on 30
+    feasible push-under tasks, the scripted actions' mean succeeds on 0.50 as a constant in
+    these frames, on 0.03 in the world frame. ``"push"``: the ``"targets"`` axes with p_i's
+    origin on i's back face (half its cloud's extent behind its middle, away from j), so
+    that where a push starts behind i does not depend on i's size (a container is four times
+    as deep as a box); as a constant, 0.60 of the same 30 tasks. ``"edge"``: the ``"push"``
+    frame with p_j's origin moved from j's middle to the edge of j's cloud that faces i,
+    along the same axis, so that how deep a push ends does not depend on j's size. A
+    deviation from the paper; heights stay as they are."""
     heights: str = "reference"
     """What the Gaussian's two heights are measured from. ``"reference"`` (the paper's):
     each target's reference point, as the primitives take them. ``"support"`` (for
