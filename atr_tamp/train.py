@@ -57,6 +57,7 @@ from atr_tamp.memory import keep_freed_memory
 from atr_tamp.policy import WINNER_SEARCHES, PointCloudPolicy, PolicyConfig
 from atr_tamp.progress import Status, TrainingProgress
 from atr_tamp.sim.layout import PHYSICS_HZ
+from atr_tamp.proposal_audit import AUDIT_COLUMNS, ProposalAudit
 from atr_tamp.vocabulary import MAX_OBJECTS
 
 #: Files a run writes into its output folder.
@@ -68,13 +69,14 @@ POLICY_FILE = "policy.pt"
 SUMMARY_FILE = "summary.json"
 #: Columns of the learning-curve CSV.
 CURVE_COLUMNS = ("iteration", "problem_success", "sampled_success", "train_success",
-                 "successes_stored", "seconds")
+                 "successes_stored", "seconds", *AUDIT_COLUMNS)
 #: What a run's checkpoint holds.
 RUN_CHECKPOINT_KEYS = ("config", "iteration", "policy", "optimizer", "replay", "sampler", "rng",
                        "curve", "train_successes", "infeasible", "recent")
 #: Config fields that may differ between a run and its resumption.
 RESUMABLE_FIELDS = frozenset({"iterations", "eval_every", "eval_episodes",
-                              "eval_sampled_episodes", "checkpoint_every", "log_every"})
+                              "eval_sampled_episodes", "checkpoint_every", "log_every",
+                              "audit_proposals"})
 
 
 @dataclass
@@ -108,6 +110,11 @@ class TrainConfig:
     """Deterministic episodes on the skill's single-step problems, cycled, per evaluation."""
     eval_sampled_episodes: int = 50
     """Deterministic episodes on feasible tasks from sample_task per evaluation."""
+    audit_proposals: int = 50
+    """Proposals per evaluation window whose feasibility the curve reports (a reservoir
+    sample, checked in a world of its own with the scripted oracle; see
+    :mod:`atr_tamp.proposal_audit`): a measurement, never fed to training. 0 turns the
+    audit off."""
     checkpoint_every: int | None = None
     """Write the resumable checkpoint every this many iterations; None means eval_every."""
     sampler_batch: int = 64
@@ -442,19 +449,21 @@ def write_curve_png(path: str | Path, rows: list[dict[str, Any]], title: str) ->
 
     figure = Figure(figsize=(6.4, 4.0), dpi=100, layout="constrained")
     axes = figure.subplots()
-    series = (("problem_success", "single-step problems"),
-              ("sampled_success", "sampled tasks"),
-              ("train_success", "training (last 100 episodes)"))
-    for key, label in series:
+    series = (("problem_success", "single-step problems", "-"),
+              ("sampled_success", "sampled tasks", "-"),
+              ("train_success", "training (last 100 episodes)", "-"),
+              ("proposal_feasible", "proposals feasible (audit)", "--"),
+              ("value_auc", "V's ROC-AUC on feasibility (audit)", ":"))
+    for key, label, style in series:
         points = [(int(row["iteration"]), float(row[key])) for row in rows
                   if row.get(key) not in (None, "")]
         if points:
             iterations, rates = zip(*points, strict=True)
-            axes.plot(iterations, rates, marker="o", markersize=3, label=label)
-    axes.set(xlabel="iteration", ylabel="success rate", ylim=(-0.02, 1.02), title=title)
+            axes.plot(iterations, rates, style, marker="o", markersize=3, label=label)
+    axes.set(xlabel="iteration", ylabel="rate", ylim=(-0.02, 1.02), title=title)
     axes.grid(alpha=0.3)
     if axes.get_lines():
-        axes.legend(loc="lower right")
+        axes.legend(loc="lower right", fontsize="small")
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png")
     return _atomic_write_bytes(path, buffer.getvalue())
@@ -722,6 +731,10 @@ class _Run:
         self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=config.learning_rate)
         self.replay = ReplayBuffer(config.points_per_object, self.layout.length,
                                    config.replay_capacity)
+        self.audit = (ProposalAudit(config.skill, config.sampler_config().prior,
+                                    self.layout, config.seed, config.audit_proposals,
+                                    config.physics_hz)
+                      if config.audit_proposals else None)
         self.start, self.curve = 0, []
         self.train_successes = self.infeasible = self.step_errors = self.updates = 0
         self.recent: list[float] = []
@@ -729,7 +742,7 @@ class _Run:
         if state is not None:
             self._restore(state)
         self.timings = {"setup": 0.0, "env": 0.0, "act": 0.0, "learn": 0.0, "sampler": 0.0,
-                        "eval": 0.0, "wait": 0.0}
+                        "eval": 0.0, "audit": 0.0, "wait": 0.0}
         self.label = f"{config.skill}/{config.sampler}"
         self.bar = TrainingProgress(self.label, config.iterations, self.start,
                                     config.log_every, progress)
@@ -759,6 +772,8 @@ class _Run:
             self.infeasible = int(state["infeasible"])
             self.recent = list(state["recent"])
             self.updates = int(state.get("updates", 0))
+            if self.audit is not None and state.get("audit") is not None:
+                self.audit.load_state_dict(state["audit"])
         except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as error:
             raise CheckpointError(f"{self.checkpoint_path}: does not fit this run's policy, "
                                   f"optimiser, replay buffer or sampler: {error}") from error
@@ -782,6 +797,7 @@ class _Run:
                     "numpy": np.random.get_state(), "torch": torch.get_rng_state()},
             "curve": self.curve, "train_successes": self.train_successes,
             "infeasible": self.infeasible, "recent": self.recent, "updates": self.updates,
+            "audit": None if self.audit is None else self.audit.state_dict(),
         }, self.checkpoint_path)
         self.policy.save(self.out / POLICY_FILE)
 
@@ -793,13 +809,16 @@ class _Run:
         clock = time.perf_counter()
         problem_rate, sampled_rate = _evaluate(self.env, self.policy, config, problems)
         self.timings["eval"] += time.perf_counter() - clock
+        clock = time.perf_counter()
+        audited = {} if self.audit is None else self.audit.close_window(self.sampler)
+        self.timings["audit"] += time.perf_counter() - clock
         recent = self.recent
         self.curve.append({"iteration": iteration, "problem_success": problem_rate,
                            "sampled_success": sampled_rate,
                            "train_success": float(np.mean(recent)) if recent else None,
                            "successes_stored": len(self.replay.successes()),
                            "seconds": round(self.seconds_before + time.perf_counter() - began,
-                                            2)})
+                                            2), **audited})
         write_curve_csv(self.out / CURVE_CSV, self.curve)
         write_curve_png(self.out / CURVE_PNG, self.curve, run_title(config))
         self.bar.say(f"[{self.label}] eval at {iteration}: problems "
@@ -811,6 +830,8 @@ class _Run:
         clock = time.perf_counter()
         task = self.sampler.propose(1)[0]
         self.timings["sampler"] += time.perf_counter() - clock
+        if self.audit is not None:
+            self.audit.add(task)
         env_seed = int(self.loop_rng.integers(2**31))
         warm = (iteration <= config.scripted_warmup_iterations
                 and self.loop_rng.random() < config.scripted_fraction)
@@ -913,6 +934,8 @@ class _Run:
                 self.collector.close()
                 torch.set_num_threads(threads)
             self.env.close()
+            if self.audit is not None:
+                self.audit.close()
 
     def _in_process(self, iteration: int, boundary: bool) -> None:
         """Collect the iteration's episode here, then learn from it."""

@@ -133,6 +133,13 @@ class ATRSampler(PriorSampler):
         return distances.kthvalue(self.config.k_nearest, dim=1).values
 
     @torch.no_grad()
+    def values(self, vectors: np.ndarray | torch.Tensor) -> np.ndarray:
+        """Return V(phi(w)) of a batch of task vectors (reads no random state)."""
+        self.encoder.eval()
+        _, values = self.encoder(vectors)
+        return values.cpu().numpy()
+
+    @torch.no_grad()
     def scores(self, vectors: np.ndarray | torch.Tensor) -> Scores:
         """Return the scores ``f(w)`` of a batch of task vectors and their two terms."""
         self.encoder.eval()
