@@ -87,4 +87,12 @@ def train() -> int:
     return run_guarded("atr-train", train_main)
 
 
-__all__ = ["EXIT_INTERNAL", "EXIT_INTERRUPTED", "evaluate", "plan", "run_guarded", "train"]
+def sweep() -> int:
+    """The ``atr-sweep`` console script."""
+    from atr_tamp.sweep_cli import sweep_main
+
+    return run_guarded("atr-sweep", sweep_main)
+
+
+__all__ = ["EXIT_INTERNAL", "EXIT_INTERRUPTED", "evaluate", "plan", "run_guarded", "sweep",
+           "train"]

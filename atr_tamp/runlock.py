@@ -40,6 +40,28 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def lock_holder(folder: str | Path) -> dict | None:
+    """Return what ``folder``'s lock records of its holder (host, pid, started), or None.
+
+    None when the folder is not locked; ``{}`` when the lock file cannot be read.
+    """
+    path = Path(folder) / LOCK_FILE
+    if not path.is_file():
+        return None
+    try:
+        holder = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return holder if isinstance(holder, dict) else {}
+
+
+def holder_gone(holder: dict) -> bool:
+    """Return whether a lock's holder is known to be gone: a process of this host that died."""
+    pid = holder.get("pid")
+    return (holder.get("host") == socket.gethostname() and isinstance(pid, int)
+            and not _alive(pid))
+
+
 class RunLock:
     """An exclusive lock on ``folder`` for the life of a ``with`` block (see the module).
 
@@ -52,10 +74,7 @@ class RunLock:
         self.held = False
 
     def _holder(self) -> dict:
-        try:
-            return json.loads(self.path.read_text())
-        except (OSError, ValueError):
-            return {}
+        return lock_holder(self.path.parent) or {}
 
     def _create(self) -> bool:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -78,7 +97,7 @@ class RunLock:
             holder = self._holder()
             host, pid = holder.get("host"), holder.get("pid")
             here = socket.gethostname()
-            if host == here and isinstance(pid, int) and not _alive(pid):
+            if holder_gone(holder):
                 print(f"warning: {self.path} was left by process {pid} on {host}, which is "
                       f"gone; taking the folder over", file=sys.stderr)
                 self.path.unlink(missing_ok=True)
@@ -99,4 +118,4 @@ class RunLock:
         self.held = False
 
 
-__all__ = ["LOCK_FILE", "RunLock", "RunLocked"]
+__all__ = ["LOCK_FILE", "RunLock", "RunLocked", "holder_gone", "lock_holder"]

@@ -665,6 +665,17 @@ def _run_layout(state: dict[str, Any], path: Path) -> Any:
         raise CheckpointError(f"{path}: its task-vector layout is invalid: {error}") from error
 
 
+def changed_fields(saved: TrainConfig, wanted: TrainConfig) -> list[str]:
+    """Return the fields in which ``wanted`` may not resume a run made with ``saved``.
+
+    Both are compared resolved (every sampler option listed); ``RESUMABLE_FIELDS`` may
+    differ.
+    """
+    before, after = saved.resolved().to_dict(), wanted.resolved().to_dict()
+    return [name for name in before if name not in RESUMABLE_FIELDS
+            and before[name] != after[name]]
+
+
 def _saved_state(config: TrainConfig, path: Path) -> dict[str, Any]:
     """Return the checkpoint of the run in ``path``'s folder, checked against ``config``.
 
@@ -677,10 +688,7 @@ def _saved_state(config: TrainConfig, path: Path) -> dict[str, Any]:
         raise FileNotFoundError(f"{path}: no checkpoint to resume from; start the run "
                                 f"without --resume")
     state = load_checkpoint(path, RUN_CHECKPOINT_KEYS)
-    saved = TrainConfig.from_dict(state["config"], str(path)).resolved().to_dict()
-    wanted = config.to_dict()
-    changed = [name for name in saved if name not in RESUMABLE_FIELDS
-               and saved[name] != wanted[name]]
+    changed = changed_fields(TrainConfig.from_dict(state["config"], str(path)), config)
     if changed:
         raise ValueError(f"{path}: the run was started with other {', '.join(changed)}; "
                          f"resume with the same config (only "
@@ -1042,6 +1050,7 @@ __all__ = [
     "ReplayBuffer",
     "TrainConfig",
     "TrainResult",
+    "changed_fields",
     "clear_run",
     "seed_everything",
     "train",

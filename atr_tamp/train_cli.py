@@ -12,6 +12,10 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from atr_tamp.train import TrainConfig
 
 EXIT_OK, EXIT_USAGE = 0, 2
 
@@ -38,6 +42,21 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=None, metavar="S", help="random seed")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
                         help="output folder for config.yaml, the curve and checkpoints")
+    add_config_arguments(parser)
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the run in --out from its checkpoint")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="start a new run in an --out that holds an earlier run's files "
+                             "(they are deleted; other files stay)")
+    parser.add_argument("--quiet", action="store_true",
+                        help="show no progress bar (each evaluation still prints a line)")
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object as the last line of stdout")
+    return parser
+
+
+def add_config_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the flags that build a run's TrainConfig (shared with ``atr-sweep``)."""
     parser.add_argument("--config", type=Path, default=None, metavar="FILE",
                         help="YAML file of TrainConfig fields; flags override it")
     parser.add_argument("--eval-every", type=int, default=None, metavar="N",
@@ -64,16 +83,6 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--physics-hz", type=int, default=None, metavar="HZ",
                         help="physics steps per simulated second of the run's worlds "
                              f"(default {PHYSICS_HZ})")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue the run in --out from its checkpoint")
-    parser.add_argument("--overwrite", action="store_true",
-                        help="start a new run in an --out that holds an earlier run's files "
-                             "(they are deleted; other files stay)")
-    parser.add_argument("--quiet", action="store_true",
-                        help="show no progress bar (each evaluation still prints a line)")
-    parser.add_argument("--json", action="store_true",
-                        help="print one JSON object as the last line of stdout")
-    return parser
 
 
 _FLAGS = {"skill": "skill", "sampler": "sampler", "iterations": "iterations", "seed": "seed",
@@ -84,6 +93,33 @@ _FLAGS = {"skill": "skill", "sampler": "sampler", "iterations": "iterations", "s
           "physics_hz": "physics_hz"}
 
 
+def config_from_args(args: argparse.Namespace, fallback: Path | None = None) -> TrainConfig:
+    """Return the TrainConfig that parsed flags ask for (``--config``, ``--set``, the rest).
+
+    The flags in ``_FLAGS`` override the file and the settings; those a parser lacks
+    (``atr-sweep`` has plural ``--skills``) are left alone. Without ``--config``, the YAML
+    file ``fallback`` (a resumed run's ``config.yaml``) is the base when it exists.
+
+    Raises:
+        OSError: If a config file cannot be read.
+        ValueError: If it or a setting is invalid.
+    """
+    from atr_tamp.train import TrainConfig
+
+    if args.config is not None:
+        config = TrainConfig.from_yaml(args.config)
+    elif fallback is not None and fallback.is_file():
+        config = TrainConfig.from_yaml(fallback)
+    else:
+        config = TrainConfig()
+    config = config.with_settings(args.settings)
+    for flag, name in _FLAGS.items():
+        value = getattr(args, flag, None)
+        if value is not None:
+            setattr(config, name, value)
+    return config
+
+
 def train_main(argv: Sequence[str] | None = None) -> int:
     """Run ``atr-train`` and return its exit code."""
     parser = _parser()
@@ -91,20 +127,10 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     if args.resume and args.overwrite:
         parser.error("--resume continues the run in --out, --overwrite replaces it: give one")
     # Torch and PyBullet are imported after parsing, so that --help is instant.
-    from atr_tamp.train import CONFIG_FILE, TrainConfig, train
+    from atr_tamp.train import CONFIG_FILE, train
 
     try:
-        if args.config is not None:
-            config = TrainConfig.from_yaml(args.config)
-        elif args.resume and (args.out / CONFIG_FILE).is_file():
-            config = TrainConfig.from_yaml(args.out / CONFIG_FILE)
-        else:
-            config = TrainConfig()
-        config = config.with_settings(args.settings)
-        for flag, name in _FLAGS.items():
-            value = getattr(args, flag)
-            if value is not None:
-                setattr(config, name, value)
+        config = config_from_args(args, args.out / CONFIG_FILE if args.resume else None)
         if args.quiet:
             config.log_every = 0
         config.validate()

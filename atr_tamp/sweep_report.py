@@ -1,0 +1,176 @@
+"""Learning curves over seeds: the tables and the plot of a sweep's (or a benchmark's) runs.
+
+A *group* is one (skill, sampler) and the run folders of its seeds. For each group and
+metric (the deterministic success rate on feasible sampled tasks and on the skill's
+single-step problems) the seeds' ``learning_curve.csv`` rows are averaged at the
+iterations every seed has reached, so that a band always averages the same seeds.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from atr_tamp.files import atomic_write
+
+#: The curve's columns that are reported, with their labels.
+METRICS = (("sampled_success", "feasible sampled tasks"),
+           ("problem_success", "single-step problems"))
+#: The share of a run's steps whose evaluations make the *early* range of the range table.
+EARLY_SHARE = 0.3
+#: The summary table's header (one row per group).
+SUMMARY_HEADER = ["Skill", "Sampler", "Sampled: start", "Sampled: final (mean ± std)",
+                  "Problems: start", "Problems: final (mean ± std)", "Seeds", "Steps",
+                  "Training successes (mean)", "Minutes per run (mean)"]
+
+#: (skill, sampler) -> the run folders of its seeds.
+Groups = Mapping[tuple[str, str], Sequence[Path]]
+
+
+def read_curve(folder: Path) -> list[dict[str, float]]:
+    """Return the rows of a run's learning curve, numbers parsed (empty cells as NaN)."""
+    path = Path(folder) / "learning_curve.csv"
+    if not path.is_file():
+        return []
+    with path.open() as stream:
+        return [{key: float(value) if value != "" else float("nan")
+                 for key, value in row.items()} for row in csv.DictReader(stream)]
+
+
+def done_iterations(folder: Path) -> int:
+    """Return the last evaluated iteration of a run folder (0 when it holds none)."""
+    rows = read_curve(folder)
+    return int(rows[-1]["iteration"]) if rows else 0
+
+
+@dataclass(frozen=True)
+class Band:
+    """A metric's mean and standard deviation over seeds at the iterations all reached."""
+
+    steps: np.ndarray
+    mean: np.ndarray
+    std: np.ndarray
+    seeds: int
+
+
+def band(folders: Sequence[Path], metric: str) -> Band:
+    """Return ``metric``'s band over the runs in ``folders`` (those with a curve)."""
+    curves = [curve for curve in (read_curve(folder) for folder in folders) if curve]
+    if not curves:
+        return Band(np.zeros(0), np.zeros(0), np.zeros(0), 0)
+    common = sorted(set.intersection(*({row["iteration"] for row in curve} for curve in curves)))
+    values = np.array([[next(row[metric] for row in curve if row["iteration"] == it)
+                        for it in common] for curve in curves])
+    return Band(np.array(common), values.mean(axis=0), values.std(axis=0), len(curves))
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    """Return the lines of a Markdown table."""
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header),
+            *("| " + " | ".join(row) + " |" for row in rows)]
+
+
+def summary_rows(groups: Groups) -> list[list[str]]:
+    """Return one row per group (``SUMMARY_HEADER``): start and final rates, budget."""
+    rows = []
+    for (skill, sampler), folders in groups.items():
+        cells = [f"`{skill}`", sampler]
+        bands = [band(folders, metric) for metric, _ in METRICS]
+        for shown in bands:
+            start = f"{shown.mean[0]:.2f}" if shown.seeds else "–"
+            final = f"{shown.mean[-1]:.2f} ± {shown.std[-1]:.2f}" if shown.seeds else "–"
+            cells += [start, final]
+        stored = [json.loads(path.read_text()) for path in
+                  (Path(folder) / "summary.json" for folder in folders) if path.is_file()]
+        successes = [int(summary["train_successes"]) for summary in stored]
+        minutes = [curve[-1]["seconds"] / 60 for curve in map(read_curve, folders) if curve]
+        cells += [str(bands[0].seeds), str(int(bands[0].steps[-1])) if bands[0].seeds else "0",
+                  f"{np.mean(successes):.0f}" if successes else "–",
+                  f"{np.mean(minutes):.1f}" if minutes else "–"]
+        rows.append(cells)
+    return rows
+
+
+def range_table(groups: Groups) -> tuple[list[str], list[list[str]]]:
+    """Return the header and rows of the range table: mean rates early and late in the runs.
+
+    Each cell averages over seeds and over the evaluations in its range of steps (the
+    first ``EARLY_SHARE`` of the steps, the untrained policy left out, then the rest; how
+    many evaluations in brackets), which resolves more than a single evaluation does.
+    """
+    header, rows = ["Skill", "Sampler"], []
+    for (skill, sampler), folders in groups.items():
+        cells = [f"`{skill}`", sampler]
+        for metric, _ in METRICS:
+            shown = band(folders, metric)
+            if not shown.seeds:
+                cells += ["–", "–"]
+                continue
+            steps = shown.steps
+            early = (steps > 0) & (steps <= EARLY_SHARE * steps[-1])
+            late = steps > EARLY_SHARE * steps[-1]
+            for chosen in (early, late):
+                cells.append(f"{shown.mean[chosen].mean():.2f} ({int(chosen.sum())})"
+                             if chosen.any() else "–")
+            if len(header) < 2 + 2 * len(METRICS):
+                bound = int(steps[early][-1]) if early.any() else 0
+                name = "Sampled" if metric == "sampled_success" else "Problems"
+                header += [f"{name}: steps 1-{bound}",
+                           f"{name}: steps {bound + 1}-{int(steps[-1])}"]
+        rows.append(cells)
+    return header, rows
+
+
+def plot_groups(groups: Groups, path: Path) -> Path:
+    """Plot every group's bands against environment steps (a column per skill), atomically."""
+    from matplotlib.figure import Figure
+
+    skills = list(dict.fromkeys(skill for skill, _ in groups))
+    figure = Figure(figsize=(4.2 * max(1, len(skills)), 3.2 * len(METRICS)))
+    axes = figure.subplots(len(METRICS), max(1, len(skills)), squeeze=False, sharey=True)
+    for column, skill in enumerate(skills):
+        for row, (metric, label) in enumerate(METRICS):
+            axis = axes[row][column]
+            for (group_skill, sampler), folders in groups.items():
+                shown = band(folders, metric) if group_skill == skill else None
+                if shown is None or not shown.seeds:
+                    continue
+                name = sampler.upper() if sampler == "atr" else sampler
+                plural = "" if shown.seeds == 1 else "s"
+                line, = axis.plot(shown.steps, shown.mean, marker="o", markersize=3,
+                                  label=f"{name} ({shown.seeds} seed{plural})")
+                axis.fill_between(shown.steps, np.clip(shown.mean - shown.std, 0, 1),
+                                  np.clip(shown.mean + shown.std, 0, 1),
+                                  color=line.get_color(), alpha=0.2)
+            axis.set_title(f"{skill}: {label}", fontsize=10)
+            axis.set_ylim(0, 1)
+            axis.grid(alpha=0.3)
+            if row == len(METRICS) - 1:
+                axis.set_xlabel("environment steps")
+            if column == 0:
+                axis.set_ylabel("success rate")
+            if axis.get_lines():
+                axis.legend(fontsize=8, loc="lower right")
+    figure.tight_layout()
+    buffer = io.BytesIO()
+    figure.savefig(buffer, dpi=120, format="png")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return atomic_write(path, lambda stream: stream.write(buffer.getvalue()))
+
+
+def curve_tables(groups: Groups) -> list[str]:
+    """Return the Markdown lines of the summary table and the range table."""
+    return [*markdown_table(SUMMARY_HEADER, summary_rows(groups)), "",
+            "Mean over seeds and over the evaluations in a range of steps (how many in "
+            "brackets):", "", *markdown_table(*range_table(groups))]
+
+
+__all__ = ["EARLY_SHARE", "METRICS", "SUMMARY_HEADER", "Band", "band", "curve_tables",
+           "done_iterations", "markdown_table", "plot_groups", "range_table", "read_curve",
+           "summary_rows"]
