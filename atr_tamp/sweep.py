@@ -52,6 +52,7 @@ from atr_tamp.train import (
     SUMMARY_FILE,
     TrainConfig,
     changed_fields,
+    clear_run,
     train,
 )
 
@@ -120,6 +121,7 @@ class TrialState:
     stale_lock: dict[str, Any] | None = None
     """A lock the next attempt may take over: a dead attempt's (what its file records)."""
     submitted: float = 0.0
+    """When the latest attempt was handed to Ray (``time.perf_counter``)."""
 
     def to_json(self) -> dict[str, Any]:
         """Return the state as plain data for ``sweep.json`` and ``--json``."""
@@ -141,8 +143,6 @@ class TrialJob:
     token: str
     log: str
     attempt: int
-    overwrite: bool = False
-    """Start over even where a checkpoint is (the first attempt of an ``--overwrite`` sweep)."""
     stale_lock: dict[str, Any] | None = None
 
 
@@ -189,13 +189,13 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
             stream.write(line + "\n")
             stream.flush()
 
-        resume = not job.overwrite and (folder / CHECKPOINT_FILE).is_file()
+        resume = (folder / CHECKPOINT_FILE).is_file()
         progress(f"attempt {job.attempt} on {host} (process {os.getpid()}): "
                  + ("resuming from its checkpoint" if resume else "starting"))
         _take_over(folder, job.stale_lock, progress)
         try:
-            # A run without a checkpoint starts over: the driver checked that the folder
-            # held no other run's files, so what it holds is a dead attempt's first rows.
+            # A run without a checkpoint starts over: the driver checked (or, with
+            # --overwrite, cleared) the folder, so what it holds is a dead attempt's.
             result = train(TrainConfig.from_dict(job.config, job.folder), folder,
                            resume=resume, progress=progress, fresh=not resume,
                            overwrite=not resume)
@@ -325,9 +325,9 @@ class _Driver:
     """The sweep's loop: submit the trials, watch their folders, retry, record."""
 
     def __init__(self, ray: Any, states: list[TrialState], root: Path, retries: int,
-                 cpus_per_trial: float, overwrite: bool, say: Callable[[str], None]) -> None:
+                 cpus_per_trial: float, say: Callable[[str], None]) -> None:
         self.ray, self.states, self.root = ray, states, root
-        self.retries, self.overwrite, self.say = retries, overwrite, say
+        self.retries, self.say = retries, say
         self.token = secrets.token_hex(8)
         self.running: dict[Any, TrialState] = {}
         variables = {name: os.environ.get(name, "1") for name in THREAD_VARIABLES}
@@ -355,7 +355,6 @@ class _Driver:
         job = TrialJob(state.config.to_dict(), str(folder), os.getcwd(),
                        str((self.root / SWEEP_FILE).resolve()), self.token,
                        str(state.trial.log(self.root)), state.attempts,
-                       overwrite=self.overwrite and state.attempts == 1,
                        stale_lock=state.stale_lock)
         state.submitted = time.perf_counter()
         self.running[self.task.remote(job)] = state
@@ -400,7 +399,8 @@ class _Driver:
                 state.status, state.host = "running", holder.get("host")
                 self.announce(state, f"running on {state.host} (attempt {state.attempts})")
             latest = _latest(folder)
-            if latest and latest != state.latest and state.status == "running":
+            seen = state.latest["iteration"] if state.latest else None
+            if latest and latest["iteration"] != seen and state.status == "running":
                 state.latest = latest
                 self.announce(state, f"evaluated{_shown(latest)}")
 
@@ -411,7 +411,7 @@ class _Driver:
             if state.status == "waiting":
                 folder = state.trial.folder(self.root)
                 state.latest = _latest(folder)
-                state.resumed = not self.overwrite and (folder / CHECKPOINT_FILE).is_file()
+                state.resumed = (folder / CHECKPOINT_FILE).is_file()
                 self.submit(state)
         try:
             while self.running:
@@ -493,13 +493,16 @@ def run_sweep(states: list[TrialState], out: str | Path, *, address: str | None 
         raise SweepError(f"--cpus-per-trial {per_trial:g} is more than the {cpus} CPUs of "
                          f"--cpus: no trial could start")
     with RunLock(root):
+        if overwrite:
+            for state in states:
+                clear_run(state.trial.folder(root))
         if any(state.status == "waiting" for state in states):
             _start_ray(ray, address, cpus)
             try:
                 if _largest_node(ray) < per_trial:
                     raise SweepError(f"--cpus-per-trial {per_trial:g}: no node of the Ray "
                                      f"cluster has that many CPUs")
-                _Driver(ray, states, root, retries, per_trial, overwrite, say).run()
+                _Driver(ray, states, root, retries, per_trial, say).run()
             finally:
                 ray.shutdown()
         report, plot = write_report(states, root)
@@ -580,18 +583,15 @@ def trial_rows(states: Sequence[TrialState], root: Path) -> list[list[str]]:
         summary = folder / SUMMARY_FILE
         done = json.loads(summary.read_text()) if summary.is_file() else {}
         latest = _latest(folder) or {}
-
-        def rate(key: str, done: dict = done) -> str:
-            value = done.get(key)
-            return "–" if value is None else f"{value:.2f}"
-
+        rates = ["–" if done.get(key) is None else f"{done[key]:.2f}"
+                 for key in ("problem_success", "sampled_success")]
         minutes = f"{latest['seconds'] / 60:.1f}" if latest.get("seconds") else "–"
         note = state.error or ("resumed from its checkpoint" if state.resumed else "")
         if state.status == "failed":
             note = f"{note} (log: {state.trial.log(root)})"
         rows.append([state.trial.name, state.status, str(state.attempts),
-                     str(done.get("iterations", done_iterations(folder))), rate(
-                         "problem_success"), rate("sampled_success"), minutes, note])
+                     str(done.get("iterations", done_iterations(folder))), *rates, minutes,
+                     note])
     return rows
 
 

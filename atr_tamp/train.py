@@ -631,6 +631,16 @@ def _rng_state(rng: np.random.Generator) -> dict[str, Any]:
 RUN_FILES = (CONFIG_FILE, CURVE_CSV, CURVE_PNG, CHECKPOINT_FILE, POLICY_FILE, SUMMARY_FILE)
 
 
+def _remove_partial_writes(out: Path) -> None:
+    """Delete the temporary files of a run's atomic writes that a killed process left.
+
+    Called with the folder's lock held, so no live writer owns them.
+    """
+    for name in RUN_FILES:
+        for partial in out.glob(f".{name}.*.tmp"):
+            partial.unlink(missing_ok=True)
+
+
 def clear_run(out: str | Path) -> list[str]:
     """Delete a run's files from ``out`` (other files stay); return the names deleted."""
     deleted = []
@@ -1021,6 +1031,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     if out.exists() and not out.is_dir():
         raise ValueError(f"{out} is a file, not a folder")
     with RunLock(out):
+        _remove_partial_writes(out)
         held = sorted(path.name for path in out.iterdir() if path.name != LOCK_FILE)
         if fresh and held:
             if not overwrite:

@@ -296,6 +296,20 @@ def cost_model(serial: Phase, args: argparse.Namespace) -> list[str]:
     ]
 
 
+def busy(phases: list[Phase]) -> list[str]:
+    """Return a warning when other work loaded the machine during the sitting (or nothing)."""
+    loads = [load for phase in phases for load in phase.load]
+    cpus = os.cpu_count() or 1
+    if max(loads) < cpus / 2:
+        return []
+    return [f"The machine was busy during this sitting (1-minute load {min(loads):.1f} to "
+            f"{max(loads):.1f} on {cpus} CPUs, most of it other jobs'), so the speed-ups above "
+            "are not the sweep's own: with every core already taken, two trials at a time "
+            "share them with that work and gain nothing, while the sweep's fixed costs (Ray's "
+            "start, a fresh worker process per trial) remain. Rerun it on an otherwise idle "
+            "machine for the speed-up.", ""]
+
+
 def section(phases: list[Phase], args: argparse.Namespace) -> str:
     """Return the Markdown section of the benchmark."""
     serial = phases[0]
@@ -325,7 +339,7 @@ def section(phases: list[Phase], args: argparse.Namespace) -> str:
         "measured on an otherwise idle machine.",
         "", *markdown_table(["Run", "Seconds", "Speed-up over serial", "Exit", "Identical",
                              "Retried (attempts)", "Load", "Note"], rows),
-        "", *cost_model(serial, args), "", MARKERS[1]]
+        "", *busy(phases), *cost_model(serial, args), "", MARKERS[1]]
     return "\n".join(lines) + "\n"
 
 

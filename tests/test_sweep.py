@@ -103,6 +103,7 @@ def test_a_retried_trial_takes_over_its_dead_attempts_lock_and_resumes(tmp_path)
     # The dead attempt ran on another node: its lock cannot be checked from here.
     dead = {"host": "node-that-died", "pid": 4242, "started": "2026-12-23T10:00:00+0000"}
     (folder / LOCK_FILE).write_text(json.dumps(dead))
+    (folder / ".policy.pt.x1y2z3.tmp").write_bytes(b"half a policy")  # killed mid-write
     with pytest.raises(RunLocked, match="node-that-died"):
         run_trial(_job(config, folder, tmp_path / "sweep"))
     summary = run_trial(_job(config, folder, tmp_path / "sweep", stale_lock=dead))
@@ -127,6 +128,8 @@ def test_plan_skips_finished_trials_only_with_resume(tmp_path):
     train(states[0].config, states[0].trial.folder(tmp_path))
     again = plan_sweep(base, ["place-onto"], ["uniform"], [0], tmp_path, resume=True)
     assert [state.status for state in again] == ["done earlier"]
+    assert [s.status for s in plan_sweep(base, ["place-onto"], ["uniform"], [0], tmp_path,
+                                         overwrite=True)] == ["waiting"]
     longer = TrainConfig.from_dict({**base.to_dict(), "iterations": 6})
     assert [s.status for s in plan_sweep(longer, ["place-onto"], ["uniform"], [0], tmp_path,
                                          resume=True)] == ["waiting"]
