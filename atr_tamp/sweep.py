@@ -297,9 +297,39 @@ def _import_ray() -> Any:
     return ray
 
 
+def _check_reachable(address: str) -> None:
+    """Fail at once when nothing answers at a cluster's address (Ray retries for minutes).
+
+    ``auto`` is resolved as Ray resolves it (``RAY_ADDRESS``, else the cluster ``ray start``
+    last started on this machine); where that part of Ray is not found, Ray's own checks
+    are left to it.
+    """
+    target = address.removeprefix("ray://")
+    if address == "auto":
+        try:
+            from ray._private.services import canonicalize_bootstrap_address_or_die
+        except ImportError:
+            return
+        try:
+            target = canonicalize_bootstrap_address_or_die(address)
+        except ConnectionError as error:
+            raise SweepError(f"--address auto: {error}") from error
+    host, _, port = target.rpartition(":")
+    if not host or not port.isdigit():
+        raise SweepError(f"--address {address}: give auto, HOST:PORT or ray://HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=10).close()
+    except (OSError, ValueError) as error:
+        raise SweepError(f"--address {address}: no Ray cluster answers at {target} "
+                         f"({error}); start one (ray start --head) or give its address"
+                         ) from error
+
+
 def _start_ray(ray: Any, address: str | None, cpus: int | None) -> None:
     """Start a local Ray (``address`` None) or join the cluster at ``address``."""
     quiet = {"log_to_driver": False, "logging_level": logging.ERROR}
+    if address is not None:
+        _check_reachable(address)
     try:
         if address is None:
             ray.init(address="local", num_cpus=cpus, include_dashboard=False, **quiet)

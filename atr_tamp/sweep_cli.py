@@ -85,8 +85,9 @@ def sweep_main(argv: Sequence[str] | None = None) -> int:
                             args.seeds if args.seeds is not None else [base.seed], args.out,
                             resume=args.resume, overwrite=args.overwrite)
         waiting = sum(state.status == "waiting" for state in states)
-        print(f"atr-sweep: {len(states)} trials into {args.out} ({len(states) - waiting} "
-              f"finished earlier)", file=sys.stderr, flush=True)
+        print(f"atr-sweep: {len(states)} trial{'s' if len(states) > 1 else ''} into "
+              f"{args.out} ({len(states) - waiting} finished earlier)", file=sys.stderr,
+              flush=True)
         result = run_sweep(states, args.out, address=args.address, cpus=args.cpus,
                            cpus_per_trial=args.cpus_per_trial, retries=args.retries,
                            overwrite=args.overwrite,

@@ -75,6 +75,13 @@ def test_without_ray_the_sweep_says_how_to_install_it(tmp_path, capsys, monkeypa
     assert "pip install 'atr-tamp[ray]'" in capsys.readouterr().err
 
 
+@needs_ray
+@pytest.mark.parametrize("address", ["127.0.0.1:1", "no-port"])
+def test_a_cluster_that_does_not_answer_exits_2_naming_the_address(tmp_path, capsys, address):
+    assert sweep_main(_grid(tmp_path / "sweep", "--address", address)) == 2
+    assert f"--address {address}:" in capsys.readouterr().err
+
+
 def test_only_the_sweep_imports_ray_and_only_when_it_runs():
     importers = [path.name for path in (REPO / "atr_tamp").rglob("*.py")
                  if any(line.strip().startswith(("import ray", "from ray"))
