@@ -631,6 +631,16 @@ def _rng_state(rng: np.random.Generator) -> dict[str, Any]:
 RUN_FILES = (CONFIG_FILE, CURVE_CSV, CURVE_PNG, CHECKPOINT_FILE, POLICY_FILE, SUMMARY_FILE)
 
 
+def _remove_partial_writes(out: Path) -> None:
+    """Delete the temporary files of a run's atomic writes that a killed process left.
+
+    Called with the folder's lock held, so no live writer owns them.
+    """
+    for name in RUN_FILES:
+        for partial in out.glob(f".{name}.*.tmp"):
+            partial.unlink(missing_ok=True)
+
+
 def clear_run(out: str | Path) -> list[str]:
     """Delete a run's files from ``out`` (other files stay); return the names deleted."""
     deleted = []
@@ -665,6 +675,17 @@ def _run_layout(state: dict[str, Any], path: Path) -> Any:
         raise CheckpointError(f"{path}: its task-vector layout is invalid: {error}") from error
 
 
+def changed_fields(saved: TrainConfig, wanted: TrainConfig) -> list[str]:
+    """Return the fields in which ``wanted`` may not resume a run made with ``saved``.
+
+    Both are compared resolved (every sampler option listed); ``RESUMABLE_FIELDS`` may
+    differ.
+    """
+    before, after = saved.resolved().to_dict(), wanted.resolved().to_dict()
+    return [name for name in before if name not in RESUMABLE_FIELDS
+            and before[name] != after[name]]
+
+
 def _saved_state(config: TrainConfig, path: Path) -> dict[str, Any]:
     """Return the checkpoint of the run in ``path``'s folder, checked against ``config``.
 
@@ -677,10 +698,7 @@ def _saved_state(config: TrainConfig, path: Path) -> dict[str, Any]:
         raise FileNotFoundError(f"{path}: no checkpoint to resume from; start the run "
                                 f"without --resume")
     state = load_checkpoint(path, RUN_CHECKPOINT_KEYS)
-    saved = TrainConfig.from_dict(state["config"], str(path)).resolved().to_dict()
-    wanted = config.to_dict()
-    changed = [name for name in saved if name not in RESUMABLE_FIELDS
-               and saved[name] != wanted[name]]
+    changed = changed_fields(TrainConfig.from_dict(state["config"], str(path)), config)
     if changed:
         raise ValueError(f"{path}: the run was started with other {', '.join(changed)}; "
                          f"resume with the same config (only "
@@ -1013,6 +1031,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     if out.exists() and not out.is_dir():
         raise ValueError(f"{out} is a file, not a folder")
     with RunLock(out):
+        _remove_partial_writes(out)
         held = sorted(path.name for path in out.iterdir() if path.name != LOCK_FILE)
         if fresh and held:
             if not overwrite:
@@ -1042,6 +1061,7 @@ __all__ = [
     "ReplayBuffer",
     "TrainConfig",
     "TrainResult",
+    "changed_fields",
     "clear_run",
     "seed_everything",
     "train",
