@@ -1,5 +1,4 @@
-"""Measure what a task sampler proposes: how many of its tasks are feasible, how well its
-value V ranks feasibility, and how diverse its feasible tasks are.
+"""Measure what a task sampler proposes: its feasibility, V's ranking, its diversity.
 
 A measurement, never an input: the audit reads simulator truth (it builds each task in
 a world of its own and lets the scripted oracle try it), draws with a random generator
@@ -47,7 +46,8 @@ AUDIT_COLUMNS = ("proposal_feasible", "value_auc", "proposal_structures",
 
 def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float | None:
     """Return the ROC-AUC of ``scores`` for binary ``labels`` (ties count half); None if
-    either class is empty."""
+    either class is empty.
+    """
     scores, labels = np.asarray(scores, dtype=float), np.asarray(labels, dtype=bool)
     positives, negatives = int(labels.sum()), int((~labels).sum())
     if not positives or not negatives:

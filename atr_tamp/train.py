@@ -56,8 +56,8 @@ from atr_tamp.files import atomic_write
 from atr_tamp.memory import keep_freed_memory
 from atr_tamp.policy import WINNER_SEARCHES, PointCloudPolicy, PolicyConfig
 from atr_tamp.progress import Status, TrainingProgress
-from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.proposal_audit import AUDIT_COLUMNS, ProposalAudit
+from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.vocabulary import MAX_OBJECTS
 
 #: Files a run writes into its output folder.
