@@ -45,8 +45,9 @@ AUDIT_COLUMNS = ("proposal_feasible", "value_auc", "proposal_structures",
 
 
 def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float | None:
-    """Return the ROC-AUC of ``scores`` for binary ``labels`` (ties count half); None if
-    either class is empty.
+    """Return the ROC-AUC of ``scores`` for binary ``labels``; None if a class is empty.
+
+    Ties count half (average ranks).
     """
     scores, labels = np.asarray(scores, dtype=float), np.asarray(labels, dtype=bool)
     positives, negatives = int(labels.sum()), int((~labels).sum())
