@@ -11,9 +11,9 @@ reports:
   applies, its goal does not hold already, and the scripted policy succeeds in one
   attempt (blank for a skill without a scripted policy);
 * ``value_auc``: the ROC-AUC of the sampler's V against feasibility on a fixed, seeded
-  set of prior draws holding at least ``AUC_FEASIBLE`` feasible tasks (topped up with
-  the feasible-task generator's where the prior has too few); blank for a sampler
-  without V (Uniform, PLR);
+  set of ``audit_auc_draws`` prior draws (default ``AUC_PRIOR_DRAWS``), topped up with
+  the feasible-task generator's to a sixth feasible where the prior has too few; blank
+  for a sampler without V (Uniform, PLR);
 * over ``DIVERSITY_SAMPLE`` of the window's feasible audited proposals (blank with
   fewer): ``proposal_structures``, the distinct symbolic structures (types and facts up
   to renaming), ``proposal_type_sets``, the distinct multisets of object types, and
@@ -31,12 +31,10 @@ import numpy as np
 
 from atr_tamp.task import PriorConfig, TaskParams, TaskPrior
 
-#: Prior draws in the fixed set ``value_auc`` is measured on.
+#: Prior draws in the fixed set ``value_auc`` is measured on, unless a run sets its own;
+#: the set is topped up with generator tasks to a sixth feasible (at most two thirds as
+#: many draws again).
 AUC_PRIOR_DRAWS = 300
-#: Fewest feasible tasks in that set (generator tasks top it up).
-AUC_FEASIBLE = 50
-#: Most generator tasks drawn to top the set up.
-AUC_GENERATOR_DRAWS = 200
 #: Feasible proposals per window the diversity figures are computed over.
 DIVERSITY_SAMPLE = 10
 #: The curve's columns the audit fills.
@@ -114,14 +112,16 @@ class ProposalAudit:
         seed: The run's seed; the audit's generator is its own, ``[seed, 3]``.
         per_window: Proposals audited per window (a reservoir sample).
         physics_hz: The physics rate of the audit's world.
+        auc_draws: Prior draws in the AUC set; None means ``AUC_PRIOR_DRAWS``.
     """
 
     def __init__(self, skill: str, prior: PriorConfig, layout: Any, seed: int,
-                 per_window: int, physics_hz: int) -> None:
+                 per_window: int, physics_hz: int, auc_draws: int | None = None) -> None:
         from atr_tamp.skill import get_skill
 
         self.skill, self.prior, self.layout = skill, prior, layout
         self.per_window, self.physics_hz = int(per_window), int(physics_hz)
+        self.auc_draws = AUC_PRIOR_DRAWS if auc_draws is None else int(auc_draws)
         self.rng = np.random.default_rng([seed, 3])
         self.checkable = get_skill(skill).scripted_policy is not None
         self.window = _Window([])
@@ -203,11 +203,11 @@ class ProposalAudit:
         if self.auc_vectors is not None:
             return
         prior = TaskPrior(self.rng, self.prior, self.layout)
-        tasks = prior.sample_batch(self.skill, AUC_PRIOR_DRAWS)
+        tasks = prior.sample_batch(self.skill, self.auc_draws)
         labels = [self.feasible(task) for task in tasks]
         generator = TaskPrior(self.rng, PriorConfig(p_generator=1.0), self.layout)
-        for _ in range(AUC_GENERATOR_DRAWS):
-            if sum(labels) >= AUC_FEASIBLE:
+        for _ in range(self.auc_draws * 2 // 3):
+            if sum(labels) >= max(1, self.auc_draws // 6):
                 break
             task = generator.sample(self.skill)
             tasks.append(task)

@@ -115,6 +115,9 @@ class TrainConfig:
     sample, checked in a world of its own with the scripted oracle; see
     :mod:`atr_tamp.proposal_audit`): a measurement, never fed to training. 0 turns the
     audit off."""
+    audit_auc_draws: int | None = None
+    """Prior draws in the fixed set the audit's value_auc is measured on (labelled once per
+    run by the oracle); None means the audit's default, 300."""
     checkpoint_every: int | None = None
     """Write the resumable checkpoint every this many iterations; None means eval_every."""
     sampler_batch: int = 64
@@ -224,7 +227,7 @@ class TrainConfig:
                              f"got {self.winner_search!r}")
         if self.collect_workers not in (0, 1):
             raise ValueError(f"collect_workers must be 0 or 1, got {self.collect_workers}")
-        for name in ("checkpoint_every", "replay_capacity"):
+        for name in ("checkpoint_every", "replay_capacity", "audit_auc_draws"):
             value = getattr(self, name)
             if value is not None and value < 1:
                 raise ValueError(f"{name} must be at least 1 or null, got {value}")
@@ -751,7 +754,7 @@ class _Run:
                                    config.replay_capacity)
         self.audit = (ProposalAudit(config.skill, config.sampler_config().prior,
                                     self.layout, config.seed, config.audit_proposals,
-                                    config.physics_hz)
+                                    config.physics_hz, config.audit_auc_draws)
                       if config.audit_proposals else None)
         self.start, self.curve = 0, []
         self.train_successes = self.infeasible = self.step_errors = self.updates = 0

@@ -84,9 +84,8 @@ class FakeEntryPoint:
 @pytest.fixture(autouse=True)
 def small_audit_set(monkeypatch):
     """Label a small fixed set for the proposal audit's value_auc (the default labels
-    some 100 tasks with the oracle per run, seconds that every tiny test run would pay)."""
+    some 300 tasks with the oracle per run, seconds that every tiny test run would pay).
+    Runs in other processes (sweep trials) set ``audit_auc_draws`` themselves."""
     from atr_tamp import proposal_audit
 
     monkeypatch.setattr(proposal_audit, "AUC_PRIOR_DRAWS", 12)
-    monkeypatch.setattr(proposal_audit, "AUC_FEASIBLE", 2)
-    monkeypatch.setattr(proposal_audit, "AUC_GENERATOR_DRAWS", 4)

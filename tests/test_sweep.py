@@ -24,7 +24,7 @@ needs_ray = pytest.mark.skipif(importlib.util.find_spec("ray") is None,
                                       "test extra has it, so CI runs these)")
 REPO = Path(__file__).resolve().parents[1]
 TINY = ["--eval-episodes", "1", "--eval-sampled-episodes", "1", "--points-per-object", "16",
-        "--set", "sampler_batch=8"]
+        "--set", "sampler_batch=8", "--set", "audit_auc_draws=12"]
 
 
 def _grid(out, *extra, seeds=("0", "1"), iterations="6", every="3"):
