@@ -81,3 +81,16 @@ def test_domain_mismatch_exits_2(tmp_path, capsys):
     problem.write_text("(define (problem p) (:domain blocks) (:objects a) (:init) (:goal (and)))")
     assert plan_main(["--symbolic", str(problem)]) == 2
     assert "blocks" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("where", ["goal", "init", "parens"])
+def test_deeply_nested_pddl_exits_2_naming_the_line(tmp_path, capsys, where):
+    deep = "(not " * 3000 + "(inworkspace salt)" + ")" * 3000
+    text = {"goal": f"(:goal {deep})", "init": f"(:init {deep}) (:goal (and))",
+            "parens": "(:init " + "(" * 3000 + ")" * 3000 + ") (:goal (and))"}[where]
+    problem = tmp_path / "deep.pddl"
+    problem.write_text("(define (problem deep) (:domain tabletop)\n"
+                       "  (:objects table - table salt - can)\n" + f"  {text})\n")
+    assert plan_main(["--symbolic", str(problem)]) == 2
+    err = capsys.readouterr().err
+    assert f"{problem}:3:" in err and "levels deep" in err and "Traceback" not in err

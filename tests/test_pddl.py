@@ -139,14 +139,14 @@ def test_tabletop_domain(tabletop: Domain) -> None:
     assert ":typing" in tabletop.requirements
     assert ":conditional-effects" in tabletop.requirements
     assert dict(tabletop.types) == {
-        "object": None,
-        "table": "object",
-        "rack": "object",
-        "movable": "object",
-        "container": "movable",
-        "hook": "movable",
-        "box": "movable",
-        "can": "movable",
+        "object": (),
+        "table": ("object",),
+        "rack": ("object",),
+        "movable": ("object",),
+        "container": ("movable",),
+        "hook": ("movable",),
+        "box": ("movable",),
+        "can": ("movable",),
     }
     assert dict(tabletop.predicates) == {
         "on": ("object", "object"),
@@ -566,12 +566,6 @@ def test_duplicate_action(tmp_path: Path) -> None:
             ["durative action 'slide'", "not supported"],
         ),
         (
-            "  (:action stack",
-            "  (:functions (weight ?x - block))\n  (:action stack",
-            5,
-            [":functions", "not supported"],
-        ),
-        (
             "(clear ?x) (clear ?y))",
             "(clear ?x) (> (weight ?x) 1))",
             7,
@@ -584,7 +578,7 @@ def test_duplicate_action(tmp_path: Path) -> None:
             ["numeric", "action 'stack'", "not supported"],
         ),
     ],
-    ids=["durative", "functions", "numeric-condition", "numeric-effect"],
+    ids=["durative", "numeric-condition", "numeric-effect"],
 )
 def test_unsupported_domain_features(
     tmp_path: Path, old: str, new: str, line: int, names: list[str]
@@ -596,7 +590,7 @@ def test_unsupported_domain_features(
 @pytest.mark.parametrize(
     ("old", "new", "line", "names"),
     [
-        ("(clear b))", "(clear b) (= (weight a) 2))", 6, ["numeric", ":init", "not supported"]),
+        ("(clear b))", "(clear b) (= (weight a) 2))", 6, ["undefined function 'weight'", ":init"]),
         (
             "(clear b))",
             "(clear b) (at 5 (clear a)))",
@@ -608,10 +602,17 @@ def test_unsupported_domain_features(
             "(on a b))))",
             "(on a b)))\n  (:metric minimize (total-cost)))",
             9,
-            [":metric", "not supported"],
+            [":metric minimize (total-cost)", "declare (:functions (total-cost)"],
+        ),
+        (
+            "(on a b))))",
+            "(on a b)))\n  (:metric maximize (total-cost)))",
+            9,
+            ["metric (:metric maximize (total-cost))", "not supported"],
         ),
     ],
-    ids=["numeric-init", "timed-literal", "numeric-goal", "metric"],
+    ids=["undeclared-function", "timed-literal", "numeric-goal", "metric-without-cost",
+         "other-metric"],
 )
 def test_unsupported_problem_features(
     tmp_path: Path, old: str, new: str, line: int, names: list[str]
@@ -670,3 +671,90 @@ def test_typed_objects_in_an_untyped_domain(tmp_path: Path) -> None:
     with pytest.raises(PDDLError) as info:
         load_problem(path, domain)
     _assert_located(info.value, path, 2, "undefined type 'thing'", "no :types")
+
+
+# -- pddlpy's own reader as the reference ---------------------------------------------------------
+
+
+def _shape(node):
+    """Return a pddlpy tree as nested tuples of class names and attributes, for comparison."""
+    if node is None or isinstance(node, (str, int, float, bool)):
+        return node
+    if isinstance(node, (list, tuple)):
+        return tuple(_shape(item) for item in node)
+    if isinstance(node, dict):  # a quantifier's variables; pddlpy leaves untyped ones None
+        return tuple((name, t or "object") for name, t in node.items())
+    return (type(node).__name__, tuple(sorted((k, _shape(v)) for k, v in vars(node).items())))
+
+
+def _antlr_tree(path: Path, rule: str):
+    """Parse ``path`` with pddlpy's ANTLR grammar; return the tree, or None if it cannot."""
+    from antlr4 import CommonTokenStream, InputStream
+    from pddlpy.pddlLexer import pddlLexer
+    from pddlpy.pddlParser import pddlParser
+
+    lexer = pddlLexer(InputStream(path.read_text().lower()))
+    lexer.removeErrorListeners()
+    parser = pddlParser(CommonTokenStream(lexer))
+    parser.removeErrorListeners()
+    tree = getattr(parser, rule)()
+    return None if parser.getNumberOfSyntaxErrors() else tree
+
+
+def _reference_files() -> list:
+    root = _benchmarks_dir()
+    pairs = [(TABLETOP, path) for path in PROBLEMS]
+    one_language = REPO / "tests" / "data" / "one_language"
+    pairs += [(TABLETOP, path) for path in sorted(one_language.glob("*.pddl"))]
+    if root is not None:
+        for domain in sorted(root.glob("**/*domain.pddl")):
+            problems = sorted(p for p in domain.parent.glob("*.pddl") if "domain" not in p.name)
+            pairs += [(domain, problem) for problem in problems[:2]]
+    return [pytest.param(d, p, id=f"{d.parent.name}/{p.name}") for d, p in pairs]
+
+
+@pytest.mark.parametrize(("domain_path", "problem_path"), _reference_files())
+def test_pddlpy_reads_the_same_trees(domain_path: Path, problem_path: Path) -> None:
+    from antlr4 import ParseTreeWalker
+    from pddlpy.pddl import DomainListener, _build_condition
+
+    domain, problem = load(domain_path, problem_path)
+    tree = _antlr_tree(domain_path, "domain")
+    if tree is not None:
+        listener = DomainListener()
+        ParseTreeWalker().walk(listener, tree)
+        assert list(listener.operators) == list(domain.actions)
+        for name, operator in listener.operators.items():
+            action = domain.actions[name]
+            assert _shape(operator.precondition_tree) == _shape(action.precondition), name
+            if operator.effect_tree is not None:
+                assert _shape(operator.effect_tree) == _shape(action.effect), name
+    tree = _antlr_tree(problem_path, "problem")
+    if tree is not None:
+        assert _shape(_build_condition(tree.goal().goalDesc())) == _shape(problem.goal)
+
+
+# -- bounds: nesting depth -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("depth", [200, 5000, 100_000])
+def test_deep_nesting_is_refused_at_its_line(tmp_path: Path, depth: int) -> None:
+    from atr_tamp.pddl_text import MAX_DEPTH
+
+    goal = "(not " * depth + "(clear a)" + ")" * depth
+    text = PROBLEM.replace("(on a b)", "\n" + goal)
+    path, error = _problem_error(tmp_path, text)
+    _assert_located(error, path, 9, f"more than {MAX_DEPTH} levels")
+    _, error = _domain_error(tmp_path, TYPED.replace("(clear ?x) (clear ?y)", goal))
+    assert error.line == 7 and "deep" in error.message
+
+
+def test_nesting_within_the_limit_is_read_and_planned(tmp_path: Path) -> None:
+    from atr_tamp.pddl_text import MAX_DEPTH
+    from atr_tamp.planner import plan
+
+    levels = (MAX_DEPTH - 4) // 2  # define, :goal and the atom take the other levels
+    goal = "(and (not (not " * (levels // 2) + "(on a b)" + ")))" * (levels // 2)
+    domain = load_domain(_write(tmp_path, "d.pddl", TYPED))
+    problem = load_problem(_write(tmp_path, "p.pddl", PROBLEM.replace("(on a b)", goal)), domain)
+    assert plan(domain, problem).plan == [("stack", "a", "b")]
