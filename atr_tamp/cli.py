@@ -1,8 +1,9 @@
 """``atr-plan``: plan a PDDL problem, symbolically or in closed loop in simulation.
 
-Exit codes: 0 a plan was found (the goal was reached); 1 no plan exists, time ran out or
-the closed loop did not reach the goal (the message says which); 2 bad input (unreadable
-or invalid PDDL, bad flag). ``atr-eval`` is in ``atr_tamp.eval_cli``.
+Exit codes: 0 a plan was found (the goal was reached); 1 no plan exists, the time limit or
+the memory ceiling was reached, or the closed loop did not reach the goal (the message says
+which); 2 bad input (unreadable, too large or invalid PDDL, bad flag). ``atr-eval`` is in
+``atr_tamp.eval_cli``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from atr_tamp import fast_downward
 from atr_tamp.acting import POLICIES
+from atr_tamp.limits import DEFAULT_MAX_MEMORY_MB, LimitReached, Limits
 from atr_tamp.pddl import (
     Domain,
     PDDLError,
@@ -27,7 +29,7 @@ from atr_tamp.pddl import (
     load_domain,
     load_problem,
 )
-from atr_tamp.planner import SEARCHES, PlanResult, plan
+from atr_tamp.planner import SEARCHES, PlanResult, limit_result, plan
 from atr_tamp.resources import resolve_problem
 from atr_tamp.vocabulary import default_domain_path
 
@@ -49,7 +51,10 @@ def _plan_parser() -> argparse.ArgumentParser:
                         help="astar: optimal A* with LM-cut (default); gbfs: greedy best-first "
                              "with h_FF; fast-downward: Fast Downward astar(lmcut())")
     parser.add_argument("--timeout", type=float, default=None, metavar="S",
-                        help="give up after S seconds of search")
+                        help="give up after S seconds, from reading the files to the search")
+    parser.add_argument("--max-memory", type=float, default=DEFAULT_MAX_MEMORY_MB,
+                        metavar="MB", help="stop when the planner holds more than MB MiB "
+                        f"(built-in planner; default {DEFAULT_MAX_MEMORY_MB})")
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object as the last line of stdout")
     parser.add_argument("--seed", type=int, default=0, metavar="S",
@@ -79,7 +84,8 @@ def _report(result: PlanResult, problem_name: str, as_json: bool) -> None:
         print(f"No plan exists for {problem_name}: the reachable state space was exhausted "
               f"({result.planner}).")
     else:
-        print(f"No plan found for {problem_name}: the time limit ran out ({result.planner}).")
+        reason = result.message or "the time limit ran out"
+        print(f"No plan found for {problem_name}: {reason} ({result.planner}).")
     print(f"expanded {result.expanded} states; planned in {result.seconds * 1000:.1f} ms "
           f"(PDDL loaded in {result.timings.get('load', 0.0) * 1000:.1f} ms)")
     if as_json:
@@ -92,6 +98,7 @@ def _report(result: PlanResult, problem_name: str, as_json: bool) -> None:
             "expanded": result.expanded,
             "seconds": round(result.seconds, 6),
             "load_seconds": round(result.timings.get("load", 0.0), 6),
+            "message": result.message,
         }))
 
 
@@ -101,6 +108,8 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.timeout is not None and args.timeout <= 0:
         parser.error("--timeout must be positive")
+    if args.max_memory <= 0:
+        parser.error("--max-memory must be positive")
     if args.record is not None and args.record.suffix.lower() != ".gif":
         parser.error("--record writes a GIF: give a file name ending in .gif")
     try:
@@ -111,16 +120,22 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
     domain_path = args.domain or default_domain_path()
     if not args.symbolic:
         return _plan_in_simulation(args)
+    limits = Limits(args.timeout, args.max_memory)
+    started = time.perf_counter()
+    name = args.problem.stem
     try:
-        started = time.perf_counter()
-        domain, problem = _load(args.domain, args.problem)
+        domain, problem = _load(args.domain, args.problem, limits)
+        name = problem.name
         load_seconds = time.perf_counter() - started
         if args.planner == "fast-downward":
             fragments = [] if args.domain is not None else _plugin_fragments("atr-plan",
                                                                              quiet=True)
-            result = _fast_downward(args, domain_path, fragments)
+            result = _fast_downward(args, domain_path, fragments, limits.remaining())
         else:
-            result = plan(domain, problem, search=args.planner, time_limit=args.timeout)
+            result = plan(domain, problem, search=args.planner, limits=limits)
+    except LimitReached as reached:
+        load_seconds = time.perf_counter() - started
+        result = limit_result(reached, args.planner, 0.0)
     except PDDLError as error:
         print(f"atr-plan: error: {error}", file=sys.stderr)
         return EXIT_USAGE
@@ -128,31 +143,32 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
         print(f"atr-plan: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     result.timings["load"] = load_seconds
-    _report(result, problem.name, args.json)
+    _report(result, name, args.json)
     return EXIT_OK if result.solved else EXIT_FAILED
 
 
-def _fast_downward(args: argparse.Namespace, domain_path: Path,
-                   fragments: list[Path]) -> PlanResult:
+def _fast_downward(args: argparse.Namespace, domain_path: Path, fragments: list[Path],
+                   time_limit: float | None) -> PlanResult:
     """Run Fast Downward on the problem, with plugin actions added to the default domain."""
     if not fragments:
-        return fast_downward.solve_files(domain_path, args.problem, time_limit=args.timeout)
+        return fast_downward.solve_files(domain_path, args.problem, time_limit=time_limit)
     with tempfile.TemporaryDirectory(prefix="atr-domain-") as folder:
         merged = Path(folder) / "domain.pddl"
         merged.write_text(extended_domain_text(domain_path, fragments))
-        return fast_downward.solve_files(merged, args.problem, time_limit=args.timeout)
+        return fast_downward.solve_files(merged, args.problem, time_limit=time_limit)
 
 
-def _load(domain_path: Path | None, problem_path: Path) -> tuple[Domain, Problem]:
+def _load(domain_path: Path | None, problem_path: Path,
+          limits: Limits | None = None) -> tuple[Domain, Problem]:
     """Load the problem with its domain.
 
     The domain is ``--domain`` when given, else the tabletop domain extended by the
     actions of installed skill plugins.
     """
     if domain_path is not None:
-        return load(domain_path, problem_path)
+        return load(domain_path, problem_path, limits)
     domain = _plugin_domain("atr-plan")
-    return domain, load_problem(problem_path, domain)
+    return domain, load_problem(problem_path, domain, limits)
 
 
 def _plugin_domain(prog: str) -> Domain:

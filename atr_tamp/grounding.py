@@ -27,12 +27,15 @@ from dataclasses import dataclass
 
 from pddlpy import pddl as _pp
 
+from atr_tamp.limits import UNLIMITED, Limits
 from atr_tamp.pddl import Domain, PDDLError, Problem
 
 Atom = tuple[str, ...]
 
 #: Name given to the artificial operators that achieve a disjunctive goal.
 GOAL_OPERATOR = "__goal__"
+#: The most disjuncts a precondition or goal may have in disjunctive normal form.
+MAX_DISJUNCTS = 100_000
 
 
 @dataclass(frozen=True)
@@ -155,8 +158,10 @@ def _effects(node, variables=(), condition=None) -> list[tuple]:
 class _Grounder:
     """Grounding state for one (domain, problem) pair."""
 
-    def __init__(self, domain: Domain, problem: Problem, only: str | None = None) -> None:
+    def __init__(self, domain: Domain, problem: Problem, only: str | None = None,
+                 limits: Limits = UNLIMITED) -> None:
         self.domain = domain
+        self.limits = limits
         self.problem = problem
         self.init = frozenset(problem.init)
         # Static predicates are those no action changes, so they need every action's effects.
@@ -266,7 +271,9 @@ class _Grounder:
         names = [v for v, _ in variables]
         domains = [self.objects_of_type(t) for _, t in variables]
         parts = []
+        tick = self.limits.tick
         for combo in itertools.product(*domains):
+            tick("grounding")
             inner = dict(binding)
             inner.update(zip(names, combo, strict=True))
             parts.append(self.simplify(body, inner, negate))
@@ -293,9 +300,11 @@ class _Grounder:
         literals.sort(key=lambda f: len(reachable.get(f[1], ())))
         types = dict(params)
         partials: list[dict[str, str]] = [{}]
+        tick = self.limits.tick
         for _, pred, args in literals:
             extended = []
             for partial in partials:
+                tick("grounding")
                 for atom in reachable.matching(pred, args, partial):
                     binding = _unify(partial, args, atom[1:])
                     if binding is not None:
@@ -309,6 +318,7 @@ class _Grounder:
                 continue
             domains = [self.objects_of_type(types[v]) for v in free]
             for combo in itertools.product(*domains):
+                tick("grounding")
                 binding = dict(partial)
                 binding.update(zip(free, combo, strict=True))
                 yield binding
@@ -324,6 +334,7 @@ class _Grounder:
         adds: set[Atom] = set()
         deletes: set[Atom] = set()
         for leaf in leaves:
+            self.limits.tick("grounding")
             variables, condition, is_add, pred, args = leaf
             target = adds if is_add else deletes
             names = [v for v, _ in variables]
@@ -464,10 +475,12 @@ def _junction(kind: str, parts: list[tuple]) -> tuple:
     return (kind, tuple(flat))
 
 
-def _dnf(formula: tuple) -> list[tuple[frozenset[Atom], frozenset[Atom]]]:
+def _dnf(formula: tuple, limits: Limits = UNLIMITED,
+         ) -> list[tuple[frozenset[Atom], frozenset[Atom]]]:
     """Return the disjuncts (positive atoms, negative atoms) of an NNF formula.
 
-    Contradictory disjuncts (an atom both required and forbidden) are dropped.
+    Contradictory disjuncts (an atom both required and forbidden) are dropped; the size of
+    a disjunctive normal form can grow exponentially, so ``limits`` are checked as it grows.
     """
     kind = formula[0]
     if kind == "true":
@@ -479,37 +492,49 @@ def _dnf(formula: tuple) -> list[tuple[frozenset[Atom], frozenset[Atom]]]:
     if kind == "neg":
         return [(frozenset(), frozenset([formula[1]]))]
     if kind == "or":
-        return _dedupe([d for f in formula[1] for d in _dnf(f)])
+        return _dedupe([d for f in formula[1] for d in _dnf(f, limits)], limits)
     if kind == "and":
         result = [(frozenset(), frozenset())]
         for f in formula[1]:
-            options = _dnf(f)
+            options = _dnf(f, limits)
+            limits.check("grounding")
+            if len(result) * len(options) > MAX_DISJUNCTS:
+                raise PDDLError(None, None, f"a precondition or goal has more than "
+                                f"{MAX_DISJUNCTS} disjuncts in disjunctive normal form, more "
+                                "than the built-in planner grounds; try --planner "
+                                "fast-downward")
             result = [
                 (pos | p, neg | n) for pos, neg in result for p, n in options
                 if not (pos | p) & (neg | n)
             ]
             if not result:
                 return []
-        return _dedupe(result)
+        return _dedupe(result, limits)
     raise AssertionError(f"not in negation normal form: {formula!r}")
 
 
-def _dedupe(disjuncts):
+def _dedupe(disjuncts, limits: Limits = UNLIMITED):
     """Drop repeated disjuncts and those implied by a weaker one."""
     unique = list(dict.fromkeys(disjuncts))
-    return [
-        d for d in unique
-        if not any(o != d and o[0] <= d[0] and o[1] <= d[1] for o in unique)
-    ]
+    if len(unique) < 2:
+        return unique
+    kept = []
+    for d in unique:
+        limits.tick("grounding")
+        if not any(o != d and o[0] <= d[0] and o[1] <= d[1] for o in unique):
+            kept.append(d)
+    return kept
 
 
-def ground(domain: Domain, problem: Problem) -> StripsTask:
+def ground(domain: Domain, problem: Problem, limits: Limits | None = None) -> StripsTask:
     """Return the STRIPS task of ``problem`` with only relaxed-reachable operators.
 
     Raises:
         PDDLError: if the task uses a feature the built-in planner does not support.
+        LimitReached: if ``limits`` (time, memory) are reached first.
     """
-    grounder = _Grounder(domain, problem)
+    limits = limits or UNLIMITED
+    grounder = _Grounder(domain, problem, limits=limits)
     fluent_init = {a for a in problem.init if a[0] not in grounder.static}
     reachable = _Reachable()
     for atom in problem.init:
@@ -535,7 +560,7 @@ def ground(domain: Domain, problem: Problem) -> StripsTask:
                 if (name, args) in instances:
                     continue
                 condition = grounder.simplify(precondition, binding)
-                disjuncts = _dnf(condition)
+                disjuncts = _dnf(condition, limits)
                 if not any(pos <= known for pos, _ in disjuncts):
                     continue
                 adds, deletes = grounder.ground_effects(leaves, binding)
@@ -544,7 +569,7 @@ def ground(domain: Domain, problem: Problem) -> StripsTask:
                     if reachable.add(atom):
                         changed = True
     goal_disjuncts = [
-        d for d in _dnf(grounder.simplify(_formula(problem.goal), {})) if d[0] <= known
+        d for d in _dnf(grounder.simplify(_formula(problem.goal), {}), limits) if d[0] <= known
     ]
     return _index(grounder, fluent_init, instances, goal_disjuncts, known)
 
@@ -664,6 +689,7 @@ def _index(grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTas
 
     operators = []
     for (name, args), (disjuncts, adds, deletes) in sorted(instances.items()):
+        grounder.limits.tick("grounding")
         # Keep only the disjuncts whose positive atoms turned out reachable.
         for pos, neg in disjuncts:
             if pos <= known:

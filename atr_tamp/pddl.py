@@ -66,6 +66,7 @@ from pddlpy.pddl import (
     When,
 )
 
+from atr_tamp.limits import UNLIMITED, Limits
 from atr_tamp.pddl_text import PDDLError, SList, parse, read_file
 
 __all__ = [
@@ -276,11 +277,12 @@ class Problem:
         return sorted(o for o, ot in self.objects.items() if domain.is_subtype(ot, t))
 
 
-def load_domain(path: _StrPath) -> Domain:
+def load_domain(path: _StrPath, limits: Limits | None = None) -> Domain:
     """Load and validate a PDDL domain file.
 
     Args:
         path: The domain file.
+        limits: Time and memory bounds, checked while reading (none by default).
 
     Returns:
         The domain, with every name lowercase.
@@ -290,9 +292,10 @@ def load_domain(path: _StrPath) -> Domain:
             unsupported feature (durative actions, numeric conditions and effects other than
             action costs, derived predicates, constraints) or refers to an undeclared
             predicate, type, constant, function or variable.
+        LimitReached: If ``limits`` are reached.
     """
     shown = os.fspath(path)
-    return _build_domain(shown, read_file(shown))
+    return _build_domain(shown, read_file(shown), limits or UNLIMITED)
 
 
 def extend_domain(base: _StrPath, fragments: Sequence[_StrPath]) -> Domain:
@@ -342,12 +345,13 @@ def _splice(head: str, bodies: Sequence[str]) -> str:
     return head + "".join(f"\n{body}" for body in bodies) + "\n)"
 
 
-def load_problem(path: _StrPath, domain: Domain) -> Problem:
+def load_problem(path: _StrPath, domain: Domain, limits: Limits | None = None) -> Problem:
     """Load a PDDL problem file and validate it against ``domain``.
 
     Args:
         path: The problem file.
         domain: The domain it is written for.
+        limits: Time and memory bounds, checked while reading (none by default).
 
     Returns:
         The problem, with every name lowercase.
@@ -356,26 +360,30 @@ def load_problem(path: _StrPath, domain: Domain) -> Problem:
         PDDLError: If the file cannot be read, is too large or does not parse, if it names
             another domain, or if its objects, initial state, goal or metric do not fit the
             domain.
+        LimitReached: If ``limits`` are reached.
     """
     shown = os.fspath(path)
-    return _build_problem(shown, read_file(shown), domain)
+    return _build_problem(shown, read_file(shown), domain, limits or UNLIMITED)
 
 
-def load(domain_path: _StrPath, problem_path: _StrPath) -> tuple[Domain, Problem]:
+def load(domain_path: _StrPath, problem_path: _StrPath,
+         limits: Limits | None = None) -> tuple[Domain, Problem]:
     """Load a domain file and a problem file written for it.
 
     Args:
         domain_path: The domain file.
         problem_path: The problem file.
+        limits: Time and memory bounds, checked while reading (none by default).
 
     Returns:
         The domain and the problem.
 
     Raises:
         PDDLError: As :func:`load_domain` and :func:`load_problem` do.
+        LimitReached: If ``limits`` are reached.
     """
-    domain = load_domain(domain_path)
-    return domain, load_problem(problem_path, domain)
+    domain = load_domain(domain_path, limits)
+    return domain, load_problem(problem_path, domain, limits)
 
 
 def make_problem(
@@ -408,7 +416,7 @@ def make_problem(
     checker = _ProblemChecker(None, domain)
     for obj, t in objects.items():
         checker.add_object(str(obj).lower(), None if t is None else str(t).lower(), None)
-    atoms = _Checker(None, domain, checker.objects, "object")
+    atoms = _Checker(None, domain, checker.objects, "object", UNLIMITED)
     state: set[tuple[str, ...]] = set()
     for item in init:
         atom = _atom_tuple(item, ":init")
@@ -439,14 +447,15 @@ def make_problem(
 # -- the outline of a file: (define (KIND NAME) sections...) ---------------------------------
 
 
-def _definition(path: str, text: str, kind: str) -> tuple[str, dict[str, list[SList]], Any]:
+def _definition(path: str, text: str, kind: str,
+                limits: Limits) -> tuple[str, dict[str, list[SList]], Any]:
     """Return the name, the sections by keyword and a finisher of a domain or problem file.
 
     The finisher is called once the definition has been validated; it raises the error for
     a definition left unclosed at the end of the file. An error found inside an unclosed
     definition is raised with a note that a ``)`` is missing.
     """
-    root, unclosed, stray = parse(text, path)
+    root, unclosed, stray = parse(text, path, limits)
     if not root:
         raise PDDLError(path, None, "file is empty: it holds no PDDL, only blanks or comments")
     define = root[0]
@@ -488,9 +497,9 @@ def _definition(path: str, text: str, kind: str) -> tuple[str, dict[str, list[SL
     return header[1], sections, finish
 
 
-def _build(path: str, text: str, kind: str, build: Any) -> Any:
+def _build(path: str, text: str, kind: str, build: Any, limits: Limits) -> Any:
     """Run ``build(name, sections)`` on a file's definition, locating a missing ``)``."""
-    name, sections, finish = _definition(path, text, kind)
+    name, sections, finish = _definition(path, text, kind, limits)
     try:
         result = build(name, sections)
     except PDDLError as error:
@@ -528,12 +537,13 @@ _UNSUPPORTED_SECTIONS = {":derived": "derived predicates (:derived)",
                          ":constraints": "constraints (:constraints)"}
 
 
-def _build_domain(path: str, text: str) -> Domain:
+def _build_domain(path: str, text: str, limits: Limits = UNLIMITED) -> Domain:
     """Validate the domain ``text`` (read from ``path``) and return it as a Domain."""
-    return _build(path, text, "domain", lambda name, sections: _domain(path, name, sections))
+    return _build(path, text, "domain",
+                  lambda name, sections: _domain(path, name, sections, limits), limits)
 
 
-def _domain(path: str, name: str, sections: dict[str, list[SList]]) -> Domain:
+def _domain(path: str, name: str, sections: dict[str, list[SList]], limits: Limits) -> Domain:
     """Build a Domain from the sections of its definition."""
     for key, found in sections.items():
         if key in _UNSUPPORTED_SECTIONS:
@@ -547,16 +557,17 @@ def _domain(path: str, name: str, sections: dict[str, list[SList]]) -> Domain:
     _word(path, None, name, "domain name")
     requirements = _requirements(path, _single(path, sections, ":requirements"))
     type_section = _single(path, sections, ":types")
-    types = _build_types(path, type_section, type_section is not None or ":typing" in requirements)
+    types = _build_types(path, type_section, type_section is not None or ":typing" in requirements,
+                         limits)
     resolver = _Types(path, types)
     constants: dict[str, str | None] = {}
     constants_section = _single(path, sections, ":constants")
     if constants_section is not None:
-        _add_names(path, resolver, constants_section, constants, "constant")
+        _add_names(path, resolver, constants_section, constants, "constant", limits)
     predicates = _build_predicates(path, _single(path, sections, ":predicates"), resolver)
     functions = _build_functions(path, _single(path, sections, ":functions"), resolver)
     partial = Domain(name, path, requirements, types, predicates, constants, {}, functions)
-    checker = _Checker(path, partial, constants, "constant")
+    checker = _Checker(path, partial, constants, "constant", limits)
     actions: dict[str, Action] = {}
     lines: dict[str, int] = {}
     for node in sections.get(":action", []):
@@ -580,13 +591,15 @@ def _requirements(path: str, section: SList | None) -> frozenset[str]:
     return frozenset(section[1:])
 
 
-def _build_types(path: str, section: SList | None, typed: bool) -> dict[str, tuple[str, ...]]:
+def _build_types(path: str, section: SList | None, typed: bool,
+                 limits: Limits) -> dict[str, tuple[str, ...]]:
     """Return the type hierarchy of a ``(:types ...)`` section as ``{type: parents}``."""
     if section is None:
         return {_OBJECT: ()} if typed else {}
     parents: dict[str, list[str]] = {}
     lines: dict[str, int] = {}
-    for name, line, parent in _typed_items(path, section, "the :types declaration"):
+    for name, line, parent in _typed_items(path, section, "the :types declaration",
+                                           limits=limits):
         _word(path, line, name, "type name")
         if isinstance(parent, SList):
             raise PDDLError(path, parent.line, f"type {_show(parent)} in the :types declaration "
@@ -727,13 +740,14 @@ def _build_action(path: str, node: SList, checker: _Checker, resolver: _Types) -
 _PROBLEM_SECTIONS = (":domain", ":requirements", ":objects", ":init", ":goal", ":metric")
 
 
-def _build_problem(path: str, text: str, domain: Domain) -> Problem:
+def _build_problem(path: str, text: str, domain: Domain, limits: Limits = UNLIMITED) -> Problem:
     """Validate the problem ``text`` (read from ``path``) against ``domain``."""
     return _build(path, text, "problem",
-                  lambda name, sections: _problem(path, name, sections, domain))
+                  lambda name, sections: _problem(path, name, sections, domain, limits), limits)
 
 
-def _problem(path: str, name: str, sections: dict[str, list[SList]], domain: Domain) -> Problem:
+def _problem(path: str, name: str, sections: dict[str, list[SList]], domain: Domain,
+             limits: Limits) -> Problem:
     """Build a Problem from the sections of its definition."""
     for key, found in sections.items():
         if key == ":constraints":
@@ -757,11 +771,11 @@ def _problem(path: str, name: str, sections: dict[str, list[SList]], domain: Dom
     checker = _ProblemChecker(path, domain)
     objects_section = _single(path, sections, ":objects")
     if objects_section is not None:
-        for obj, line, r_type in _typed_items(path, objects_section, ":objects"):
+        for obj, line, r_type in _typed_items(path, objects_section, ":objects", limits=limits):
             _word(path, line, obj, "object name")
             t = None if r_type is None else checker.types.term(r_type, line, f"object '{obj}'")
             checker.add_object(obj, t, line)
-    atoms = _Checker(path, domain, checker.objects, "object")
+    atoms = _Checker(path, domain, checker.objects, "object", limits)
     init_section = _single(path, sections, ":init")
     goal_section = _single(path, sections, ":goal")
     for key, section in ((":init", init_section), (":goal", goal_section)):
@@ -875,7 +889,7 @@ def _word(path: str | None, line: int | None, name: Any, what: str) -> str:
 
 
 def _typed_items(path: str | None, node: SList, where: str, start: int = 1,
-                 words: bool = True) -> list[tuple[Any, int, Any]]:
+                 words: bool = True, limits: Limits = UNLIMITED) -> list[tuple[Any, int, Any]]:
     """Return ``(item, line, type or None)`` of the typed list ``node[start:]``, in order.
 
     A type is a word or an ``(either ...)`` list, checked by the caller. With ``words``,
@@ -885,6 +899,7 @@ def _typed_items(path: str | None, node: SList, where: str, start: int = 1,
     pending: list[tuple[Any, int]] = []
     index = start
     while index < len(node):
+        limits.tick(f"reading {path}")
         item, line = node[index], node.lines[index]
         if item == "-":
             if index + 1 >= len(node):
@@ -906,9 +921,9 @@ def _typed_items(path: str | None, node: SList, where: str, start: int = 1,
 
 
 def _add_names(path: str | None, resolver: _Types, node: SList, out: dict[str, str | None],
-               kind: str) -> None:
+               kind: str, limits: Limits) -> None:
     """Add the names of a typed name list to ``out``, checking their types."""
-    for name, line, r_type in _typed_items(path, node, f"the {kind}s"):
+    for name, line, r_type in _typed_items(path, node, f"the {kind}s", limits=limits):
         _word(path, line, name, f"{kind} name")
         t = resolver.default if r_type is None else resolver.term(r_type, line, f"{kind} '{name}'")
         _add_name(path, out, name, t, line, kind)
@@ -1055,8 +1070,10 @@ class _Checker:
     """Check atoms, formulas and effects against a domain's declarations and build them."""
 
     def __init__(self, path: str | None, domain: Domain, objects: Mapping[str, str | None],
-                 kind: str) -> None:
+                 kind: str, limits: Limits) -> None:
         self.path = path
+        self.limits = limits
+        self.stage = f"reading {path}"
         self.domain = domain
         self.predicates = domain.predicates
         self.functions = domain.functions
@@ -1068,6 +1085,7 @@ class _Checker:
     def check(self, predicate: str, args: tuple[str, ...], line: int | None,
               scope: Mapping[str, str | None], where: str) -> None:
         """Check one atom: its predicate, arity, variables, objects and their types."""
+        self.limits.tick(self.stage)
         atom = _atom_text(predicate, args)
         if predicate not in self.predicates:
             raise PDDLError(self.path, line,

@@ -17,6 +17,8 @@ import os
 import re
 from typing import NamedTuple
 
+from atr_tamp.limits import UNLIMITED, Limits
+
 __all__ = ["MAX_DEPTH", "MAX_FILE_BYTES", "PDDLError", "Parsed", "SList", "parse", "read_file"]
 
 #: The largest PDDL file read, in bytes; a larger one is refused before it is read.
@@ -89,8 +91,9 @@ def read_file(path: _StrPath) -> str:
     except OSError as exc:
         raise PDDLError(shown, None, f"cannot read PDDL file: {exc.strerror or exc}") from exc
     if len(data) > MAX_FILE_BYTES:
-        raise PDDLError(shown, None, f"the file is larger than {MAX_FILE_BYTES // 2**20} MiB, "
-                        "the most atr-tamp reads (atr_tamp.pddl_text.MAX_FILE_BYTES)")
+        raise PDDLError(shown, None, f"the file is larger than {MAX_FILE_BYTES} bytes "
+                        f"({MAX_FILE_BYTES / 2**20:g} MiB), the most atr-tamp reads "
+                        "(atr_tamp.pddl_text.MAX_FILE_BYTES)")
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -109,7 +112,7 @@ class Parsed(NamedTuple):
     """The line of the first ``)`` that closes nothing (it is skipped), or None."""
 
 
-def parse(text: str, path: str | None) -> Parsed:
+def parse(text: str, path: str | None, limits: Limits = UNLIMITED) -> Parsed:
     """Return the s-expressions of ``text``.
 
     Unmatched parentheses are reported in the result rather than raised, so that the
@@ -118,12 +121,14 @@ def parse(text: str, path: str | None) -> Parsed:
 
     Raises:
         PDDLError: for parentheses nested deeper than :data:`MAX_DEPTH`.
+        LimitReached: if ``limits`` are reached while reading.
     """
     root = SList(1)
     stack = [root]
     current = root
     line = last = 1
     stray = None
+    opened = 0
     for match in _TOKEN.finditer(text.lower()):
         token = match.group()
         first = token[0]
@@ -134,6 +139,9 @@ def parse(text: str, path: str | None) -> Parsed:
             continue
         last = line
         if first == "(":
+            opened += 1
+            if not opened & 4095:
+                limits.check(f"reading {path}")
             if len(stack) > MAX_DEPTH:
                 raise PDDLError(path, line, f"the parentheses nest more than {MAX_DEPTH} levels "
                                 "deep here, deeper than atr-tamp reads (atr_tamp.pddl_text."

@@ -15,6 +15,10 @@ the tabletop domain; grounding lives in ``atr_tamp.grounding`` and heuristics in
   plans are mapped back to real operators and stay optimal.
 * When the open list runs dry the reachable space (minus proven relaxed dead ends) is
   exhausted: the task is unsolvable, and the result says so.
+* A time limit and a memory ceiling (``atr_tamp.limits``) bound the whole call: grounding,
+  symmetry detection, building the heuristic and the search all check them, and a call that
+  reaches one returns the status ``"timeout"`` or ``"memory-limit"`` with a message saying
+  which bound and where.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from dataclasses import dataclass, field
 
 from atr_tamp.grounding import Operator, StripsTask, ground
 from atr_tamp.heuristics import ADMISSIBLE, HEURISTICS, INFINITY
+from atr_tamp.limits import LimitReached, Limits
 from atr_tamp.pddl import Domain, Problem
 from atr_tamp.symmetry import Symmetries, find_symmetries
 
@@ -39,7 +44,8 @@ class PlanResult:
     """The outcome of one planner call.
 
     ``status`` is ``"solved"``, ``"unsolvable"`` (proven: the reachable space was
-    exhausted) or ``"timeout"``. ``plan`` holds ``(action, *objects)`` tuples.
+    exhausted), ``"timeout"`` or ``"memory-limit"`` (``message`` says where the bound was
+    reached). ``plan`` holds ``(action, *objects)`` tuples.
     """
 
     status: str
@@ -52,6 +58,7 @@ class PlanResult:
     optimal: bool = False
     planner: str = ""
     timings: dict[str, float] = field(default_factory=dict)
+    message: str = ""
 
     @property
     def solved(self) -> bool:
@@ -59,19 +66,29 @@ class PlanResult:
         return self.status == "solved"
 
 
-class SearchTimeout(Exception):
-    """Raised inside a search when its time limit has passed."""
+#: The status of a call that reached each bound.
+LIMIT_STATUS = {"time": "timeout", "memory": "memory-limit"}
 
 
-def _deadline_check(time_limit: float | None) -> Callable[[], None]:
-    """Return a function that raises SearchTimeout once ``time_limit`` seconds pass."""
-    if time_limit is None:
-        return lambda: None
-    deadline = time.perf_counter() + time_limit
+def limit_result(reached: LimitReached, planner: str, seconds: float) -> PlanResult:
+    """Return the result of a call that reached a bound."""
+    return PlanResult(status=LIMIT_STATUS[reached.bound], seconds=seconds, planner=planner,
+                      message=str(reached), **reached.counters)
 
-    def check() -> None:
-        if time.perf_counter() > deadline:
-            raise SearchTimeout
+
+def _limits(time_limit: float | None, limits: Limits | None) -> Limits:
+    """Return ``limits``, or new ones for ``time_limit`` seconds from now."""
+    return limits if limits is not None else Limits(time_limit)
+
+
+def _counting_check(limits: Limits, counters: dict[str, int]) -> Callable[[str], None]:
+    """Return ``limits.check``, attaching the search's ``counters`` to what it raises."""
+    def check(stage: str) -> None:
+        try:
+            limits.check(stage)
+        except LimitReached as reached:
+            reached.counters = dict(counters)
+            raise
 
     return check
 
@@ -96,6 +113,7 @@ def astar(
     heuristic: Callable[[int], float],
     time_limit: float | None = None,
     symmetries: Symmetries | None = None,
+    limits: Limits | None = None,
 ) -> tuple[list[Operator] | None, dict[str, int]]:
     """Run A* from the initial state; return the plan (None if unsolvable) and counters.
 
@@ -109,10 +127,10 @@ def astar(
     states (see ``atr_tamp.symmetry``) and maps the plan back to real operators.
 
     Raises:
-        SearchTimeout: if ``time_limit`` seconds pass first.
+        LimitReached: if ``time_limit`` seconds pass first, or ``limits`` are reached.
     """
-    check = _deadline_check(time_limit)
     counters = {"expanded": 0, "evaluated": 0, "generated": 0}
+    check = _counting_check(_limits(time_limit, limits), counters)
     canonical = symmetries.canonical if symmetries else None
     init, start_renaming = canonical(task.init) if canonical else (task.init, ())
     best_g = {init: 0}
@@ -142,8 +160,7 @@ def astar(
                 return _extract(parents, state), counters
             return symmetries.real_plan(start_renaming, _extract(parents, state)), counters
         counters["expanded"] += 1
-        if counters["expanded"] & 255 == 0:
-            check()
+        check("search")
         for op in operators:
             if state & op.pre != op.pre or state & op.neg:
                 continue
@@ -170,14 +187,15 @@ def gbfs(
     task: StripsTask,
     heuristic: Callable[[int], float],
     time_limit: float | None = None,
+    limits: Limits | None = None,
 ) -> tuple[list[Operator] | None, dict[str, int]]:
     """Run greedy best-first search on h; return the plan (None if unsolvable) and counters.
 
     Raises:
-        SearchTimeout: if ``time_limit`` seconds pass first.
+        LimitReached: if ``time_limit`` seconds pass first, or ``limits`` are reached.
     """
-    check = _deadline_check(time_limit)
     counters = {"expanded": 0, "evaluated": 1, "generated": 0}
+    check = _counting_check(_limits(time_limit, limits), counters)
     h0 = heuristic(task.init)
     if h0 == INFINITY:
         return None, counters
@@ -190,8 +208,7 @@ def gbfs(
         if task.goal_reached(state):
             return _extract(parents, state), counters
         counters["expanded"] += 1
-        if counters["expanded"] & 255 == 0:
-            check()
+        check("search")
         for op, child in task.successors(state):
             counters["generated"] += 1
             if child in parents:
@@ -213,11 +230,13 @@ def plan_task(
     heuristic: str | None = None,
     time_limit: float | None = None,
     symmetry: bool = True,
+    limits: Limits | None = None,
 ) -> PlanResult:
     """Search a ground task and return the outcome.
 
     With ``symmetry`` (A* only), interchangeable objects are detected and the search runs
-    over orbits of symmetric states; plans stay optimal.
+    over orbits of symmetric states; plans stay optimal. ``time_limit`` (seconds from now)
+    or ``limits`` bound symmetry detection and the search.
 
     Raises:
         ValueError: for an unknown search or heuristic name.
@@ -227,30 +246,29 @@ def plan_task(
     heuristic = heuristic or SEARCHES[search]
     if heuristic not in HEURISTICS:
         raise ValueError(f"unknown heuristic {heuristic!r}; choose one of {sorted(HEURISTICS)}")
+    limits = _limits(time_limit, limits)
+    name = f"{search}({heuristic})"
     start = time.perf_counter()
-    h = HEURISTICS[heuristic](task)
     try:
+        h = HEURISTICS[heuristic](task)
         if search == "astar":
-            symmetries = find_symmetries(task) if symmetry else None
-            ops, counters = astar(task, h, time_limit, symmetries or None)
+            symmetries = find_symmetries(task, limits) if symmetry else None
+            ops, counters = astar(task, h, symmetries=symmetries or None, limits=limits)
         else:
-            ops, counters = gbfs(task, h, time_limit)
-    except SearchTimeout:
-        return PlanResult(status="timeout", seconds=time.perf_counter() - start,
-                          planner=f"{search}({heuristic})")
+            ops, counters = gbfs(task, h, limits=limits)
+    except LimitReached as reached:
+        return limit_result(reached, name, time.perf_counter() - start)
     seconds = time.perf_counter() - start
-    optimal = search == "astar" and heuristic in ADMISSIBLE
     if ops is None:
-        return PlanResult(status="unsolvable", seconds=seconds, planner=f"{search}({heuristic})",
-                          **counters)
+        return PlanResult(status="unsolvable", seconds=seconds, planner=name, **counters)
     steps = [op for op in ops if not op.is_goal_operator]
     return PlanResult(
         status="solved",
         plan=[(op.name, *op.args) for op in steps],
         cost=sum(op.cost for op in steps),
         seconds=seconds,
-        optimal=optimal,
-        planner=f"{search}({heuristic})",
+        optimal=search == "astar" and heuristic in ADMISSIBLE,
+        planner=name,
         **counters,
     )
 
@@ -262,15 +280,28 @@ def plan(
     heuristic: str | None = None,
     time_limit: float | None = None,
     symmetry: bool = True,
+    limits: Limits | None = None,
 ) -> PlanResult:
     """Ground ``problem`` and search it; ``seconds`` covers grounding and search.
 
-    The time limit applies to the search; ``timings`` splits grounding from search.
+    ``time_limit`` (seconds from now) or ``limits`` bound the whole call, grounding
+    included; ``timings`` splits grounding from search.
+
+    Raises:
+        PDDLError: if the task uses a feature the built-in planner does not support.
     """
+    limits = _limits(time_limit, limits)
     start = time.perf_counter()
-    task = ground(domain, problem)
+    try:
+        task = ground(domain, problem, limits)
+    except LimitReached as reached:
+        seconds = time.perf_counter() - start
+        result = limit_result(reached, f"{search}({heuristic or SEARCHES.get(search, '')})",
+                              seconds)
+        result.timings = {"ground": seconds, "search": 0.0}
+        return result
     grounded = time.perf_counter()
-    result = plan_task(task, search, heuristic, time_limit, symmetry)
+    result = plan_task(task, search, heuristic, symmetry=symmetry, limits=limits)
     result.timings = {"ground": grounded - start, "search": result.seconds}
     result.seconds = time.perf_counter() - start
     return result

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from atr_tamp.grounding import Operator, StripsTask, bits
+from atr_tamp.limits import UNLIMITED, Limits
 
 Atom = tuple[str, ...]
 Renaming = tuple[tuple[str, str], ...]
@@ -134,7 +135,8 @@ def _swap(fact: Atom, a: str, b: str) -> Atom:
     return (fact[0], *(b if x == a else a if x == b else x for x in fact[1:]))
 
 
-def _is_symmetry(task: StripsTask, index: dict[Atom, int], ops: dict, a: str, b: str) -> bool:
+def _is_symmetry(task: StripsTask, index: dict[Atom, int], ops: dict, a: str, b: str,
+                 limits: Limits = UNLIMITED) -> bool:
     """Return whether swapping objects ``a`` and ``b`` maps the task onto itself."""
     permutation = []
     for fact in task.facts:
@@ -155,6 +157,7 @@ def _is_symmetry(task: StripsTask, index: dict[Atom, int], ops: dict, a: str, b:
         return False
     touched = _mentions(task, index, a, b)
     for op in task.operators:
+        limits.tick("symmetry detection")
         args = tuple(b if x == a else a if x == b else x for x in op.args)
         if args == op.args and not (op.pre | op.neg | op.add | op.delete) & touched:
             continue
@@ -173,8 +176,13 @@ def _mentions(task: StripsTask, index: dict[Atom, int], a: str, b: str) -> int:
     return mask
 
 
-def find_symmetries(task: StripsTask) -> Symmetries:
-    """Return the classes of interchangeable objects of ``task`` (possibly none)."""
+def find_symmetries(task: StripsTask, limits: Limits | None = None) -> Symmetries:
+    """Return the classes of interchangeable objects of ``task`` (possibly none).
+
+    Raises:
+        LimitReached: if ``limits`` (time, memory) are reached first.
+    """
+    limits = limits or UNLIMITED
     if task.goal >> len(task.facts):
         return Symmetries(task, [])  # grounding marked the goal unreachable: nothing to gain
     index = {fact: i for i, fact in enumerate(task.facts)}
@@ -206,7 +214,11 @@ def find_symmetries(task: StripsTask) -> Symmetries:
             if budget < len(task.operators) * len(rest):
                 return Symmetries(task, classes)
             budget -= len(task.operators) * len(rest)
-            same = [other for other in rest if _is_symmetry(task, index, ops, first, other)]
+            same = []
+            for other in rest:
+                limits.check("symmetry detection")
+                if _is_symmetry(task, index, ops, first, other, limits):
+                    same.append(other)
             if same:
                 classes.append((first, *same))
             pending = [other for other in rest if other not in same]

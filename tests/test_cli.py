@@ -94,3 +94,58 @@ def test_deeply_nested_pddl_exits_2_naming_the_line(tmp_path, capsys, where):
     assert plan_main(["--symbolic", str(problem)]) == 2
     err = capsys.readouterr().err
     assert f"{problem}:3:" in err and "levels deep" in err and "Traceback" not in err
+
+
+# -- bounded resources ----------------------------------------------------------------------------
+
+
+def _boxes(tmp_path, n: int):
+    boxes = [f"b{i}" for i in range(n)]
+    problem = tmp_path / f"boxes{n}.pddl"
+    problem.write_text(
+        "(define (problem boxes) (:domain tabletop)\n"
+        f" (:objects table - table rack - rack {' '.join(boxes)} - box)\n"
+        " (:init (on rack table) " + " ".join(f"(on {b} table) (inworkspace {b})" for b in boxes)
+        + ")\n (:goal (and (on b0 b1) (on b2 b3) (under b4 rack))))\n")
+    return problem
+
+
+def test_timeout_bounds_grounding_and_exits_1_saying_so(tmp_path, capsys):
+    import time as clock
+
+    started = clock.perf_counter()
+    assert plan_main(["--symbolic", str(_boxes(tmp_path, 200)), "--timeout", "0.5",
+                      "--json"]) == 1
+    assert clock.perf_counter() - started < 5
+    out = capsys.readouterr().out
+    assert "the time limit of 0.5 s ran out during grounding" in out
+    assert _last_json(out)["status"] == "timeout" and _last_json(out)["plan"] is None
+
+
+def test_the_memory_ceiling_stops_grounding_and_exits_1(tmp_path, capsys):
+    from atr_tamp.limits import resident_bytes
+
+    ceiling = resident_bytes() / 2**20 + 40
+    assert plan_main(["--symbolic", str(_boxes(tmp_path, 200)), "--max-memory", f"{ceiling:.0f}",
+                      "--json"]) == 1
+    out = capsys.readouterr().out
+    assert f"the memory limit of {ceiling:.0f} MB was reached during grounding" in out
+    assert _last_json(out)["status"] == "memory-limit"
+    assert resident_bytes() / 2**20 < ceiling + 40
+
+
+def test_a_file_above_the_size_limit_is_refused_with_exit_2(tmp_path, capsys, monkeypatch):
+    from atr_tamp import pddl_text
+
+    monkeypatch.setattr(pddl_text, "MAX_FILE_BYTES", 8000)
+    problem = tmp_path / "big.pddl"
+    problem.write_text(open(SALT).read() + ";" * 8000)
+    assert plan_main(["--symbolic", str(problem)]) == 2
+    err = capsys.readouterr().err
+    assert str(problem) in err and "larger than" in err and "MAX_FILE_BYTES" in err
+
+
+def test_max_memory_must_be_positive():
+    with pytest.raises(SystemExit) as exit_info:
+        plan_main(["--symbolic", SALT, "--max-memory", "0"])
+    assert exit_info.value.code == 2

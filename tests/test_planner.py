@@ -9,8 +9,9 @@ from validation import validate
 from atr_tamp import fast_downward
 from atr_tamp.grounding import Operator, StripsTask, ground
 from atr_tamp.heuristics import HEURISTICS, INFINITY
+from atr_tamp.limits import LimitReached
 from atr_tamp.pddl import load, make_problem
-from atr_tamp.planner import SearchTimeout, astar, gbfs, plan, plan_task
+from atr_tamp.planner import astar, gbfs, plan, plan_task
 
 DOMAIN = REPO / "domains" / "tabletop.pddl"
 SEQUENTIAL = sorted((REPO / "problems").glob("*.pddl"))
@@ -110,7 +111,7 @@ def test_time_limit_is_reported_as_timeout():
 
     big = _toggle_task(14)
     for search in (astar, gbfs):
-        with pytest.raises(SearchTimeout):
+        with pytest.raises(LimitReached):
             search(big, slow_blind, time_limit=0.05)
     assert plan_task(big, "astar", "lmcut", time_limit=0.05).status == "timeout"
     assert plan_task(_toggle_task(6), "astar", "lmcut").status == "unsolvable"
@@ -293,3 +294,32 @@ def test_applicable_groundings_match_the_full_grounding_on_random_scenes():
         assert sorted(applicable_groundings(domain, problem, skill)) == expected
         found += len(expected)
     assert found > 200  # the scenes offer many applicable actions, not none
+
+
+# -- bounds: every stage checks the clock and the memory -----------------------------------------
+
+def test_symmetry_detection_checks_the_clock():
+    from atr_tamp.limits import Limits
+    from atr_tamp.symmetry import find_symmetries
+
+    domain_path = REPO / "domains" / "tabletop.pddl"
+    task = ground(*load(domain_path, REPO / "problems" / "unstack_and_store.pddl"))
+    with pytest.raises(LimitReached) as reached:
+        find_symmetries(task, Limits(0.0))
+    assert reached.value.bound == "time" and reached.value.stage == "symmetry detection"
+
+
+def test_reading_and_grounding_check_the_limits(tmp_path):
+    from atr_tamp.limits import Limits, resident_bytes
+
+    problem = tmp_path / "p.pddl"
+    problem.write_text("(define (problem p) (:domain tabletop) (:objects table - table)\n"
+                       " (:init " + "(on table table) " * 20_000 + ") (:goal (and)))")
+    with pytest.raises(LimitReached) as reached:
+        load(DOMAIN, problem, Limits(0.0))
+    assert reached.value.stage == f"reading {problem}"
+    domain, salt = _tabletop("salt_in_container.pddl")
+    with pytest.raises(LimitReached, match="memory limit of 1 MB was reached during grounding"):
+        ground(domain, salt, Limits(max_memory_mb=1))
+    result = plan(domain, salt, limits=Limits(max_memory_mb=resident_bytes() / 2**20 / 2))
+    assert result.status == "memory-limit" and "grounding" in result.message
