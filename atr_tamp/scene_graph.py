@@ -62,6 +62,7 @@ from typing import Any, ClassVar, NamedTuple
 import networkx as nx
 import numpy as np
 
+from atr_tamp.pddl_text import MAX_DEPTH
 from atr_tamp.vocabulary import (
     MAX_OBJECTS,
     OBJECT_TYPES,
@@ -687,6 +688,9 @@ def _read_sexpressions(
                 size_comments.append((obj.lower(), (x, y, z), number))
         for token in _TOKEN.findall(code):
             if token == "(":
+                if len(stack) > MAX_DEPTH:  # the checks below recurse this deep
+                    raise SceneGraphError(f"{source}:{number}: the parentheses nest more than "
+                                          f"{MAX_DEPTH} levels deep, deeper than atr-tamp reads")
                 node = _SList(number)
                 stack[-1].append(node)
                 stack.append(node)

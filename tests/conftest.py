@@ -28,6 +28,20 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                      help="also run tests marked slow (long searches, training, benchmarks)")
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    # Fuzz tests (hypothesis): a bounded, derandomised run by default, many more examples
+    # with --runslow; no example database is written into the working tree.
+    try:
+        from hypothesis import HealthCheck, settings
+    except ImportError:
+        return
+    common = {"deadline": None, "derandomize": True, "database": None,
+              "suppress_health_check": [HealthCheck.too_slow]}
+    settings.register_profile("atr-fast", max_examples=40, **common)
+    settings.register_profile("atr-slow", max_examples=2000, **common)
+    settings.load_profile("atr-slow" if config.getoption("--runslow") else "atr-fast")
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     if config.getoption("--runslow"):
         return
