@@ -10,7 +10,12 @@ Cartesian product of parameter bindings is never built. Along the way:
 * a precondition with disjunctions is split into one operator per disjunct (its
   disjunctive normal form); a disjunctive goal becomes zero-cost goal operators;
 * universal effects expand; conditional effects whose condition is static are decided,
-  those with a changing condition are rejected with a clear error;
+  and those whose condition changes during a plan become conditional effects of the
+  operator (condition and effect bitmasks, split per disjunct of the condition), tested
+  in the state the operator is applied in;
+* an action's cost is what its ``(increase (total-cost) ...)`` adds (a number, or a static
+  function's value from the problem's ``:init``) when the problem minimises the total cost,
+  0 without a cost effect, and 1 for every action when the problem has no metric;
 * quantified subformulas and universal effects are expanded once per value of the
   parameters they depend on, and the reachability fixpoint joins on atoms indexed by
   argument, revisiting an action only when a predicate it mentions gains atoms.
@@ -28,7 +33,7 @@ from dataclasses import dataclass
 from pddlpy import pddl as _pp
 
 from atr_tamp.limits import UNLIMITED, Limits
-from atr_tamp.pddl import Domain, PDDLError, Problem
+from atr_tamp.pddl import TOTAL_COST, Domain, PDDLError, Problem
 
 Atom = tuple[str, ...]
 
@@ -38,9 +43,17 @@ GOAL_OPERATOR = "__goal__"
 MAX_DISJUNCTS = 100_000
 
 
+#: A conditional effect: (condition facts, forbidden facts, added facts, deleted facts).
+Effect = tuple[int, int, int, int]
+
+
 @dataclass(frozen=True)
 class Operator:
-    """A ground STRIPS operator; preconditions and effects are fact bitmasks."""
+    """A ground STRIPS operator; preconditions and effects are fact bitmasks.
+
+    ``effects`` holds the conditional effects: each adds and deletes its facts when its
+    condition holds in the state the operator is applied in.
+    """
 
     name: str
     args: tuple[str, ...]
@@ -49,6 +62,7 @@ class Operator:
     add: int
     delete: int
     cost: int = 1
+    effects: tuple[Effect, ...] = ()
 
     def applicable(self, state: int) -> bool:
         """Return whether the operator applies in ``state``."""
@@ -56,7 +70,14 @@ class Operator:
 
     def apply(self, state: int) -> int:
         """Return the successor of ``state`` (deletes first, then adds)."""
-        return (state & ~self.delete) | self.add
+        if not self.effects:
+            return (state & ~self.delete) | self.add
+        add, delete = self.add, self.delete
+        for condition, forbidden, added, deleted in self.effects:
+            if state & condition == condition and not state & forbidden:
+                add |= added
+                delete |= deleted
+        return (state & ~delete) | add
 
     @property
     def is_goal_operator(self) -> bool:
@@ -85,7 +106,7 @@ class StripsTask:
         """Yield ``(operator, successor)`` for every operator applicable in ``state``."""
         for op in self.operators:
             if state & op.pre == op.pre and not state & op.neg:
-                yield op, (state & ~op.delete) | op.add
+                yield op, op.apply(state)
 
     def atoms(self, state: int) -> frozenset[Atom]:
         """Return the ground atoms true in ``state``."""
@@ -151,6 +172,8 @@ def _effects(node, variables=(), condition=None) -> list[tuple]:
     if isinstance(node, _pp.Universal):
         extra = tuple((v.lower(), t.lower() if t else None) for v, t in node.varlist.items())
         return _effects(node.effect, variables + extra, condition)
+    if isinstance(node, _pp.NumEff) and node.effect.head.head == (TOTAL_COST,):
+        return []  # the action's cost: Action.cost
     raise PDDLError(None, None, f"unsupported effect {node!r} (numeric effects are not "
                     "supported by the built-in planner; try --planner fast-downward)")
 
@@ -329,10 +352,15 @@ class _Grounder:
         return obj in self._object_sets[type_name]
 
     # -- effects -----------------------------------------------------------------------
-    def ground_effects(self, leaves, binding) -> tuple[set[Atom], set[Atom]]:
-        """Return the add and delete sets of an action instance."""
+    def ground_effects(self, leaves, binding) -> tuple[set[Atom], set[Atom], dict]:
+        """Return the add and delete sets of an action instance and its conditional effects.
+
+        The conditional effects map each condition that changes during a plan (a grounded
+        formula in negation normal form) to the atoms it adds and deletes.
+        """
         adds: set[Atom] = set()
         deletes: set[Atom] = set()
+        conditional: dict[tuple, tuple[set[Atom], set[Atom]]] = {}
         for leaf in leaves:
             self.limits.tick("grounding")
             variables, condition, is_add, pred, args = leaf
@@ -355,19 +383,39 @@ class _Grounder:
             slots = [names.index(a) if a in names else -1 for a in args]
             fixed = [binding.get(a, a) for a in args]
             for combo in itertools.product(*domains):
-                if condition is not None:
-                    full = dict(binding)
-                    full.update(zip(names, combo, strict=True))
-                    decided = self.simplify(condition, full)
-                    if decided == _FALSE:
-                        continue
-                    if decided != _TRUE:
-                        raise PDDLError(self.domain.path, None, (
-                            "conditional effects whose condition changes over time are not "
-                            "supported by the built-in planner; try --planner fast-downward"))
-                target.add((pred, *[combo[k] if k >= 0 else value
-                                    for k, value in zip(slots, fixed, strict=True)]))
-        return adds, deletes
+                self.limits.tick("grounding")
+                full = dict(binding)
+                full.update(zip(names, combo, strict=True))
+                decided = self.simplify(condition, full)
+                if decided == _FALSE:
+                    continue
+                atom = (pred, *[combo[k] if k >= 0 else value
+                                for k, value in zip(slots, fixed, strict=True)])
+                if decided == _TRUE:
+                    target.add(atom)
+                else:
+                    conditional.setdefault(decided, (set(), set()))[0 if is_add else 1].add(atom)
+        return adds, deletes, conditional
+
+    def cost(self, action, binding: Mapping[str, str]) -> int:
+        """Return the cost of an action instance (see the module docstring).
+
+        Raises:
+            PDDLError: if a static function's value is not given in the problem's ``:init``.
+        """
+        if not self.problem.cost_metric:
+            return 1
+        cost = action.cost
+        if cost is None or isinstance(cost, int):
+            return cost or 0
+        term = (cost[0], *[binding.get(a, a) for a in cost[1:]])
+        value = self.problem.values.get(term)
+        if value is None:
+            shown = "(" + " ".join(term) + ")"
+            instance = f"({action.name} {' '.join(binding[v] for v, _ in action.parameters)})"
+            raise PDDLError(self.problem.path, None, f"the cost {shown} of {instance} is not "
+                            "given in :init; give it a value such as (= " + shown + " 1)")
+        return value
 
 
 def _free_variables(formula: tuple) -> set[str]:
@@ -563,9 +611,11 @@ def ground(domain: Domain, problem: Problem, limits: Limits | None = None) -> St
                 disjuncts = _dnf(condition, limits)
                 if not any(pos <= known for pos, _ in disjuncts):
                     continue
-                adds, deletes = grounder.ground_effects(leaves, binding)
-                instances[(name, args)] = [disjuncts, adds, deletes]
-                for atom in adds:
+                adds, deletes, conditional = grounder.ground_effects(leaves, binding)
+                cost = grounder.cost(action, binding)
+                instances[(name, args)] = [disjuncts, adds, deletes, conditional, cost]
+                # Relaxed reachability takes every conditional effect as one that may fire.
+                for atom in itertools.chain(adds, *(a for a, _ in conditional.values())):
                     if reachable.add(atom):
                         changed = True
     goal_disjuncts = [
@@ -664,11 +714,19 @@ def precondition_formula(action) -> tuple:
 
 def _index(grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTask:
     """Number the fluent facts and build bitmask operators."""
+    limits = grounder.limits
     relevant: set[Atom] = set(fluent_init)
-    for disjuncts, adds, _ in instances.values():
+    for instance in instances.values():
+        disjuncts, adds, _, conditional, _ = instance
+        # The conditional effects in disjunctive normal form, reachable ones only.
+        instance[3] = [(pos, neg, cadds, cdels) for condition, (cadds, cdels) in
+                       conditional.items() for pos, neg in _dnf(condition, limits)
+                       if pos <= known]
         for pos, neg in disjuncts:
             relevant |= pos | neg
         relevant |= adds
+        for pos, neg, cadds, _ in instance[3]:
+            relevant |= pos | neg | cadds
     for pos, neg in goal_disjuncts:
         relevant |= pos | neg
     relevant = {a for a in relevant if a[0] not in grounder.static}
@@ -688,13 +746,18 @@ def _index(grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTas
         return value
 
     operators = []
-    for (name, args), (disjuncts, adds, deletes) in sorted(instances.items()):
-        grounder.limits.tick("grounding")
+    for (name, args), (disjuncts, adds, deletes, conditional, cost) in sorted(instances.items()):
+        limits.tick("grounding")
         # Keep only the disjuncts whose positive atoms turned out reachable.
         for pos, neg in disjuncts:
-            if pos <= known:
-                operators.append(Operator(name, args, mask(pos), mask(neg), mask(adds),
-                                          mask(deletes - adds)))
+            if not pos <= known:
+                continue
+            add, delete, effects = _conditional_effects(pos, neg, set(adds), set(deletes),
+                                                        conditional)
+            operators.append(Operator(name, args, mask(pos), mask(neg), mask(add),
+                                      mask(delete - add), cost,
+                                      tuple((mask(c), mask(f), mask(a), mask(d - add))
+                                            for c, f, a, d in effects)))
     if not goal_disjuncts:
         goal, goal_neg = 1 << len(facts), 0  # a fact no operator adds: unsolvable
     elif goal_fact is None:
@@ -711,3 +774,46 @@ def _index(grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTas
         goal_neg=goal_neg,
         operators=tuple(operators),
     )
+
+
+def _conditional_effects(pos: frozenset[Atom], neg: frozenset[Atom], adds: set[Atom],
+                         deletes: set[Atom], conditional: list[tuple]) -> tuple:
+    """Simplify an operator's conditional effects against its precondition ``pos``/``neg``.
+
+    A condition that contradicts the precondition never holds (the effect goes), parts of
+    it the precondition implies are dropped, and ``(when (not a) a)`` and ``(when a (not
+    a))`` lose their condition on ``a`` when no other effect of the operator touches ``a``
+    the other way (adding a true atom, or deleting a false one, changes nothing). An effect
+    left without a condition joins the unconditional ones.
+
+    Returns:
+        The unconditional adds and deletes, and the effects as (condition, forbidden, adds,
+        deletes) atom sets, merged by condition.
+    """
+    single = [(cpos - pos, cneg - neg, atom, True) for cpos, cneg, cadds, _ in conditional
+              if not (cpos & neg or cneg & pos) for atom in cadds]
+    single += [(cpos - pos, cneg - neg, atom, False) for cpos, cneg, _, cdels in conditional
+               if not (cpos & neg or cneg & pos) for atom in cdels]
+    may_add = adds | {atom for _, _, atom, is_add in single if is_add}
+    may_delete = deletes | {atom for _, _, atom, is_add in single if not is_add}
+    merged: dict[tuple[frozenset, frozenset], tuple[set, set]] = {}
+    for cpos, cneg, atom, is_add in single:
+        if is_add and atom in cneg and atom not in may_delete:
+            cneg = cneg - {atom}
+        elif not is_add and atom in cpos and atom not in may_add:
+            cpos = cpos - {atom}
+        if is_add and atom in adds:
+            continue  # added anyway
+        if not cpos and not cneg:
+            (adds if is_add else deletes).add(atom)
+            continue
+        merged.setdefault((cpos, cneg), (set(), set()))[0 if is_add else 1].add(atom)
+    effects = [(c, f, a, d) for (c, f), (a, d) in sorted(merged.items(), key=_effect_order)
+               if a or d - adds]
+    return adds, deletes, effects
+
+
+def _effect_order(item: tuple) -> tuple:
+    """Order conditional effects deterministically (by their condition's atoms)."""
+    (cpos, cneg), _ = item
+    return (sorted(cpos), sorted(cneg))

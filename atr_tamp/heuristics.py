@@ -6,6 +6,14 @@ none) and an artificial goal operator whose add effect is the goal fact. Negativ
 preconditions and negative goals are ignored, which only relaxes further, so h_max and
 LM-cut stay admissible. Every heuristic returns ``INFINITY`` for a state from which the
 goal is unreachable even without deletes: such a state is a proven dead end.
+
+An operator with conditional effects becomes several relaxed operators: one for its
+unconditional adds, and one per conditional effect whose precondition is the operator's
+and the effect's condition. They share the operator's cost: LM-cut lowers the cost of an
+operator in all its relaxed copies at once, so that a plan, which pays for an operator
+once however many of its effects fire, still pays for every landmark (a landmark of the
+split relaxation, mapped to the operators it comes from, is a landmark of the task: the
+relaxed copies of a plan's operators whose conditions held form a relaxed plan).
 """
 
 from __future__ import annotations
@@ -31,17 +39,32 @@ class RelaxedTask:
         pre: list[tuple[int, ...]] = []
         add: list[tuple[int, ...]] = []
         cost: list[int] = []
-        for op in task.operators:
+        #: The task operator each relaxed operator comes from (the goal operator: -1).
+        self.origin: list[int] = []
+        #: The relaxed operators of each task operator.
+        self.copies: list[list[int]] = []
+        for k, op in enumerate(task.operators):
+            mine = [len(pre)]
             pre.append(tuple(bits(op.pre)) or (self.always_fact,))
             add.append(tuple(bits(op.add)))
-            cost.append(op.cost)
+            for condition, _, added, _ in op.effects:
+                if added:
+                    mine.append(len(pre))
+                    pre.append(tuple(bits(op.pre | condition)) or (self.always_fact,))
+                    add.append(tuple(bits(added)))
+            cost.extend([op.cost] * len(mine))
+            self.origin.extend([k] * len(mine))
+            self.copies.append(mine)
         pre.append(tuple(bits(task.goal)) or (self.always_fact,))
         add.append((self.goal_fact,))
         cost.append(0)
+        self.origin.append(-1)
         self.goal_operator = len(pre) - 1
         self.pre = pre
         self.add = add
         self.cost = cost
+        #: Whether some operator has several relaxed copies (conditional effects).
+        self.split = len(pre) > len(task.operators) + 1
         self.num_pre = [len(p) for p in pre]
         self.pre_of: list[list[int]] = [[] for _ in range(self.num_facts)]
         self.achievers: list[list[int]] = [[] for _ in range(self.num_facts)]
@@ -160,6 +183,7 @@ def lmcut_heuristic(task: StripsTask) -> Heuristic:
     goal_fact, num_facts = relaxed.goal_fact, relaxed.num_facts
     num_ops = len(base_cost)
     achievers, pre_of, pre, add = relaxed.achievers, relaxed.pre_of, relaxed.pre, relaxed.add
+    split, copies, origin = relaxed.split, relaxed.copies, relaxed.origin
     pop, push = heapq.heappop, heapq.heappush
 
     def h(state: int) -> float:
@@ -193,10 +217,15 @@ def lmcut_heuristic(task: StripsTask) -> Heuristic:
                         cut.append(o)
             landmark = min(cost[o] for o in cut)
             total += landmark
+            if split:
+                # The copies of an operator share its cost: lower it in all of them once.
+                cut = list(dict.fromkeys(c for o in cut for c in copies[origin[o]]))
             # Lower the cut's costs and propagate the decrease through h_max.
             heap = []
             for o in cut:
                 cost[o] -= landmark
+                if supporter[o] < 0:
+                    continue
                 reached = supporter_cost[o] + cost[o]
                 for e in add[o]:
                     if reached < fact_cost[e]:
@@ -240,7 +269,7 @@ def hadd_heuristic(task: StripsTask) -> Heuristic:
 def hff_heuristic(task: StripsTask) -> Heuristic:
     """Return the (inadmissible) FF heuristic: the cost of a relaxed plan built on h_add."""
     relaxed = RelaxedTask(task)
-    goal_fact, pre, cost = relaxed.goal_fact, relaxed.pre, relaxed.cost
+    goal_fact, pre, cost, origin = relaxed.goal_fact, relaxed.pre, relaxed.cost, relaxed.origin
 
     def h(state: int) -> float:
         fact_cost, supporter = relaxed.hadd(state)
@@ -254,7 +283,9 @@ def hff_heuristic(task: StripsTask) -> Heuristic:
                 continue
             chosen.add(o)
             stack.extend(f for f in pre[o] if fact_cost[f] > 0)
-        return sum(cost[o] for o in chosen)
+        # An operator is paid once however many of its relaxed copies the plan uses.
+        return sum(cost[o] for o in {relaxed.copies[origin[o]][0] if origin[o] >= 0 else o
+                                     for o in chosen})
 
     return h
 

@@ -164,7 +164,7 @@ def astar(
         for op in operators:
             if state & op.pre != op.pre or state & op.neg:
                 continue
-            child = (state & ~op.delete) | op.add
+            child = op.apply(state) if op.effects else (state & ~op.delete) | op.add
             renaming = ()
             if canonical is not None:
                 child, renaming = canonical(child)

@@ -159,9 +159,13 @@ def _is_symmetry(task: StripsTask, index: dict[Atom, int], ops: dict, a: str, b:
     for op in task.operators:
         limits.tick("symmetry detection")
         args = tuple(b if x == a else a if x == b else x for x in op.args)
-        if args == op.args and not (op.pre | op.neg | op.add | op.delete) & touched:
+        mentioned = op.pre | op.neg | op.add | op.delete
+        for effect in op.effects:
+            mentioned |= effect[0] | effect[1] | effect[2] | effect[3]
+        if args == op.args and not mentioned & touched:
             continue
-        mapped = (image(op.pre), image(op.neg), image(op.add), image(op.delete), op.cost)
+        mapped = (image(op.pre), image(op.neg), image(op.add), image(op.delete), op.cost,
+                  frozenset(tuple(map(image, effect)) for effect in op.effects))
         if mapped not in ops.get((op.name, args), ()):
             return False
     return True
@@ -188,7 +192,8 @@ def find_symmetries(task: StripsTask, limits: Limits | None = None) -> Symmetrie
     index = {fact: i for i, fact in enumerate(task.facts)}
     ops: dict[tuple[str, tuple[str, ...]], set] = defaultdict(set)
     for op in task.operators:
-        ops[(op.name, op.args)].add((op.pre, op.neg, op.add, op.delete, op.cost))
+        ops[(op.name, op.args)].add((op.pre, op.neg, op.add, op.delete, op.cost,
+                                     frozenset(op.effects)))
     # Objects can only be interchangeable if they occur alike: group by a cheap profile.
     profile: dict[str, list] = defaultdict(lambda: [0, 0, 0, defaultdict(int)])
     init, goal = set(bits(task.init)), set(bits(task.goal))

@@ -149,3 +149,15 @@ def test_max_memory_must_be_positive():
     with pytest.raises(SystemExit) as exit_info:
         plan_main(["--symbolic", SALT, "--max-memory", "0"])
     assert exit_info.value.code == 2
+
+
+def test_json_reports_the_action_cost(tmp_path, capsys):
+    from test_pddl import COSTED, COSTED_PROBLEM
+
+    (tmp_path / "roads.pddl").write_text(COSTED)
+    (tmp_path / "trip.pddl").write_text(COSTED_PROBLEM)
+    assert plan_main(["--symbolic", str(tmp_path / "trip.pddl"), "--domain",
+                      str(tmp_path / "roads.pddl"), "--json"]) == 0
+    out = capsys.readouterr().out
+    assert "2 steps, cost 5 (optimal" in out
+    assert _last_json(out)["cost"] == 5 and len(_last_json(out)["plan"]) == 2

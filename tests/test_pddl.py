@@ -758,3 +758,122 @@ def test_nesting_within_the_limit_is_read_and_planned(tmp_path: Path) -> None:
     domain = load_domain(_write(tmp_path, "d.pddl", TYPED))
     problem = load_problem(_write(tmp_path, "p.pddl", PROBLEM.replace("(on a b)", goal)), domain)
     assert plan(domain, problem).plan == [("stack", "a", "b")]
+
+
+# -- the rest of the optimal tracks' syntax ------------------------------------------------------
+
+COSTED = """\
+(define (domain roads)
+  (:requirements :typing :action-costs)
+  (:predicates (at ?p - place) (road ?a ?b - place))
+  (:types place - object)
+  (:functions (total-cost) - number (length ?a ?b - place) - number)
+  (:action drive
+    :parameters (?a ?b - place)
+    :precondition (and (at?a) (road ?a ?b))
+    :effect (and (not (at ?a)) (at ?b) (increase (total-cost) (length ?a ?b))))
+  (:action fly
+    :parameters (?a ?b - place)
+    :precondition (at ?a)
+    :effect (and (not (at ?a)) (at ?b) (increase (total-cost) 10))))
+"""
+
+COSTED_PROBLEM = """\
+(define (problem trip) (:domain roads)
+  (:metric minimize (total-cost))
+  (:goal (at c))
+  (:init (at a) (road a b) (road b c) (= (length a b) 2) (= (length b c) 3)
+         (= (total-cost) 0))
+  (:objects a b c - place))
+"""
+
+
+def test_sections_in_any_order_costs_and_names_before_variables(tmp_path: Path) -> None:
+    domain = load_domain(_write(tmp_path, "d.pddl", COSTED))
+    assert list(domain.types) == ["object", "place"]
+    assert dict(domain.functions) == {"total-cost": (), "length": ("place", "place")}
+    assert domain.actions["drive"].cost == ("length", "?a", "?b")
+    assert domain.actions["fly"].cost == 10
+    assert tuple(domain.actions["drive"].precondition.children[0].atom.predicate) == ("at", "?a")
+    problem = load_problem(_write(tmp_path, "p.pddl", COSTED_PROBLEM), domain)
+    assert problem.cost_metric
+    assert dict(problem.values) == {("length", "a", "b"): 2, ("length", "b", "c"): 3,
+                                    ("total-cost",): 0}
+
+
+def test_either_types_and_a_type_under_two_parents(tmp_path: Path) -> None:
+    text = TYPED.replace("(:types block - object table - object)",
+                         "(:types block - object table - object slab - block slab - table)")
+    text = text.replace("(on ?x - block ?y - object)", "(on ?x - (either block table) ?y)")
+    domain = load_domain(_write(tmp_path, "d.pddl", text))
+    assert domain.types["slab"] == ("block", "table")
+    assert domain.ancestors("slab") == ("block", "table", "object")
+    assert domain.is_subtype("slab", "table") and domain.is_subtype("slab", "block")
+    assert domain.predicates["on"] == ("(either block table)", "object")
+    assert domain.is_subtype("table", "(either block table)")
+    assert not domain.is_subtype("object", "(either block table)")
+    problem = load_problem(_write(tmp_path, "p.pddl", PROBLEM.replace("t - table", "t - slab")),
+                           domain)
+    assert problem.objects_of_type(domain, "(either block table)") == ["a", "b", "t"]
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "line", "names"),
+    [
+        ("(= (length b c) 3)", "(= (length b c) -3)", 4, ["value -3", "non-negative integers"]),
+        ("(= (length b c) 3)", "(= (length b c) 1.5)", 4, ["value 1.5", "not supported"]),
+        ("(= (length b c) 3)", "(= (width b c) 3)", 4, ["undefined function 'width'"]),
+        ("(= (length b c) 3)", "(= (length b) 3)", 4, ["function 'length' takes 2"]),
+        ("(:metric minimize (total-cost))", "(:metric minimize (length a b))", 2, ["metric"]),
+        ("(:objects a b c - place))", "(:objects a b c - place) (:goal (at a)))", 6,
+         ["section :goal is given twice (first at line 3)"]),
+    ],
+)
+def test_cost_errors_in_problems(tmp_path: Path, old, new, line, names) -> None:
+    domain = load_domain(_write(tmp_path, "d.pddl", COSTED))
+    assert old in COSTED_PROBLEM
+    path = _write(tmp_path, "p.pddl", COSTED_PROBLEM.replace(old, new))
+    with pytest.raises(PDDLError) as info:
+        load_problem(path, domain)
+    _assert_located(info.value, path, line, *names)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "line", "names"),
+    [
+        ("(increase (total-cost) 10)", "(increase (total-cost) -1)", 13, ["cost '-1'"]),
+        ("(increase (total-cost) 10)", "(increase (total-cost) (+ 1 2))", 13,
+         ["undefined function '+'"]),
+        ("(increase (total-cost) 10)", "(increase (total-cost) 1) (increase (total-cost) 2)",
+         13, ["increases (total-cost) twice"]),
+        ("(increase (total-cost) 10)", "(when (at ?b) (increase (total-cost) 1))", 13,
+         ["under a when or forall", "not supported"]),
+        ("(increase (total-cost) 10)", "(decrease (total-cost) 1)", 13,
+         ["numeric effect (decrease (total-cost) 1)", "not supported"]),
+        ("(increase (total-cost) 10)", "(increase (length ?a ?b) 1)", 13,
+         ["numeric effect (increase (length ?a ?b) 1)", "not supported"]),
+        ("(total-cost) - number (length", "(length", 9, ["declares no (:functions (total-cost)"]),
+        ("(:types place - object)", "(:types place - object) (:types road)", 4,
+         ["section :types is given twice"]),
+        ("?b - place)", "?b - (either place))", 5, []),
+    ],
+)
+def test_cost_errors_in_domains(tmp_path: Path, old, new, line, names) -> None:
+    assert old in COSTED
+    text = COSTED.replace(old, new)
+    if not names:  # a one-member either is that type
+        assert load_domain(_write(tmp_path, "d.pddl", text)).functions["length"][1] == "place"
+        return
+    path, error = _domain_error(tmp_path, text)
+    _assert_located(error, path, line, *names)
+
+
+def test_a_missing_cost_value_is_reported_when_grounding(tmp_path: Path) -> None:
+    from atr_tamp.grounding import ground
+
+    domain = load_domain(_write(tmp_path, "d.pddl", COSTED))
+    path = _write(tmp_path, "p.pddl", COSTED_PROBLEM.replace("(= (length b c) 3)", ""))
+    with pytest.raises(PDDLError) as info:
+        ground(domain, load_problem(path, domain))
+    assert info.value.path == str(path)
+    assert "the cost (length b c) of (drive b c) is not given in :init" in info.value.message

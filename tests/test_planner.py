@@ -323,3 +323,112 @@ def test_reading_and_grounding_check_the_limits(tmp_path):
         ground(domain, salt, Limits(max_memory_mb=1))
     result = plan(domain, salt, limits=Limits(max_memory_mb=resident_bytes() / 2**20 / 2))
     assert result.status == "memory-limit" and "grounding" in result.message
+
+
+# -- action costs and conditional effects ----------------------------------------------------------
+
+IPC_FEATURES = BENCHMARKS / "ipc-features" if BENCHMARKS else None
+OPTIMAL_COSTS = (json.loads((IPC_FEATURES / "optimal_costs.json").read_text())
+                 if IPC_FEATURES is not None and IPC_FEATURES.is_dir() else {})
+
+
+def _feature_domain(problem):
+    domain = problem.parent / "domain.pddl"
+    return domain if domain.is_file() else problem.parent / f"{problem.stem}-domain.pddl"
+
+
+@pytest.mark.skipif(not OPTIMAL_COSTS, reason="ipc-features not found beside the repo")
+@pytest.mark.parametrize("name", sorted(OPTIMAL_COSTS))
+def test_ipc_feature_instances_are_solved_at_their_optimal_cost(name):
+    from validation import validated_cost
+
+    problem_path = IPC_FEATURES / name
+    domain_path = _feature_domain(problem_path)
+    result = plan(*load(domain_path, problem_path), time_limit=120)
+    assert result.solved and result.optimal
+    assert result.cost == OPTIMAL_COSTS[name]
+    assert validated_cost(domain_path, problem_path, result.plan) == result.cost
+
+
+def test_costs_count_only_under_the_metric(tmp_path):
+    from test_pddl import COSTED, COSTED_PROBLEM
+    from validation import validated_cost
+
+    # In the sections' standard order and spacing, which unified-planning reads.
+    domain_path = tmp_path / "roads.pddl"
+    domain_path.write_text(COSTED.replace("(at?a)", "(at ?a)").replace(
+        "  (:predicates (at ?p - place) (road ?a ?b - place))\n  (:types place - object)",
+        "  (:types place - object)\n  (:predicates (at ?p - place) (road ?a ?b - place))"))
+    with_metric = tmp_path / "trip.pddl"
+    lines = COSTED_PROBLEM.splitlines()
+    with_metric.write_text("\n".join([lines[0], lines[-1][:-1], *lines[3:5], lines[2],
+                                      lines[1], ")"]))
+    result = plan(*load(domain_path, with_metric))
+    assert result.plan == [("drive", "a", "b"), ("drive", "b", "c")] and result.cost == 5
+    assert validated_cost(domain_path, with_metric, result.plan) == 5
+    for heuristic in ("hmax", "lmcut"):
+        assert plan(*load(domain_path, with_metric), heuristic=heuristic).cost == 5
+    plain = tmp_path / "plain.pddl"
+    plain.write_text(COSTED_PROBLEM.replace("(:metric minimize (total-cost))", ""))
+    result = plan(*load(domain_path, plain))
+    assert result.cost == 1 and result.plan[0][0] == "fly"  # without a metric, length counts
+
+
+def _conditional_task(rng, n=7):
+    """A random task whose operators have conditional effects (fact 6 is the goal)."""
+    def some(k):
+        return sum(1 << f for f in rng.sample(range(n), k))
+
+    ops = []
+    for k in range(9):
+        effects = tuple((some(rng.randint(1, 2)), 0, some(1), some(rng.randint(0, 1)))
+                        for _ in range(rng.randint(0, 2)))
+        ops.append(Operator(f"o{k}", (), some(rng.randint(0, 2)), 0, some(rng.randint(0, 1)),
+                            some(rng.randint(0, 1)), cost=rng.randint(0, 3), effects=effects))
+    return StripsTask(facts=tuple((f"f{i}",) for i in range(n)), init=1 | 2, goal=1 << 6,
+                      goal_neg=0, operators=tuple(ops))
+
+
+def _blind(task):
+    return lambda state: 0 if task.goal_reached(state) else 0
+
+
+def test_conditional_effects_fire_in_the_state_they_are_applied_in():
+    # 'press' lights the lamp only when the power is on; 'switch' turns the power on.
+    press = Operator("press", (), 0, 0, 0, 0, effects=((1, 0, 2, 0),))
+    switch = Operator("switch", (), 0, 0, 1, 0)
+    task = StripsTask(facts=(("power",), ("lamp",)), init=0, goal=2, goal_neg=0,
+                      operators=(press, switch))
+    assert press.apply(0) == 0 and press.apply(1) == 3
+    for heuristic in sorted(HEURISTICS):
+        assert plan_task(task, "astar", heuristic).plan == [("switch",), ("press",)]
+
+
+def test_lmcut_stays_admissible_with_conditional_effects():
+    rng = random.Random(3)
+    checked = 0
+    for _ in range(300):
+        task = _conditional_task(rng)
+        ops, _ = astar(task, _blind(task))
+        if ops is None:
+            assert plan_task(task, "astar", "lmcut").status == "unsolvable"
+            continue
+        optimal = sum(op.cost for op in ops)
+        for heuristic in ("lmcut", "hmax"):
+            assert HEURISTICS[heuristic](task)(task.init) <= optimal
+            assert plan_task(task, "astar", heuristic).cost == optimal
+        checked += 1
+    assert checked > 50
+
+
+def test_conditional_effects_are_simplified_against_the_precondition(tmp_path):
+    domain_path = IPC_FEATURES / "schedule" / "domain.pddl" if IPC_FEATURES else None
+    if domain_path is None or not domain_path.is_file():
+        pytest.skip("ipc-features not found beside the repo")
+    task = ground(*load(domain_path, IPC_FEATURES / "schedule" / "probschedule-2-0.pddl"))
+    # (when (not (objscheduled)) (objscheduled)) is an add, (when (painted ?x ?c) (not
+    # (painted ?x ?c))) a delete: schedule keeps no conditional effect at all.
+    assert task.operators and not any(op.effects for op in task.operators)
+    miconic = ground(*load(IPC_FEATURES / "miconic-fulladl" / "domain.pddl",
+                           IPC_FEATURES / "miconic-fulladl" / "f2-0.pddl"))
+    assert any(op.effects for op in miconic.operators)
