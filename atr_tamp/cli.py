@@ -17,7 +17,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from atr_tamp import fast_downward
-from atr_tamp.acting import POLICIES
 from atr_tamp.limits import DEFAULT_MAX_MEMORY_MB, LimitReached, Limits
 from atr_tamp.pddl import (
     Domain,
@@ -34,6 +33,25 @@ from atr_tamp.resources import resolve_problem
 from atr_tamp.vocabulary import default_domain_path
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+class _Policies:
+    """The choices of ``--policy``, read from ``atr_tamp.acting`` when argparse checks one.
+
+    ``atr_tamp.acting`` imports numpy and the scene-graph layer; a symbolic plan that does
+    not give ``--policy`` does not need them.
+    """
+
+    def _names(self) -> tuple[str, ...]:
+        from atr_tamp.acting import POLICIES
+
+        return POLICIES
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names()
+
+    def __iter__(self):
+        return iter(self._names())
 
 
 def _plan_parser() -> argparse.ArgumentParser:
@@ -62,9 +80,10 @@ def _plan_parser() -> argparse.ArgumentParser:
     parser.add_argument("--gui", action="store_true", help="show PyBullet's GUI")
     parser.add_argument("--record", type=Path, default=None, metavar="RUN.gif",
                         help="write the simulated rollout as an animated GIF")
-    parser.add_argument("--policy", choices=POLICIES, default="auto",
-                        help="skill policies: scripted heuristics, learned checkpoints, or "
-                             "auto (learned where a checkpoint exists; the default)")
+    parser.add_argument("--policy", choices=_Policies(), default="auto", metavar="POLICY",
+                        help="skill policies (%(choices)s): scripted heuristics, learned "
+                             "checkpoints, or auto (learned where a checkpoint exists; the "
+                             "default)")
     return parser
 
 

@@ -26,7 +26,7 @@ The result (``StripsTask``) holds facts as bit positions, so a state is one Pyth
 from __future__ import annotations
 
 import itertools
-from collections import defaultdict
+from collections import defaultdict, deque
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 
@@ -313,16 +313,22 @@ class _Grounder:
     # -- binding enumeration -----------------------------------------------------------
     def bindings(self, action, precondition: tuple, reachable: _Reachable):
         """Yield parameter bindings whose top-level positive atoms are reachable."""
-        params = [(v.lower(), t.lower() if t else None) for v, t in action.parameters]
-        literals = [
+        literals = self.join_literals(precondition)
+        order = _join_order(literals, set())
+        for partial in self.join([literals[k] for k in order], [{}], reachable):
+            yield from self.complete(action, partial)
+
+    def join_literals(self, precondition: tuple) -> list[tuple]:
+        """Return the atoms of a precondition's top-level conjunction, which bindings join."""
+        return [
             f for f in (precondition[1] if precondition[0] == "and" else (precondition,))
             if f[0] == "atom" and all(a.startswith("?") or a in self.problem.objects
                                       for a in f[2])
         ]
-        # Join the most selective atoms first: fewer reachable atoms means fewer partials.
-        literals.sort(key=lambda f: len(reachable.get(f[1], ())))
-        types = dict(params)
-        partials: list[dict[str, str]] = [{}]
+
+    def join(self, literals: list[tuple], partials: list[dict[str, str]],
+             reachable: _Reachable) -> list[dict[str, str]]:
+        """Extend ``partials`` by matching each literal, in order, with reachable atoms."""
         tick = self.limits.tick
         for _, pred, args in literals:
             extended = []
@@ -334,17 +340,21 @@ class _Grounder:
                         extended.append(binding)
             partials = extended
             if not partials:
-                return
-        for partial in partials:
-            free = [v for v, _ in params if v not in partial]
-            if any(not self._fits(partial[v], types[v]) for v in partial if v in types):
-                continue
-            domains = [self.objects_of_type(types[v]) for v in free]
-            for combo in itertools.product(*domains):
-                tick("grounding")
-                binding = dict(partial)
-                binding.update(zip(free, combo, strict=True))
-                yield binding
+                break
+        return partials
+
+    def complete(self, action, partial: dict[str, str]) -> Iterator[dict[str, str]]:
+        """Yield the bindings of all parameters that extend ``partial`` and fit the types."""
+        types = {v.lower(): t.lower() if t else None for v, t in action.parameters}
+        if any(not self._fits(partial[v], types[v]) for v in partial if v in types):
+            return
+        free = [v for v in types if v not in partial]
+        tick = self.limits.tick
+        for combo in itertools.product(*(self.objects_of_type(types[v]) for v in free)):
+            tick("grounding")
+            binding = dict(partial)
+            binding.update(zip(free, combo, strict=True))
+            yield binding
 
     def _fits(self, obj: str, type_name: str | None) -> bool:
         if type_name not in self._object_sets:
@@ -462,12 +472,20 @@ class _Reachable:
 
     def matching(self, predicate: str, args: tuple[str, ...],
                  binding: Mapping[str, str]) -> list[Atom]:
-        """Return candidate atoms for ``(predicate *args)``, narrowed by a bound argument."""
+        """Return candidate atoms for ``(predicate *args)``.
+
+        They share the bound argument that the fewest atoms have.
+        """
+        best = self.by_predicate.get(predicate, [])
         for position, term in enumerate(args):
-            value = binding.get(term) if term.startswith("?") else term
+            value = binding.get(term) if term[0] == "?" else term
             if value is not None:
-                return self.by_argument.get((predicate, position, value), [])
-        return self.by_predicate.get(predicate, [])
+                bucket = self.by_argument.get((predicate, position, value), [])
+                if len(bucket) < len(best):
+                    best = bucket
+                    if not best:
+                        break
+        return best
 
 
 def _predicates(formula: tuple) -> set[str]:
@@ -584,44 +602,125 @@ def ground(domain: Domain, problem: Problem, limits: Limits | None = None) -> St
     limits = limits or UNLIMITED
     grounder = _Grounder(domain, problem, limits=limits)
     fluent_init = {a for a in problem.init if a[0] not in grounder.static}
-    reachable = _Reachable()
-    for atom in problem.init:
-        reachable.add(atom)
-    known = reachable.atoms
-
-    instances: dict[tuple[str, tuple[str, ...]], list] = {}
-    pending = list(grounder.actions.items())
-    uses = {name: sorted(_predicates(pre)) for name, (_, pre, _) in pending}
-    seen: dict[str, tuple[int, ...]] = {}
-    # Relaxed fixpoint: new reachable atoms may enable further bindings. An action is
-    # enumerated again only when a predicate of its precondition gained atoms.
-    changed = True
-    while changed:
-        changed = False
-        for name, (action, precondition, leaves) in pending:
-            counts = tuple(reachable.count(pred) for pred in uses[name])
-            if seen.get(name) == counts:
-                continue
-            seen[name] = counts
-            for binding in grounder.bindings(action, precondition, reachable):
-                args = tuple(binding[v.lower()] for v, _ in action.parameters)
-                if (name, args) in instances:
-                    continue
-                condition = grounder.simplify(precondition, binding)
-                disjuncts = _dnf(condition, limits)
-                if not any(pos <= known for pos, _ in disjuncts):
-                    continue
-                adds, deletes, conditional = grounder.ground_effects(leaves, binding)
-                cost = grounder.cost(action, binding)
-                instances[(name, args)] = [disjuncts, adds, deletes, conditional, cost]
-                # Relaxed reachability takes every conditional effect as one that may fire.
-                for atom in itertools.chain(adds, *(a for a, _ in conditional.values())):
-                    if reachable.add(atom):
-                        changed = True
+    reached = _Reachability(grounder)
+    reached.run(sorted(problem.init))
+    known = reached.known
     goal_disjuncts = [
         d for d in _dnf(grounder.simplify(_formula(problem.goal), {}), limits) if d[0] <= known
     ]
-    return _index(grounder, fluent_init, instances, goal_disjuncts, known)
+    return _index(grounder, fluent_init, reached.instances, goal_disjuncts, known)
+
+
+class _Reachability:
+    """The relaxed reachability analysis that finds a task's action instances.
+
+    Atoms are processed one at a time from a queue. When an atom is processed, each action
+    whose precondition's top-level conjunction has an atom of its predicate joins it with
+    the atoms processed before it, so that each binding is found once, when the last of
+    its atoms is processed (semi-naive evaluation: a task whose reachable atoms grow over
+    many steps, as sokoban's player walking its grid, is not re-enumerated at each step).
+    A binding whose precondition (in disjunctive normal form) is not yet satisfiable waits
+    on one missing atom per disjunct, and is checked again when that atom is reached.
+    """
+
+    def __init__(self, grounder: _Grounder) -> None:
+        self.grounder = grounder
+        self.known: set[Atom] = set()
+        self.processed = _Reachable()
+        self.queue: deque[Atom] = deque()
+        self.instances: dict[tuple[str, tuple[str, ...]], list] = {}
+        self.considered: set[tuple[str, tuple[str, ...]]] = set()
+        self.waiting: dict[Atom, list[tuple[list, int]]] = defaultdict(list)
+        self.literals: dict[str, list[tuple]] = {}
+        self.orders: dict[tuple[str, int], list[tuple]] = {}
+        self.triggers: dict[str, list[tuple[str, int]]] = defaultdict(list)
+        for name, (_, precondition, _) in grounder.actions.items():
+            literals = grounder.join_literals(precondition)
+            self.literals[name] = literals
+            for k, literal in enumerate(literals):
+                self.triggers[literal[1]].append((name, k))
+                bound = {a for a in literal[2] if a.startswith("?")}
+                rest = [literals[i] for i in range(len(literals)) if i != k]
+                self.orders[(name, k)] = [rest[i] for i in _join_order(rest, bound)]
+
+    def run(self, init: Iterable[Atom]) -> None:
+        """Reach ``init`` and everything the actions reach from it, in the relaxation."""
+        for atom in init:
+            self.reach(atom)
+        grounder = self.grounder
+        for name, (action, _, _) in grounder.actions.items():
+            if not self.literals[name]:
+                for binding in grounder.complete(action, {}):
+                    self.consider(name, binding)
+        tick = grounder.limits.tick
+        while self.queue:
+            tick("grounding")
+            atom = self.queue.popleft()
+            self.processed.add(atom)
+            for entry, disjunct in self.waiting.pop(atom, ()):
+                self.check(entry, disjunct)
+            for name, k in self.triggers.get(atom[0], ()):
+                partial = _unify({}, self.literals[name][k][2], atom[1:])
+                if partial is None:
+                    continue
+                action = grounder.actions[name][0]
+                for joined in grounder.join(self.orders[(name, k)], [partial], self.processed):
+                    for binding in grounder.complete(action, joined):
+                        self.consider(name, binding)
+
+    def reach(self, atom: Atom) -> None:
+        """Mark ``atom`` reached and queue it for processing."""
+        if atom not in self.known:
+            self.known.add(atom)
+            self.queue.append(atom)
+
+    def consider(self, name: str, binding: dict[str, str]) -> None:
+        """Take a binding whose top-level atoms are reached: add it, or let it wait."""
+        action, precondition, _ = self.grounder.actions[name]
+        key = (name, tuple(binding[v.lower()] for v, _ in action.parameters))
+        if key in self.considered:
+            return
+        self.considered.add(key)
+        disjuncts = _dnf(self.grounder.simplify(precondition, binding), self.grounder.limits)
+        entry = [key, disjuncts, binding, False]
+        for index in range(len(disjuncts)):
+            self.check(entry, index)
+
+    def check(self, entry: list, index: int) -> None:
+        """Add the instance of ``entry`` if its disjunct ``index`` holds, else wait on it."""
+        key, disjuncts, binding, active = entry
+        if active:
+            return
+        missing = next((atom for atom in disjuncts[index][0] if atom not in self.known), None)
+        if missing is not None:
+            self.waiting[missing].append((entry, index))
+            return
+        entry[3] = True
+        name = key[0]
+        action, _, leaves = self.grounder.actions[name]
+        adds, deletes, conditional = self.grounder.ground_effects(leaves, binding)
+        self.instances[key] = [disjuncts, adds, deletes, conditional,
+                               self.grounder.cost(action, binding)]
+        # Relaxed reachability takes every conditional effect as one that may fire.
+        for atom in itertools.chain(adds, *(a for a, _ in conditional.values())):
+            self.reach(atom)
+
+
+def _join_order(literals: list[tuple], bound: set[str]) -> list[int]:
+    """Return an order to join ``literals`` in: next, the one with the most bound arguments."""
+    bound = set(bound)
+    order: list[int] = []
+    left = list(range(len(literals)))
+    while left:
+        def unbound(k: int) -> tuple[int, int]:
+            args = literals[k][2]
+            return (sum(a.startswith("?") and a not in bound for a in args), -len(args))
+
+        best = min(left, key=unbound)
+        order.append(best)
+        left.remove(best)
+        bound.update(a for a in literals[best][2] if a.startswith("?"))
+    return order
 
 
 def applicable_groundings(domain: Domain, problem: Problem, action: str,

@@ -27,11 +27,12 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from atr_tamp.pddl import Domain
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: The entry-point group that plugins register skills under.
 ENTRY_POINT_GROUP = "atr_tamp.skills"
@@ -48,12 +49,16 @@ class ActionBounds:
 
     def clip(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
         """Return the action clipped into the bounds and whether clipping changed it."""
+        import numpy as np  # here: symbolic planning reads the registry without numpy
+
         action = np.asarray(action, dtype=float).reshape(6)
         clipped = np.clip(action, self.low, self.high)
         return clipped, bool(np.any(clipped != action))
 
     def contains(self, action: np.ndarray) -> bool:
         """Return whether ``action`` lies inside the bounds."""
+        import numpy as np
+
         action = np.asarray(action, dtype=float).reshape(6)
         return bool(np.all(action >= self.low) and np.all(action <= self.high))
 
@@ -70,7 +75,7 @@ SuccessPredicate = Callable[..., Any]
 """``succeeded(before, world, i, j) -> bool | Verdict``: checked on top of the PDDL
 effect; ``before`` is the scene graph perceived before execution, ``world`` the
 ``SkillWorld`` after it."""
-ScriptedPolicy = Callable[..., np.ndarray]
+ScriptedPolicy = Callable[..., "np.ndarray"]
 """``policy(world, i, j) -> action``: a heuristic that may read the simulator's truth."""
 
 
@@ -140,6 +145,8 @@ class Skill:
                                  f"(objects: {known})")
         if i == j:
             raise SkillError(f"{self.name}: the two targets must differ, got {i!r} twice")
+        import numpy as np
+
         values = np.asarray(action, dtype=float)
         if values.size != ACTION_SIZE:
             raise SkillError(f"{self.name}: an action has {ACTION_SIZE} numbers "
@@ -180,6 +187,8 @@ class Skill:
         Raises:
             SkillError: If the skill has no scripted policy.
         """
+        import numpy as np
+
         from atr_tamp.sim.handles import SkillWorld
         from atr_tamp.sim.motions import reference_point
 

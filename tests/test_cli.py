@@ -161,3 +161,15 @@ def test_json_reports_the_action_cost(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "2 steps, cost 5 (optimal" in out
     assert _last_json(out)["cost"] == 5 and len(_last_json(out)["plan"]) == 2
+
+
+def test_a_symbolic_plan_imports_no_simulator_learning_or_graph_library():
+    code = ("import sys\n"
+            "from atr_tamp.cli import plan_main\n"
+            f"assert plan_main(['--symbolic', {SALT!r}]) == 0\n"
+            "heavy = {'pybullet', 'torch', 'gymnasium', 'networkx', 'numpy', 'trimesh'}\n"
+            "print(sorted(heavy & set(sys.modules)))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=REPO, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "[]"
