@@ -18,8 +18,20 @@ relaxed copies of a plan's operators whose conditions held form a relaxed plan).
 
 from __future__ import annotations
 
+import ctypes
+import functools
+import hashlib
 import heapq
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import weakref
+from array import array
 from collections.abc import Callable
+from pathlib import Path
 
 from atr_tamp.grounding import StripsTask, bits
 
@@ -39,7 +51,8 @@ class RelaxedTask:
         pre: list[tuple[int, ...]] = []
         add: list[tuple[int, ...]] = []
         cost: list[int] = []
-        #: The task operator each relaxed operator comes from (the goal operator: -1).
+        #: The task operator each relaxed operator comes from (the goal operator's is the
+        #: number of task operators).
         self.origin: list[int] = []
         #: The relaxed operators of each task operator.
         self.copies: list[list[int]] = []
@@ -58,7 +71,8 @@ class RelaxedTask:
         pre.append(tuple(bits(task.goal)) or (self.always_fact,))
         add.append((self.goal_fact,))
         cost.append(0)
-        self.origin.append(-1)
+        self.origin.append(len(task.operators))
+        self.copies.append([len(pre) - 1])
         self.goal_operator = len(pre) - 1
         self.pre = pre
         self.add = add
@@ -153,9 +167,18 @@ class RelaxedTask:
         return fact_cost, supporter
 
 
-def hmax_heuristic(task: StripsTask) -> Heuristic:
-    """Return the admissible h_max heuristic of ``task``."""
+def hmax_heuristic(task: StripsTask, compiled: bool | None = None) -> Heuristic:
+    """Return the admissible h_max heuristic of ``task``.
+
+    Args:
+        task: The ground task.
+        compiled: Use the compiled core (True), the Python code (False), or the compiled
+            core where it is available (None, the default).
+    """
     relaxed = RelaxedTask(task)
+    core = _core(relaxed, compiled)
+    if core is not None:
+        return core.hmax
     cost = relaxed.cost
 
     def h(state: int) -> float:
@@ -164,8 +187,11 @@ def hmax_heuristic(task: StripsTask) -> Heuristic:
     return h
 
 
-def lmcut_heuristic(task: StripsTask) -> Heuristic:
+def lmcut_heuristic(task: StripsTask, compiled: bool | None = None) -> Heuristic:
     """Return the admissible LM-cut heuristic (Helmert & Domshlak 2009) of ``task``.
+
+    ``compiled`` chooses the compiled core or the Python code as for :func:`hmax_heuristic`;
+    both compute the same values.
 
     As in Fast Downward, h_max is computed in full once per state; after each cut only
     the facts whose cost drops are updated.
@@ -179,6 +205,14 @@ def lmcut_heuristic(task: StripsTask) -> Heuristic:
     total on blocks and depot, while an evaluation runs about 2.5x faster.
     """
     relaxed = RelaxedTask(task)
+    core = _core(relaxed, compiled)
+    if core is not None:
+        return core.lmcut
+    return _python_lmcut(relaxed)
+
+
+def _python_lmcut(relaxed: RelaxedTask) -> Heuristic:
+    """Return LM-cut on ``relaxed``, in Python (the compiled core mirrors this code)."""
     base_cost = relaxed.cost
     goal_fact, num_facts = relaxed.goal_fact, relaxed.num_facts
     num_ops = len(base_cost)
@@ -284,10 +318,126 @@ def hff_heuristic(task: StripsTask) -> Heuristic:
             chosen.add(o)
             stack.extend(f for f in pre[o] if fact_cost[f] > 0)
         # An operator is paid once however many of its relaxed copies the plan uses.
-        return sum(cost[o] for o in {relaxed.copies[origin[o]][0] if origin[o] >= 0 else o
-                                     for o in chosen})
+        return sum(cost[relaxed.copies[k][0]] for k in {origin[o] for o in chosen})
 
     return h
+
+
+# -- the compiled core ------------------------------------------------------------------------
+
+#: The C source of the compiled core of h_max and LM-cut.
+CORE_SOURCE = Path(__file__).with_name("lmcut.c")
+#: Set to ``1`` to plan with the Python code only.
+PURE_PYTHON_ENV = "ATR_TAMP_PURE_PYTHON"
+
+
+@functools.cache
+def compiled_core() -> ctypes.CDLL | None:
+    """Return the compiled core of h_max and LM-cut, building it on first use; None if absent.
+
+    ``lmcut.c`` is compiled with the C compiler (``$CC``, else ``cc``) into the package's
+    ``__pycache__`` folder (or atr-tamp's cache folder when that is not writable), named by
+    a hash of the source and the platform, and loaded from there by later processes. Where
+    there is no compiler (or ``ATR_TAMP_PURE_PYTHON=1``), the heuristics run in Python:
+    the same values, about 10x slower.
+    """
+    if os.environ.get(PURE_PYTHON_ENV) == "1" or os.name == "nt":
+        return None
+    try:
+        source = CORE_SOURCE.read_bytes()
+    except OSError:
+        return None
+    tag = hashlib.sha256(source + f"{platform.machine()}-{sys.platform}".encode()).hexdigest()
+    name = f"lmcut-{tag[:16]}.so"
+    folders = [CORE_SOURCE.parent / "__pycache__"]
+    for folder in folders:
+        if (folder / name).is_file():
+            return _load_core(folder / name)
+    from atr_tamp.suites import cache_dir  # only when the package's folder is read-only
+
+    folders.append(cache_dir() / "compiled")
+    if (folders[1] / name).is_file():
+        return _load_core(folders[1] / name)
+    compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    if compiler is None:
+        return None
+    for folder in folders:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=folder) as work:
+                built = Path(work) / name
+                subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(built),
+                                str(CORE_SOURCE)], check=True, capture_output=True, timeout=120)
+                os.replace(built, folder / name)
+            return _load_core(folder / name)
+        except (OSError, subprocess.SubprocessError):
+            continue
+    return None
+
+
+def _load_core(path: Path) -> ctypes.CDLL | None:
+    """Load the compiled core and declare its functions; None if it cannot be loaded."""
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError:
+        return None
+    pointer, integer = ctypes.c_void_p, ctypes.c_int
+    lib.atr_task_new.restype = pointer
+    lib.atr_task_new.argtypes = [integer] * 6 + [pointer] * 11 + [integer, pointer]
+    lib.atr_task_free.argtypes = [pointer]
+    for function in (lib.atr_hmax, lib.atr_lmcut):
+        function.restype = ctypes.c_int64
+        function.argtypes = [pointer, ctypes.c_char_p, integer]
+    return lib
+
+
+def _flat(lists: list[list[int]] | list[tuple[int, ...]]) -> tuple[array, array]:
+    """Return lists of integers as (start offsets, concatenated values) arrays."""
+    starts, values = array("i", [0]), array("i")
+    for items in lists:
+        values.extend(items)
+        starts.append(len(values))
+    return starts, values
+
+
+class _CompiledTask:
+    """A relaxed task held by the compiled core; ``hmax`` and ``lmcut`` evaluate states."""
+
+    def __init__(self, relaxed: RelaxedTask, lib: ctypes.CDLL) -> None:
+        arrays = [*_flat(relaxed.pre), *_flat(relaxed.add), *_flat(relaxed.pre_of),
+                  *_flat(relaxed.achievers), *_flat(relaxed.copies)]
+        self._keep = [*arrays, array("i", relaxed.origin), array("q", relaxed.cost)]
+        address = [buffer.buffer_info()[0] for buffer in self._keep]
+        self._handle = lib.atr_task_new(
+            relaxed.num_facts, len(relaxed.pre), relaxed.always_fact, relaxed.goal_fact,
+            relaxed.goal_operator, int(relaxed.split), *address[:11], len(relaxed.copies),
+            address[11])
+        self._bytes = (relaxed.always_fact + 7) // 8 or 1
+        self._hmax, self._lmcut = lib.atr_hmax, lib.atr_lmcut
+        weakref.finalize(self, lib.atr_task_free, self._handle)
+
+    def hmax(self, state: int) -> float:
+        """Return h_max of ``state``."""
+        value = self._hmax(self._handle, state.to_bytes(self._bytes, "little"), self._bytes)
+        return INFINITY if value < 0 else value
+
+    def lmcut(self, state: int) -> float:
+        """Return LM-cut of ``state``."""
+        value = self._lmcut(self._handle, state.to_bytes(self._bytes, "little"), self._bytes)
+        return INFINITY if value < 0 else value
+
+
+def _core(relaxed: RelaxedTask, compiled: bool | None) -> _CompiledTask | None:
+    """Return the compiled core's task for ``relaxed`` as ``compiled`` asks, or None."""
+    if compiled is False:
+        return None
+    lib = compiled_core()
+    if lib is None:
+        if compiled:
+            raise RuntimeError("the compiled core of the heuristics is not available (no C "
+                               "compiler, or ATR_TAMP_PURE_PYTHON=1)")
+        return None
+    return _CompiledTask(relaxed, lib)
 
 
 #: Heuristic factories by name.

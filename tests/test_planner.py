@@ -8,7 +8,7 @@ from validation import validate
 
 from atr_tamp import fast_downward
 from atr_tamp.grounding import Operator, StripsTask, ground
-from atr_tamp.heuristics import HEURISTICS, INFINITY
+from atr_tamp.heuristics import HEURISTICS, INFINITY, compiled_core
 from atr_tamp.limits import LimitReached
 from atr_tamp.pddl import load, make_problem
 from atr_tamp.planner import astar, gbfs, plan, plan_task
@@ -432,3 +432,29 @@ def test_conditional_effects_are_simplified_against_the_precondition(tmp_path):
     miconic = ground(*load(IPC_FEATURES / "miconic-fulladl" / "domain.pddl",
                            IPC_FEATURES / "miconic-fulladl" / "f2-0.pddl"))
     assert any(op.effects for op in miconic.operators)
+
+
+# -- the compiled core of h_max and LM-cut -----------------------------------------------------
+
+needs_core = pytest.mark.skipif(compiled_core() is None, reason="no C compiler")
+
+
+@needs_core
+def test_the_compiled_core_computes_what_the_python_code_computes():
+    from atr_tamp.heuristics import hmax_heuristic, lmcut_heuristic
+
+    rng = random.Random(11)
+    tasks = [_conditional_task(rng) for _ in range(150)]
+    for name in ["blocks/probBLOCKS-6-0.pddl", "depot/p01.pddl"] if BENCHMARKS else []:
+        tasks.append(ground(*load(BENCHMARKS / name.split("/")[0] / "domain.pddl",
+                                  BENCHMARKS / name)))
+    tasks.append(ground(*_tabletop("unstack_and_store.pddl")))
+    for task in tasks:
+        states = [task.init]
+        for _ in range(20):  # a random walk through the task's states
+            moves = [op.apply(states[-1]) for op in task.operators
+                     if op.applicable(states[-1])]
+            states.append(rng.choice(moves) if moves else task.init)
+        for factory in (lmcut_heuristic, hmax_heuristic):
+            python, compiled = factory(task, compiled=False), factory(task, compiled=True)
+            assert [python(s) for s in states] == [compiled(s) for s in states]
