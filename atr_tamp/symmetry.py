@@ -23,7 +23,7 @@ from atr_tamp.limits import UNLIMITED, Limits
 Atom = tuple[str, ...]
 Renaming = tuple[tuple[str, str], ...]
 
-#: Largest number of (object pair x operator) checks spent looking for symmetries.
+#: Largest number of (object pair x (fact + operator)) checks spent looking for symmetries.
 DETECTION_BUDGET = 400_000
 
 
@@ -39,21 +39,22 @@ class _Class:
 class Symmetries:
     """The interchangeable-object classes of one task and their canonical renaming."""
 
-    def __init__(self, task: StripsTask, classes: Sequence[Sequence[str]]) -> None:
+    def __init__(self, task: StripsTask, classes: Sequence[Sequence[str]],
+                 limits: Limits = UNLIMITED) -> None:
         self.task = task
         self.index = {fact: i for i, fact in enumerate(task.facts)}
+        members = {obj: (c, k) for c, cls in enumerate(classes) for k, obj in enumerate(cls)}
+        mentions: list[list[list[tuple[int, int]]]] = [[[] for _ in cls] for cls in classes]
         patterns: dict[tuple, int] = {}
-        built = []
-        for members in classes:
-            mentions = []
-            for obj in members:
-                mine = []
-                for i, fact in enumerate(task.facts):
-                    if obj in fact[1:]:
-                        pattern = (fact[0], *("*" if a == obj else a for a in fact[1:]))
-                        mine.append((1 << i, patterns.setdefault(pattern, len(patterns))))
-                mentions.append(tuple(mine))
-            built.append(_Class(tuple(members), tuple(mentions)))
+        for i, fact in enumerate(task.facts):
+            limits.tick("symmetry detection")
+            for obj in dict.fromkeys(fact[1:]):
+                if obj in members:
+                    c, k = members[obj]
+                    pattern = (fact[0], *("*" if a == obj else a for a in fact[1:]))
+                    mentions[c][k].append((1 << i, patterns.setdefault(pattern, len(patterns))))
+        built = [_Class(tuple(cls), tuple(map(tuple, mentions[c])))
+                 for c, cls in enumerate(classes)]
         self.classes = tuple(built)
         self._by_key: dict[tuple[str, tuple[str, ...]], list[Operator]] = defaultdict(list)
         for op in task.operators:
@@ -136,18 +137,26 @@ def _swap(fact: Atom, a: str, b: str) -> Atom:
 
 
 def _is_symmetry(task: StripsTask, index: dict[Atom, int], ops: dict, a: str, b: str,
-                 limits: Limits = UNLIMITED) -> bool:
-    """Return whether swapping objects ``a`` and ``b`` maps the task onto itself."""
-    permutation = []
-    for fact in task.facts:
-        image = index.get(_swap(fact, a, b))
+                 mentions: dict[str, int], limits: Limits = UNLIMITED) -> bool:
+    """Return whether swapping objects ``a`` and ``b`` maps the task onto itself.
+
+    ``mentions`` holds, per object, the mask of the facts that mention it: only those
+    facts move under the swap.
+    """
+    touched = mentions.get(a, 0) | mentions.get(b, 0)
+    permutation = {}
+    for i in bits(touched):
+        image = index.get(_swap(task.facts[i], a, b))
         if image is None:
             return False
-        permutation.append(image)
+        permutation[i] = image
 
     def image(mask: int) -> int:
-        result = 0
-        for i in bits(mask):
+        moved = mask & touched
+        if not moved:
+            return mask
+        result = mask ^ moved
+        for i in bits(moved):
             result |= 1 << permutation[i]
         return result
 
@@ -155,7 +164,6 @@ def _is_symmetry(task: StripsTask, index: dict[Atom, int], ops: dict, a: str, b:
         return False
     if image(task.goal_neg) != task.goal_neg:
         return False
-    touched = _mentions(task, index, a, b)
     for op in task.operators:
         limits.tick("symmetry detection")
         args = tuple(b if x == a else a if x == b else x for x in op.args)
@@ -169,15 +177,6 @@ def _is_symmetry(task: StripsTask, index: dict[Atom, int], ops: dict, a: str, b:
         if mapped not in ops.get((op.name, args), ()):
             return False
     return True
-
-
-def _mentions(task: StripsTask, index: dict[Atom, int], a: str, b: str) -> int:
-    """Return the mask of facts that mention ``a`` or ``b``."""
-    mask = 0
-    for fact, i in index.items():
-        if a in fact[1:] or b in fact[1:]:
-            mask |= 1 << i
-    return mask
 
 
 def find_symmetries(task: StripsTask, limits: Limits | None = None) -> Symmetries:
@@ -197,8 +196,10 @@ def find_symmetries(task: StripsTask, limits: Limits | None = None) -> Symmetrie
     # Objects can only be interchangeable if they occur alike: group by a cheap profile.
     profile: dict[str, list] = defaultdict(lambda: [0, 0, 0, defaultdict(int)])
     init, goal = set(bits(task.init)), set(bits(task.goal))
+    mentions: dict[str, int] = defaultdict(int)
     for fact, i in index.items():
         for position, obj in enumerate(fact[1:]):
+            mentions[obj] |= 1 << i
             entry = profile[obj]
             entry[0] += 1
             entry[1] += i in init
@@ -211,20 +212,21 @@ def find_symmetries(task: StripsTask, limits: Limits | None = None) -> Symmetrie
     for obj, (count, in_init, in_goal, roles) in profile.items():
         groups[(count, in_init, in_goal, tuple(sorted(roles.items())))].append(obj)
     budget = DETECTION_BUDGET
+    work = len(task.facts) + len(task.operators)  # what checking one pair costs
     classes = []
     for members in groups.values():
         pending = sorted(members)
         while len(pending) > 1:
             first, rest = pending[0], pending[1:]
-            if budget < len(task.operators) * len(rest):
-                return Symmetries(task, classes)
-            budget -= len(task.operators) * len(rest)
+            if budget < work * len(rest):
+                return Symmetries(task, classes, limits)
+            budget -= work * len(rest)
             same = []
             for other in rest:
                 limits.check("symmetry detection")
-                if _is_symmetry(task, index, ops, first, other, limits):
+                if _is_symmetry(task, index, ops, first, other, mentions, limits):
                     same.append(other)
             if same:
                 classes.append((first, *same))
             pending = [other for other in rest if other not in same]
-    return Symmetries(task, classes)
+    return Symmetries(task, classes, limits)
