@@ -9,14 +9,11 @@ which); 2 bad input (unreadable, too large or invalid PDDL, bad flag). ``atr-eva
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from atr_tamp import fast_downward
 from atr_tamp.limits import DEFAULT_MAX_MEMORY_MB, LimitReached, Limits
 from atr_tamp.pddl import (
     Domain,
@@ -108,6 +105,8 @@ def _report(result: PlanResult, problem_name: str, as_json: bool) -> None:
     print(f"expanded {result.expanded} states; planned in {result.seconds * 1000:.1f} ms "
           f"(PDDL loaded in {result.timings.get('load', 0.0) * 1000:.1f} ms)")
     if as_json:
+        import json
+
         print(json.dumps({
             "plan": [list(step) for step in result.plan] if result.plan is not None else None,
             "cost": result.cost,
@@ -147,18 +146,21 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
         name = problem.name
         load_seconds = time.perf_counter() - started
         if args.planner == "fast-downward":
+            from atr_tamp import fast_downward
+
             fragments = [] if args.domain is not None else _plugin_fragments("atr-plan",
                                                                              quiet=True)
-            result = _fast_downward(args, domain_path, fragments, limits.remaining())
+            try:
+                result = _fast_downward(args, domain_path, fragments, limits.remaining())
+            except fast_downward.FastDownwardUnavailable as error:
+                print(f"atr-plan: error: {error}", file=sys.stderr)
+                return EXIT_USAGE
         else:
             result = plan(domain, problem, search=args.planner, limits=limits)
     except LimitReached as reached:
         load_seconds = time.perf_counter() - started
         result = limit_result(reached, args.planner, 0.0)
     except PDDLError as error:
-        print(f"atr-plan: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
-    except fast_downward.FastDownwardUnavailable as error:
         print(f"atr-plan: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     result.timings["load"] = load_seconds
@@ -169,6 +171,10 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
 def _fast_downward(args: argparse.Namespace, domain_path: Path, fragments: list[Path],
                    time_limit: float | None) -> PlanResult:
     """Run Fast Downward on the problem, with plugin actions added to the default domain."""
+    import tempfile
+
+    from atr_tamp import fast_downward
+
     if not fragments:
         return fast_downward.solve_files(domain_path, args.problem, time_limit=time_limit)
     with tempfile.TemporaryDirectory(prefix="atr-domain-") as folder:
@@ -256,6 +262,8 @@ def _plan_in_simulation(args: argparse.Namespace) -> int:
         write_gif(args.record, frames)
         print(f"wrote {len(frames)} frames to {args.record}")
     if args.json:
+        import json
+
         print(json.dumps({
             "plan": [list(s) for s in execution.first_plan or []],
             "steps": [{"action": list(s.action), "success": s.success, "policy": s.policy}

@@ -13,7 +13,6 @@ Each console script runs its ``main`` through :func:`run_guarded`:
 from __future__ import annotations
 
 import sys
-import traceback
 from collections.abc import Callable, Sequence
 from datetime import datetime, timezone
 from pathlib import Path
@@ -52,6 +51,8 @@ def run_guarded(prog: str, main: Callable[[Sequence[str] | None], int],
     except SystemExit:
         raise
     except Exception as error:  # noqa: BLE001 - the guard's whole job
+        import traceback  # only here: a command that works does not pay for it
+
         text = traceback.format_exc()
         if debug:
             print(text, file=sys.stderr, end="")

@@ -20,15 +20,11 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
 import heapq
 import os
-import platform
-import shutil
-import subprocess
 import sys
-import tempfile
 import weakref
+import zlib
 from array import array
 from collections.abc import Callable
 from pathlib import Path
@@ -347,8 +343,8 @@ def compiled_core() -> ctypes.CDLL | None:
         source = CORE_SOURCE.read_bytes()
     except OSError:
         return None
-    tag = hashlib.sha256(source + f"{platform.machine()}-{sys.platform}".encode()).hexdigest()
-    name = f"lmcut-{tag[:16]}.so"
+    tag = zlib.crc32(source + f"{os.uname().machine}-{sys.platform}".encode())
+    name = f"lmcut-{tag:08x}-{len(source)}.so"
     folders = [CORE_SOURCE.parent / "__pycache__"]
     for folder in folders:
         if (folder / name).is_file():
@@ -358,6 +354,15 @@ def compiled_core() -> ctypes.CDLL | None:
     folders.append(cache_dir() / "compiled")
     if (folders[1] / name).is_file():
         return _load_core(folders[1] / name)
+    return _build_core(folders, name)
+
+
+def _build_core(folders: list[Path], name: str) -> ctypes.CDLL | None:
+    """Compile ``lmcut.c`` into the first folder that takes it; None without a compiler."""
+    import shutil
+    import subprocess
+    import tempfile
+
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
         return None
@@ -385,9 +390,12 @@ def _load_core(path: Path) -> ctypes.CDLL | None:
     lib.atr_task_new.restype = pointer
     lib.atr_task_new.argtypes = [integer] * 6 + [pointer] * 11 + [integer, pointer]
     lib.atr_task_free.argtypes = [pointer]
-    for function in (lib.atr_hmax, lib.atr_lmcut):
+    # The evaluations are called per state: without argtypes (their arguments are already
+    # a c_void_p, bytes and an int) a call costs a third less.
+    for name in ("atr_hmax", "atr_lmcut"):
+        function = getattr(ctypes.CDLL(str(path)), name)
         function.restype = ctypes.c_int64
-        function.argtypes = [pointer, ctypes.c_char_p, integer]
+        setattr(lib, f"{name}_raw", function)
     return lib
 
 
@@ -408,23 +416,25 @@ class _CompiledTask:
                   *_flat(relaxed.achievers), *_flat(relaxed.copies)]
         self._keep = [*arrays, array("i", relaxed.origin), array("q", relaxed.cost)]
         address = [buffer.buffer_info()[0] for buffer in self._keep]
-        self._handle = lib.atr_task_new(
+        handle = lib.atr_task_new(
             relaxed.num_facts, len(relaxed.pre), relaxed.always_fact, relaxed.goal_fact,
             relaxed.goal_operator, int(relaxed.split), *address[:11], len(relaxed.copies),
             address[11])
-        self._bytes = (relaxed.always_fact + 7) // 8 or 1
-        self._hmax, self._lmcut = lib.atr_hmax, lib.atr_lmcut
-        weakref.finalize(self, lib.atr_task_free, self._handle)
+        weakref.finalize(self, lib.atr_task_free, handle)
+        size = (relaxed.always_fact + 7) // 8 or 1
+        self.hmax = _evaluator(lib.atr_hmax_raw, ctypes.c_void_p(handle), size, self)
+        self.lmcut = _evaluator(lib.atr_lmcut_raw, ctypes.c_void_p(handle), size, self)
 
-    def hmax(self, state: int) -> float:
-        """Return h_max of ``state``."""
-        value = self._hmax(self._handle, state.to_bytes(self._bytes, "little"), self._bytes)
+
+def _evaluator(function: Callable, handle: ctypes.c_void_p, size: int,
+               owner: _CompiledTask) -> Heuristic:
+    """Return the heuristic that evaluates a state with the compiled ``function``."""
+    def h(state: int) -> float:
+        value = function(handle, state.to_bytes(size, "little"), size)
         return INFINITY if value < 0 else value
 
-    def lmcut(self, state: int) -> float:
-        """Return LM-cut of ``state``."""
-        value = self._lmcut(self._handle, state.to_bytes(self._bytes, "little"), self._bytes)
-        return INFINITY if value < 0 else value
+    h.owner = owner  # type: ignore[attr-defined]  # keeps the task's arrays alive
+    return h
 
 
 def _core(relaxed: RelaxedTask, compiled: bool | None) -> _CompiledTask | None:

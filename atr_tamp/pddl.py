@@ -40,7 +40,6 @@ in an untyped domain every type is None.
 
 from __future__ import annotations
 
-import difflib
 import os
 import re
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -1055,6 +1054,8 @@ def _listing(names: Iterable[str]) -> str:
 
 def _unknown(kind: str, name: str, declared: Iterable[str], where: str = "") -> str:
     """Return the message for an undeclared ``kind`` called ``name``."""
+    import difflib  # only for messages: reading a valid file does not pay for it
+
     declared = list(declared)
     message = f"undefined {kind} '{name}'" + (f" in {where}" if where else "")
     close = difflib.get_close_matches(name, declared, n=1)

@@ -20,7 +20,6 @@ from __future__ import annotations
 import atexit
 import contextlib
 import os
-import tempfile
 from functools import cache
 from importlib.resources import as_file, files
 from pathlib import Path, PurePosixPath
@@ -56,6 +55,8 @@ def _on_disk(resource: Traversable) -> Path:
         return resource
     if resource.is_file():
         return _CACHE.enter_context(as_file(resource))
+    import tempfile  # only for a zipped package: a plain install does not pay for it
+
     folder = Path(_CACHE.enter_context(tempfile.TemporaryDirectory(prefix="atr_tamp-")))
     _copy_tree(resource, folder / resource.name)
     return folder / resource.name

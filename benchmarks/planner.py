@@ -64,7 +64,7 @@ from typing import Any, Protocol, TypeVar
 from _markdown import write_section
 
 from atr_tamp import fast_downward, pddl, planner
-from atr_tamp.grounding import ground
+from atr_tamp.grounding import StripsTask, ground
 from atr_tamp.scene_graph import SceneGraph, to_pddl_problem
 from atr_tamp.vocabulary import FIXED_TYPES, RELATIONS
 
@@ -93,6 +93,16 @@ MOVABLE_WEIGHTS = {"container": 1, "hook": 1, "box": 3, "can": 3}
 GOAL_PREDICATES = (*RELATIONS, "inworkspace")
 
 PASS, FAIL, UNKNOWN = "pass", "**FAIL**", "?"
+#: The suite of the instances with the optimal tracks' features (costs, ADL, syntax).
+FEATURES = "ipc-features"
+#: Target: ``atr-plan --symbolic`` on a tabletop problem takes at most this many times
+#: Fast Downward's whole process (both whole processes, timed alternately).
+TABLETOP_PROCESS_TARGET = 1.0
+#: Target: the compiled LM-cut evaluates a state at least this many times faster than the
+#: Python implementation (the planner's LM-cut before the compiled core).
+LMCUT_SPEEDUP_TARGET = 5.0
+#: States per instance on which LM-cut is timed (a seeded random walk).
+LMCUT_STATES = 200
 
 Atom = tuple[str, ...]
 
@@ -119,6 +129,8 @@ class OursRun:
     plan: float = _timing()
     """``atr_tamp.planner.plan``: grounding and search."""
     repeats: int = 1
+    steps: tuple[tuple[str, ...], ...] = ()
+    """The plan found."""
 
     @property
     def total(self) -> float:
@@ -174,6 +186,23 @@ class PyperplanRun:
         return self.whole
 
 
+@dataclass
+class OursProcessRun:
+    """One ``atr-plan --symbolic --json`` process (times in seconds)."""
+
+    status: str
+    cost: float | None = None
+    whole: float = _timing()
+    """Wall time of the whole process: Python's start, imports, reading, planning."""
+    note: str = ""
+    repeats: int = 1
+
+    @property
+    def elapsed(self) -> float:
+        """Return the wall time this run took."""
+        return self.whole
+
+
 class _Run(Protocol):
     status: str
     cost: float | None
@@ -182,7 +211,7 @@ class _Run(Protocol):
     def elapsed(self) -> float: ...
 
 
-R = TypeVar("R", OursRun, FastDownwardRun, PyperplanRun)
+R = TypeVar("R", OursRun, FastDownwardRun, PyperplanRun, OursProcessRun)
 
 
 def run_ours_file(domain_path: Path, problem_path: Path, time_limit: float | None) -> OursRun:
@@ -211,7 +240,39 @@ def run_ours(
         ground=result.timings.get("ground", 0.0),
         search=result.timings.get("search", 0.0),
         plan=result.seconds,
+        steps=tuple(result.plan or ()),
     )
+
+
+#: What the ``atr-plan`` console script runs (``pyproject.toml``), as a command line.
+ATR_PLAN = [sys.executable, "-c", "import sys; from atr_tamp.guard import plan; sys.exit(plan())"]
+
+
+def run_ours_process(domain_path: Path | None, problem_path: Path,
+                     time_limit: float | None) -> OursProcessRun:
+    """Run ``atr-plan --symbolic PROBLEM [--domain DOMAIN] --json`` as a process.
+
+    Without ``domain_path`` the command reads the tabletop domain as a user's does (the
+    default domain, extended by installed skill plugins).
+    """
+    command = [*ATR_PLAN, "--symbolic", str(problem_path), "--json"]
+    if domain_path is not None:
+        command += ["--domain", str(domain_path)]
+    if time_limit is not None:
+        command += ["--timeout", str(time_limit)]
+    # As installed: Python keeps the bytecode of the modules it imports (a run with
+    # PYTHONDONTWRITEBYTECODE would compile every module of atr_tamp each time).
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    start = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True, cwd=REPO,
+                          env={**env, "PYTHONPATH": str(REPO)})
+    whole = time.perf_counter() - start
+    try:
+        report = json.loads(done.stdout.strip().splitlines()[-1])
+    except (IndexError, ValueError):
+        return OursProcessRun(status="error", whole=whole,
+                              note=(done.stderr.strip().splitlines() or [""])[-1])
+    return OursProcessRun(status=report["status"], cost=report["cost"], whole=whole)
 
 
 def run_fast_downward(
@@ -324,12 +385,15 @@ def measure_interleaved(
     """Run each measure ``repeats`` times, round-robin, and return the median run of each.
 
     Interleaving spreads a slow phase of a shared machine over all planners instead of
-    one. A measure is not repeated when its first run was unsuccessful or took over
+    one, and the order alternates (A B, then B A) so that neither always runs first. A
+    measure is not repeated when its first run was unsuccessful or took over
     ``SLOW_SECONDS``.
     """
     runs: dict[str, list[_Run]] = {name: [] for name in measures}
     for index in range(repeats):
-        for name, measure in measures.items():
+        names = list(measures) if index % 2 == 0 else list(reversed(measures))
+        for name in names:
+            measure = measures[name]
             if index > 0:
                 first = runs[name][0]
                 if first.status != "solved" or first.elapsed > SLOW_SECONDS:
@@ -346,7 +410,7 @@ class Instance:
     """A problem file with its domain, and its optimal plan length where it is known."""
 
     suite: str
-    """``"tabletop"`` or the IPC domain's folder name."""
+    """``"tabletop"``, ``"ipc-features"`` or the IPC domain's folder name."""
     name: str
     domain: Path
     problem: Path
@@ -373,6 +437,23 @@ def tabletop_instances(quick: bool) -> list[Instance]:
                  TABLETOP_DOMAIN, path)
         for path in paths
     ]
+
+
+def feature_instances(ipc_dir: Path) -> list[Instance]:
+    """Return the ``ipc-features`` instances with their optimal costs (all of them)."""
+    folder = ipc_dir / "ipc-features"
+    if not (folder / "optimal_costs.json").is_file():
+        return []
+    costs: dict[str, int] = json.loads((folder / "optimal_costs.json").read_text())
+    instances = []
+    for relative in sorted(costs):
+        problem = folder / relative
+        domain = problem.parent / "domain.pddl"
+        if not domain.is_file():
+            domain = problem.parent / f"{problem.stem}-domain.pddl"
+        instances.append(Instance(FEATURES, "ipc-features/" + Path(relative).with_suffix("")
+                                  .as_posix(), domain, problem, costs[relative]))
+    return instances
 
 
 def ipc_instances(ipc_dir: Path, quick: bool) -> list[Instance]:
@@ -436,6 +517,17 @@ class InstanceRow:
     ours: OursRun
     fd: FastDownwardRun
     pyperplan: PyperplanRun
+    process: OursProcessRun = field(default_factory=lambda: OursProcessRun("n/a"))
+    """The same task as an ``atr-plan --symbolic`` process, timed alternately with FD."""
+    validated: float | None = None
+    """Our plan's cost as unified-planning's validator computes it (ipc-features), or None."""
+
+    @property
+    def process_ratio(self) -> float | None:
+        """Return our whole process's time over Fast Downward's."""
+        if self.process.status != "solved" or self.fd.status != "solved":
+            return None
+        return _ratio(self.process.whole, self.fd.whole)
 
     @property
     def fd_ratio(self) -> float | None:
@@ -474,6 +566,14 @@ class InstanceRow:
         """
         problems = _disagreements(self.ours, self.fd, self.instance.optimal)
         optimal = self.instance.optimal
+        if self.process.status not in ("solved", "n/a"):
+            problems.append(f"atr-plan: {self.process.status} {self.process.note}".rstrip())
+        elif self.process.status == "solved" and self.process.cost != self.ours.cost:
+            problems.append(f"atr-plan cost {self.process.cost:g} != {self.ours.cost:g}")
+        if self.instance.suite == FEATURES and self.ours.status == "solved" and \
+                self.validated != self.ours.cost:
+            problems.append(f"unified-planning validates cost {self.validated}, not "
+                            f"{self.ours.cost:g}")
         if self.pyperplan.status in ("unstable", "unsolvable") and self.ours.status == "solved":
             problems.append(f"pyperplan: {self.pyperplan.status}")
         if (optimal is not None and self.pyperplan.status == "solved"
@@ -489,6 +589,8 @@ class InstanceRow:
     def marks(self) -> dict[str, str]:
         """Return this row's pass/fail mark against each target that applies to it."""
         marks = {"optimal": _agreement(self.mismatches(), self.checked)}
+        factor = self.process_ratio
+        marks["process"] = UNKNOWN if factor is None else PASS if factor <= _bound(self) else FAIL
         if self.instance.suite == "tabletop":
             fast = self.ours.status == "solved" and self.ours.plan < TABLETOP_PLAN_TARGET
             marks["10 ms"] = PASS if fast else FAIL
@@ -519,17 +621,94 @@ def measure_instance(
     that the LM-cut attempt the tabletop domain's axioms reject is made only once.
     """
     fd_search = fd_configs.get(instance.domain, fast_downward.DEFAULT_SEARCH)
+    # The tabletop command reads its default domain, as a user's does.
+    command_domain = None if instance.suite == "tabletop" else instance.domain
     results = measure_interleaved({
         "ours": lambda: run_ours_file(instance.domain, instance.problem, time_limit),
+        "process": lambda: run_ours_process(command_domain, instance.problem, time_limit),
         "fd": lambda: run_fast_downward(instance.domain, instance.problem, fd_search,
                                         time_limit),
-        "pyperplan": lambda: run_pyperplan(instance.domain, instance.problem,
-                                           pyperplan_timeout),
+        "pyperplan": (lambda: run_pyperplan(instance.domain, instance.problem,
+                                            pyperplan_timeout)) if instance.suite != FEATURES
+        else lambda: PyperplanRun(status="n/a", note="not run: pyperplan reads neither "
+                                  "action costs nor these domains' ADL and syntax"),
     }, repeats)
     fd = results["fd"]
     if fd.config:
         fd_configs[instance.domain] = fd.config
-    return InstanceRow(instance, results["ours"], fd, results["pyperplan"])
+    row = InstanceRow(instance, results["ours"], fd, results["pyperplan"], results["process"])
+    if instance.suite == FEATURES and row.ours.status == "solved":
+        row.validated = validated_cost(instance, row.ours.steps)
+    return row
+
+
+def validated_cost(instance: Instance, steps: Sequence[Sequence[str]]) -> float | None:
+    """Return the cost of a plan as unified-planning's validator finds it, None if invalid.
+
+    The validator is the tests' (``tests/validation.py``: unified-planning's
+    ``SequentialPlanValidator``, which applies conditional effects and sums action costs).
+    """
+    sys.path.insert(0, str(REPO / "tests"))
+    from validation import validated_cost as validate
+
+    return validate(instance.domain, instance.problem, steps)
+
+
+# -- LM-cut per state ---------------------------------------------------------------------------
+
+
+@dataclass
+class LmcutRow:
+    """The time of one LM-cut evaluation on an instance's states, by each implementation."""
+
+    instance: Instance
+    states: int
+    python: float
+    """Seconds per state of the Python code (the planner's LM-cut before the compiled core)."""
+    compiled: float | None
+    """Seconds per state of the compiled core (None when it is not available)."""
+    same: bool
+    """Whether the two gave the same value on every state."""
+
+    @property
+    def speedup(self) -> float | None:
+        """Return the Python time over the compiled one."""
+        return _ratio(self.python, self.compiled)
+
+
+def walk_states(task: StripsTask, count: int, seed: int) -> list[int]:
+    """Return ``count`` states of a seeded random walk from the initial state."""
+    rng = random.Random(seed)
+    states, state = [], task.init
+    while len(states) < count:
+        states.append(state)
+        children = [child for _, child in task.successors(state)]
+        state = rng.choice(children) if children else task.init
+    return states
+
+
+def measure_lmcut(instance: Instance, repeats: int) -> LmcutRow:
+    """Time LM-cut per state, Python and compiled alternately, on a walk's states."""
+    from atr_tamp import heuristics
+
+    task = ground(*pddl.load(instance.domain, instance.problem))
+    states = walk_states(task, LMCUT_STATES, seed=0)
+    python = heuristics.lmcut_heuristic(task, compiled=False)
+    core = heuristics.lmcut_heuristic(task) if heuristics.compiled_core() else None
+    times: dict[str, list[float]] = {"python": [], "compiled": []}
+    values: dict[str, list[float]] = {}
+    for index in range(repeats):
+        order = [("python", python), ("compiled", core)]
+        for name, h in order if index % 2 == 0 else reversed(order):
+            if h is None:
+                continue
+            gc.collect()
+            start = time.perf_counter()
+            values[name] = [h(state) for state in states]
+            times[name].append((time.perf_counter() - start) / len(states))
+    compiled = statistics.median(times["compiled"]) if times["compiled"] else None
+    return LmcutRow(instance, len(states), statistics.median(times["python"]), compiled,
+                    values.get("compiled", values["python"]) == values["python"])
 
 
 # -- generated tabletop problems ----------------------------------------------------------------
@@ -784,7 +963,8 @@ def _pass_count(rows: Sequence[InstanceRow], key: str) -> str:
 def format_report(
     command: str, args: argparse.Namespace, tabletop: Sequence[InstanceRow],
     ipc: Sequence[InstanceRow], scaling: Sequence[ScalingRow], ipc_dir: Path | None,
-    load_average: tuple[float, float, float] | None,
+    load_average: tuple[float, float, float] | None, features: Sequence[InstanceRow] = (),
+    lmcut: Sequence[LmcutRow] = (),
 ) -> str:
     """Return the Markdown section, markers included."""
     now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
@@ -805,8 +985,11 @@ def format_report(
          else "Each time is from a single run")
         + "; ratios compare times measured in this same run. Times are in milliseconds. "
         "*Ours* is `atr_tamp.planner.plan` in-process "
-        "(optimal A* with LM-cut): *load* is `atr_tamp.pddl.load` (domain parse included, "
-        "ANTLR warmed up first), *plan* is grounding + search. *FD* is Fast Downward "
+        "(optimal A* with LM-cut): *load* is `atr_tamp.pddl.load` (domain parse included), "
+        "*plan* is grounding + search; *atr-plan* is the whole `atr-plan --symbolic PROBLEM "
+        "--json` process (Python's start, imports, reading, planning; the tabletop problems "
+        "with the default domain, the others with `--domain`), with the compiled LM-cut "
+        "core already built. *FD* is Fast Downward "
         "`astar(lmcut())` through `atr_tamp.fast_downward.solve_files`, timed as a whole "
         "process (driver, translator, search) with its own search time beside it; "
         "*pyperplan* is `pyperplan -H lmcut -s astar` as a subprocess "
@@ -818,7 +1001,7 @@ def format_report(
                   "result.", ""]
 
     ipc_costs = [row for row in ipc if row.mismatches()]
-    all_rows = [*tabletop, *ipc]
+    all_rows = [*tabletop, *ipc, *features]
     scaling_bad = [row for row in scaling if row.mismatches()]
     lines += ["### Targets", ""]
     lines += _table(["Target", "Result"], [
@@ -827,8 +1010,18 @@ def format_report(
          _pass_count(tabletop, "10 ms")],
         [f"IPC: at least {PYPERPLAN_FACTOR_TARGET:g}x faster than pyperplan "
          "(its whole process / our load + plan)", _pass_count(ipc, "pyperplan")],
-        [f"IPC: within {FAST_DOWNWARD_FACTOR_TARGET:g}x of Fast Downward's whole-process time "
-         "(our load + plan / FD whole)", _pass_count(ipc, "fd")],
+        [f"tabletop: `atr-plan --symbolic` takes at most {TABLETOP_PROCESS_TARGET:g}x Fast "
+         "Downward's whole process (both whole processes, timed alternately)",
+         _pass_count(tabletop, "process")],
+        [f"IPC and ipc-features: `atr-plan --symbolic` takes at most "
+         f"{FAST_DOWNWARD_FACTOR_TARGET:g}x Fast Downward's whole process",
+         _pass_count([*ipc, *features], "process")],
+        [f"IPC: our in-process load + plan within {FAST_DOWNWARD_FACTOR_TARGET:g}x of Fast "
+         "Downward's whole process", _pass_count(ipc, "fd")],
+        ["ipc-features: solved at `optimal_costs.json`'s cost, equal to Fast Downward's, "
+         "the plan validated by unified-planning at that cost", _pass_count(features, "optimal")],
+        [f"LM-cut per state at least {LMCUT_SPEEDUP_TARGET:g}x faster than the Python code "
+         "(compiled core)", _lmcut_count(lmcut)],
         ["same optimal lengths (IPC: `optimal_lengths.json`; every task: ours = FD)",
          _pass_count(all_rows, "optimal")
          + (f"; generated: {len(scaling) - len(scaling_bad)}/{len(scaling)} agree"
@@ -910,10 +1103,92 @@ def format_report(
         lines += ["### IPC instances", "", "Not measured: no `pddl-benchmarks` folder with "
                   "`optimal_lengths.json` was found (give one with `--ipc-dir`).", ""]
 
+    lines += _process_section([*tabletop, *ipc, *features])
+    if features:
+        lines += _features_section(features)
+    if lmcut:
+        lines += _lmcut_section(lmcut)
     if scaling:
         lines += _scaling_section(scaling)
     lines.append(END_MARKER)
     return "\n".join(lines) + "\n"
+
+
+def _lmcut_count(rows: Sequence[LmcutRow]) -> str:
+    """Summarise the LM-cut speed target over ``rows``."""
+    missed = [f"`{row.instance.name}`" for row in rows
+              if row.speedup is None or row.speedup < LMCUT_SPEEDUP_TARGET or not row.same]
+    text = f"{len(rows) - len(missed)}/{len(rows)} pass"
+    if rows:
+        text += f" (median {_factor(_median(r.speedup or 0 for r in rows))})"
+    return text + (f"; **missed by {len(missed)}**: " + ", ".join(missed) if missed else "")
+
+
+def _bound(row: InstanceRow) -> float:
+    """Return the whole-process target of a row: tabletop 1x, IPC 3x Fast Downward's."""
+    return TABLETOP_PROCESS_TARGET if row.instance.suite == "tabletop" else \
+        FAST_DOWNWARD_FACTOR_TARGET
+
+
+def _process_section(rows: Sequence[InstanceRow]) -> list[str]:
+    """Return the Markdown lines of the whole-process comparison."""
+    measured = [row for row in rows if row.process.status != "n/a"]
+    if not measured:
+        return []
+    lines = ["### Whole process: `atr-plan --symbolic` and Fast Downward", "",
+             "Both are whole processes started from this benchmark, timed alternately (A B, "
+             "then B A) and reported as medians; the ratio is between the two medians of the "
+             "same run. Times in milliseconds.", ""]
+    lines += _table(
+        ["Instance", "Cost atr-plan / FD", "atr-plan whole", "FD whole", "FD config",
+         "atr-plan / FD", "Target"],
+        ([f"`{row.instance.name}`", f"{_cost(row.process)} / {_cost(row.fd)}",
+          _wall(row.process), _wall(row.fd), row.fd.config or "–",
+          _factor(row.process_ratio), f"{row.marks()['process']} (≤ {_bound(row):g}x)"]
+         for row in measured))
+    ratios = [row.process_ratio for row in measured if row.process_ratio is not None]
+    if ratios:
+        lines += ["", f"Median atr-plan / FD: {_factor(_median(ratios))}; largest "
+                  f"{_factor(max(ratios))}.", ""]
+    return lines
+
+
+def _features_section(rows: Sequence[InstanceRow]) -> list[str]:
+    """Return the Markdown lines of the ipc-features table."""
+    solved = sum(row.ours.status == "solved" for row in rows)
+    lines = ["### ipc-features: action costs, conditional effects, ADL and syntax", "",
+             f"Coverage {solved}/{len(rows)}. *Validated* is the cost of our plan as "
+             "unified-planning's `SequentialPlanValidator` computes it (it applies the "
+             "conditional effects and sums the action costs; `tests/validation.py`).", ""]
+    lines += _table(
+        ["Instance", "Optimal", "Cost ours / FD / validated", "Expanded",
+         "Load + plan (in-process)", "atr-plan whole", "FD whole", "FD config",
+         "atr-plan / FD", "Optimal and valid"],
+        ([f"`{row.instance.name}`", str(row.instance.optimal),
+          f"{_cost(row.ours)} / {_cost(row.fd)} / "
+          f"{'–' if row.validated is None else f'{row.validated:g}'}",
+          str(row.ours.expanded), _ms(row.ours.total), _wall(row.process), _wall(row.fd),
+          row.fd.config or "–", _factor(row.process_ratio), row.marks()["optimal"]]
+         for row in rows))
+    return [*lines, ""]
+
+
+def _lmcut_section(rows: Sequence[LmcutRow]) -> list[str]:
+    """Return the Markdown lines of the LM-cut timing table."""
+    lines = ["### LM-cut per state: the compiled core and the Python code", "",
+             f"Each instance's first {LMCUT_STATES} states of a seeded random walk from its "
+             "initial state, evaluated by `lmcut_heuristic(task, compiled=False)` (the "
+             "planner's Python LM-cut, as before the compiled core) and by the compiled core "
+             "(`atr_tamp/lmcut.c`), alternately; microseconds per state, medians.", ""]
+    lines += _table(
+        ["Instance", "States", "Python", "Compiled", "Speed-up", "Same values",
+         f"≥ {LMCUT_SPEEDUP_TARGET:g}x"],
+        ([f"`{row.instance.name}`", str(row.states), f"{row.python * 1e6:.1f}",
+          "–" if row.compiled is None else f"{row.compiled * 1e6:.1f}", _factor(row.speedup),
+          PASS if row.same else FAIL,
+          PASS if row.same and (row.speedup or 0) >= LMCUT_SPEEDUP_TARGET else FAIL]
+         for row in rows))
+    return [*lines, ""]
 
 
 def _scaling_section(scaling: Sequence[ScalingRow]) -> list[str]:
@@ -1021,18 +1296,20 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     tabletop = tabletop_instances(args.quick)
     ipc = ipc_instances(ipc_dir, args.quick) if ipc_dir else []
-    # Warm up: ANTLR builds its parser tables on first use, the first planner call pays for
-    # imports, and the first process runs read their files from disk.
+    features = feature_instances(ipc_dir) if ipc_dir else []
+    # Warm up: the first planner call pays for imports and builds the compiled core if it is
+    # not built yet, and the first process runs read their files from disk.
     _progress("warming up")
     warm = tabletop[0]
     run_ours_file(warm.domain, warm.problem, None)
+    run_ours_process(None, warm.problem, None)
     run_fast_downward(warm.domain, warm.problem, fast_downward.FALLBACK_SEARCH, None)
     if ipc:
         run_pyperplan(ipc[0].domain, ipc[0].problem, args.pyperplan_timeout)
 
     fd_configs: dict[Path, str] = {}
     rows = []
-    for instance in [*tabletop, *ipc]:
+    for instance in [*tabletop, *ipc, *features]:
         row = measure_instance(instance, args.repeat, args.time_limit,
                                args.pyperplan_timeout, fd_configs)
         rows.append(row)
@@ -1041,7 +1318,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"pyperplan {_cost(row.pyperplan)} in {_wall(row.pyperplan)} ms"
                   + "".join(f"  MISMATCH: {m}" for m in row.mismatches()))
     tabletop_rows = [row for row in rows if row.instance.suite == "tabletop"]
-    ipc_rows = [row for row in rows if row.instance.suite != "tabletop"]
+    feature_rows = [row for row in rows if row.instance.suite == FEATURES]
+    ipc_rows = [row for row in rows if row.instance.suite not in ("tabletop", FEATURES)]
+    lmcut = []
+    for instance in [*tabletop[:3], *ipc, *features]:
+        lmcut.append(measure_lmcut(instance, max(args.repeat, 2)))
+        _progress(f"LM-cut {instance.name}: python {lmcut[-1].python * 1e6:.1f} us, compiled "
+                  f"{(lmcut[-1].compiled or 0) * 1e6:.1f} us per state")
 
     sizes = QUICK_SCALING_SIZES if args.quick else SCALING_SIZES
     domain = pddl.load_domain(TABLETOP_DOMAIN)
@@ -1050,11 +1333,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                                   Path(work), fd_configs)
 
     section = format_report(command, args, tabletop_rows, ipc_rows, scaling, ipc_dir,
-                            load_average)
+                            load_average, feature_rows, lmcut)
     print(section)
     write_section(args.out, section, START_MARKER, END_MARKER)
     _progress(f"wrote the planner benchmark section of {args.out}")
     bad = [row.instance.name for row in rows if row.mismatches()]
+    bad += [row.instance.name for row in lmcut if not row.same]
     bad += [row.problem.name for row in scaling if row.mismatches()]
     if bad:
         _progress("COST MISMATCH OR FAILURE in: " + ", ".join(bad))
