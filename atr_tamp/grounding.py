@@ -565,10 +565,7 @@ def _dnf(formula: tuple, limits: Limits = UNLIMITED,
             options = _dnf(f, limits)
             limits.check("grounding")
             if len(result) * len(options) > MAX_DISJUNCTS:
-                raise PDDLError(None, None, f"a precondition or goal has more than "
-                                f"{MAX_DISJUNCTS} disjuncts in disjunctive normal form, more "
-                                "than the built-in planner grounds; try --planner "
-                                "fast-downward")
+                raise _TooManyDisjuncts
             result = [
                 (pos | p, neg | n) for pos, neg in result for p, n in options
                 if not (pos | p) & (neg | n)
@@ -577,6 +574,17 @@ def _dnf(formula: tuple, limits: Limits = UNLIMITED,
                 return []
         return _dedupe(result, limits)
     raise AssertionError(f"not in negation normal form: {formula!r}")
+
+
+class _TooManyDisjuncts(Exception):
+    """A formula has more than ``MAX_DISJUNCTS`` disjuncts in disjunctive normal form."""
+
+
+def _too_many(path: str | None, what: str) -> PDDLError:
+    """Return the error for a formula whose disjunctive normal form is too large."""
+    return PDDLError(path, None, f"{what} has more than {MAX_DISJUNCTS} disjuncts in "
+                     "disjunctive normal form, more than the built-in planner grounds; try "
+                     "--planner fast-downward")
 
 
 def _dedupe(disjuncts, limits: Limits = UNLIMITED):
@@ -605,9 +613,11 @@ def ground(domain: Domain, problem: Problem, limits: Limits | None = None) -> St
     reached = _Reachability(grounder)
     reached.run(sorted(problem.init))
     known = reached.known
-    goal_disjuncts = [
-        d for d in _dnf(grounder.simplify(_formula(problem.goal), {}), limits) if d[0] <= known
-    ]
+    try:
+        goal = _dnf(grounder.simplify(_formula(problem.goal), {}), limits)
+    except _TooManyDisjuncts:
+        raise _too_many(problem.path, "the goal") from None
+    goal_disjuncts = [d for d in goal if d[0] <= known]
     return _index(grounder, fluent_init, reached.instances, goal_disjuncts, known)
 
 
@@ -681,7 +691,13 @@ class _Reachability:
         if key in self.considered:
             return
         self.considered.add(key)
-        disjuncts = _dnf(self.grounder.simplify(precondition, binding), self.grounder.limits)
+        try:
+            disjuncts = _dnf(self.grounder.simplify(precondition, binding),
+                             self.grounder.limits)
+        except _TooManyDisjuncts:
+            instance = "(" + " ".join([name, *key[1]]) + ")"
+            raise _too_many(self.grounder.domain.path, f"the precondition of {instance}"
+                            ) from None
         entry = [key, disjuncts, binding, False]
         for index in range(len(disjuncts)):
             self.check(entry, index)
@@ -818,9 +834,12 @@ def _index(grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTas
     for instance in instances.values():
         disjuncts, adds, _, conditional, _ = instance
         # The conditional effects in disjunctive normal form, reachable ones only.
-        instance[3] = [(pos, neg, cadds, cdels) for condition, (cadds, cdels) in
-                       conditional.items() for pos, neg in _dnf(condition, limits)
-                       if pos <= known]
+        try:
+            instance[3] = [(pos, neg, cadds, cdels) for condition, (cadds, cdels) in
+                           conditional.items() for pos, neg in _dnf(condition, limits)
+                           if pos <= known]
+        except _TooManyDisjuncts:
+            raise _too_many(grounder.domain.path, "a conditional effect's condition") from None
         for pos, neg in disjuncts:
             relevant |= pos | neg
         relevant |= adds

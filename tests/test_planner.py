@@ -458,3 +458,22 @@ def test_the_compiled_core_computes_what_the_python_code_computes():
         for factory in (lmcut_heuristic, hmax_heuristic):
             python, compiled = factory(task, compiled=False), factory(task, compiled=True)
             assert [python(s) for s in states] == [compiled(s) for s in states]
+
+
+def test_a_goal_too_large_in_disjunctive_normal_form_is_refused_naming_the_file(tmp_path):
+    from atr_tamp.grounding import MAX_DISJUNCTS
+    from atr_tamp.pddl import PDDLError
+
+    pairs = [f"(or (on {a} {b}) (on {b} {a}))" for a, b in
+             [("box1", "box2"), ("box2", "box3"), ("box3", "box1")] * 6]
+    assert 2 ** len(pairs) > MAX_DISJUNCTS
+    problem = tmp_path / "wide.pddl"
+    problem.write_text("(define (problem wide) (:domain tabletop)\n"
+                       " (:objects table - table box1 box2 box3 - box)\n"
+                       " (:init (on box1 table) (on box2 table) (on box3 table) (inworkspace box1)"
+                       " (inworkspace box2) (inworkspace box3))\n"
+                       f" (:goal (and {' '.join(pairs)})))\n")
+    with pytest.raises(PDDLError) as info:
+        plan(*load(DOMAIN, problem))
+    assert info.value.path == str(problem)
+    assert f"the goal has more than {MAX_DISJUNCTS} disjuncts" in info.value.message
