@@ -101,6 +101,9 @@ TABLETOP_PROCESS_TARGET = 1.0
 #: Target: the compiled LM-cut evaluates a state at least this many times faster than the
 #: Python implementation (the planner's LM-cut before the compiled core).
 LMCUT_SPEEDUP_TARGET = 5.0
+#: Rounds per tabletop problem at least (each takes well under a second, and the tabletop
+#: target compares two whole processes within a tenth of a second of each other).
+TABLETOP_REPEATS = 9
 #: States per instance on which LM-cut is timed (a seeded random walk).
 LMCUT_STATES = 200
 
@@ -980,7 +983,8 @@ def format_report(
         f"Python {platform.python_version()}{load}. atr-tamp {_version('atr-tamp')}, "
         f"up-fast-downward {_version('up-fast-downward')}, pyperplan {_version('pyperplan')}.",
         "",
-        (f"Each time is the median of {args.repeat} runs, interleaved across the planners "
+        (f"Each time is the median of {args.repeat} runs ({TABLETOP_REPEATS} for a tabletop "
+         "problem), interleaved across the planners in alternating order "
          f"(a run over {SLOW_SECONDS:g} s is taken once)" if args.repeat > 1
          else "Each time is from a single run")
         + "; ratios compare times measured in this same run. Times are in milliseconds. "
@@ -1000,34 +1004,8 @@ def format_report(
         lines += ["**Quick smoke run** (`--quick`): a subset of the problems; not a benchmark "
                   "result.", ""]
 
-    ipc_costs = [row for row in ipc if row.mismatches()]
     all_rows = [*tabletop, *ipc, *features]
-    scaling_bad = [row for row in scaling if row.mismatches()]
-    lines += ["### Targets", ""]
-    lines += _table(["Target", "Result"], [
-        [f"every tabletop problem planned in-process in under {TABLETOP_PLAN_TARGET * 1000:g} "
-         "ms (plan = grounding + search; loading is shown apart)",
-         _pass_count(tabletop, "10 ms")],
-        [f"IPC: at least {PYPERPLAN_FACTOR_TARGET:g}x faster than pyperplan "
-         "(its whole process / our load + plan)", _pass_count(ipc, "pyperplan")],
-        [f"tabletop: `atr-plan --symbolic` takes at most {TABLETOP_PROCESS_TARGET:g}x Fast "
-         "Downward's whole process (both whole processes, timed alternately)",
-         _pass_count(tabletop, "process")],
-        [f"IPC and ipc-features: `atr-plan --symbolic` takes at most "
-         f"{FAST_DOWNWARD_FACTOR_TARGET:g}x Fast Downward's whole process",
-         _pass_count([*ipc, *features], "process")],
-        [f"IPC: our in-process load + plan within {FAST_DOWNWARD_FACTOR_TARGET:g}x of Fast "
-         "Downward's whole process", _pass_count(ipc, "fd")],
-        ["ipc-features: solved at `optimal_costs.json`'s cost, equal to Fast Downward's, "
-         "the plan validated by unified-planning at that cost", _pass_count(features, "optimal")],
-        [f"LM-cut per state at least {LMCUT_SPEEDUP_TARGET:g}x faster than the Python code "
-         "(compiled core)", _lmcut_count(lmcut)],
-        ["same optimal lengths (IPC: `optimal_lengths.json`; every task: ours = FD)",
-         _pass_count(all_rows, "optimal")
-         + (f"; generated: {len(scaling) - len(scaling_bad)}/{len(scaling)} agree"
-            if scaling else "")],
-    ])
-    lines.append("")
+    lines += _targets_section(tabletop, ipc, features, scaling, lmcut)
     mismatches = [(row.instance.name, m) for row in all_rows for m in row.mismatches()]
     mismatches += [(row.problem.name, m) for row in scaling for m in row.mismatches()]
     if mismatches:
@@ -1035,6 +1013,22 @@ def format_report(
         lines += [f"- `{name}`: {message}" for name, message in mismatches]
         lines.append("")
 
+    lines += _tabletop_section(tabletop)
+    lines += _ipc_section(ipc, ipc_dir)
+    lines += _process_section([*tabletop, *ipc, *features])
+    if features:
+        lines += _features_section(features)
+    if lmcut:
+        lines += _lmcut_section(lmcut)
+    if scaling:
+        lines += _scaling_section(scaling)
+    lines.append(END_MARKER)
+    return "\n".join(lines) + "\n"
+
+
+def _tabletop_section(tabletop: Sequence[InstanceRow]) -> list[str]:
+    """Return the Markdown lines of the tabletop table."""
+    lines: list[str] = []
     if tabletop:
         lines += ["### Tabletop problems", ""]
         lines += _table(
@@ -1066,6 +1060,13 @@ def format_report(
             "",
         ]
 
+    return lines
+
+
+def _ipc_section(ipc: Sequence[InstanceRow], ipc_dir: Path | None) -> list[str]:
+    """Return the Markdown lines of the IPC tables."""
+    lines: list[str] = []
+    ipc_costs = [row for row in ipc if row.mismatches()]
     if ipc:
         lines += ["### IPC instances: times", ""]
         lines += _table(
@@ -1103,15 +1104,42 @@ def format_report(
         lines += ["### IPC instances", "", "Not measured: no `pddl-benchmarks` folder with "
                   "`optimal_lengths.json` was found (give one with `--ipc-dir`).", ""]
 
-    lines += _process_section([*tabletop, *ipc, *features])
-    if features:
-        lines += _features_section(features)
-    if lmcut:
-        lines += _lmcut_section(lmcut)
-    if scaling:
-        lines += _scaling_section(scaling)
-    lines.append(END_MARKER)
-    return "\n".join(lines) + "\n"
+    return lines
+
+
+def _targets_section(tabletop: Sequence[InstanceRow], ipc: Sequence[InstanceRow],
+                     features: Sequence[InstanceRow], scaling: Sequence[ScalingRow],
+                     lmcut: Sequence[LmcutRow]) -> list[str]:
+    """Return the Markdown lines of the targets table."""
+    all_rows = [*tabletop, *ipc, *features]
+    lines: list[str] = []
+    scaling_bad = [row for row in scaling if row.mismatches()]
+    lines += ["### Targets", ""]
+    lines += _table(["Target", "Result"], [
+        [f"every tabletop problem planned in-process in under {TABLETOP_PLAN_TARGET * 1000:g} "
+         "ms (plan = grounding + search; loading is shown apart)",
+         _pass_count(tabletop, "10 ms")],
+        [f"IPC: at least {PYPERPLAN_FACTOR_TARGET:g}x faster than pyperplan "
+         "(its whole process / our load + plan)", _pass_count(ipc, "pyperplan")],
+        [f"tabletop: `atr-plan --symbolic` takes at most {TABLETOP_PROCESS_TARGET:g}x Fast "
+         "Downward's whole process (both whole processes, timed alternately)",
+         _pass_count(tabletop, "process")],
+        [f"IPC and ipc-features: `atr-plan --symbolic` takes at most "
+         f"{FAST_DOWNWARD_FACTOR_TARGET:g}x Fast Downward's whole process",
+         _pass_count([*ipc, *features], "process")],
+        [f"IPC: our in-process load + plan within {FAST_DOWNWARD_FACTOR_TARGET:g}x of Fast "
+         "Downward's whole process", _pass_count(ipc, "fd")],
+        ["ipc-features: solved at `optimal_costs.json`'s cost, equal to Fast Downward's, "
+         "the plan validated by unified-planning at that cost", _pass_count(features, "optimal")],
+        [f"LM-cut per state at least {LMCUT_SPEEDUP_TARGET:g}x faster than the Python code "
+         "(compiled core)", _lmcut_count(lmcut)],
+        ["same optimal lengths (IPC: `optimal_lengths.json`; every task: ours = FD)",
+         _pass_count(all_rows, "optimal")
+         + (f"; generated: {len(scaling) - len(scaling_bad)}/{len(scaling)} agree"
+            if scaling else "")],
+    ])
+    lines.append("")
+    return lines
 
 
 def _lmcut_count(rows: Sequence[LmcutRow]) -> str:
@@ -1310,7 +1338,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     fd_configs: dict[Path, str] = {}
     rows = []
     for instance in [*tabletop, *ipc, *features]:
-        row = measure_instance(instance, args.repeat, args.time_limit,
+        repeats = max(args.repeat, TABLETOP_REPEATS) if instance.suite == "tabletop" and \
+            not args.quick else args.repeat
+        row = measure_instance(instance, repeats, args.time_limit,
                                args.pyperplan_timeout, fd_configs)
         rows.append(row)
         _progress(f"{instance.name}: ours {_cost(row.ours)} in {_ms(row.ours.total)} ms "
