@@ -200,6 +200,7 @@ class _Grounder:
         self._truths: dict[tuple, bool] = {}
         self._free: dict[int, tuple[str, ...]] = {}
         self._object_sets: dict[str | None, frozenset[str]] = {}
+        self._parameter_types: dict[str, dict[str, str | None]] = {}
 
     def objects_of_type(self, type_name: str | None) -> list[str]:
         """Return (cached) the objects that fit ``type_name``."""
@@ -345,7 +346,10 @@ class _Grounder:
 
     def complete(self, action, partial: dict[str, str]) -> Iterator[dict[str, str]]:
         """Yield the bindings of all parameters that extend ``partial`` and fit the types."""
-        types = {v.lower(): t.lower() if t else None for v, t in action.parameters}
+        types = self._parameter_types.get(action.name)
+        if types is None:
+            types = {v.lower(): t.lower() if t else None for v, t in action.parameters}
+            self._parameter_types[action.name] = types
         if any(not self._fits(partial[v], types[v]) for v in partial if v in types):
             return
         free = [v for v in types if v not in partial]
