@@ -10,7 +10,12 @@ Cartesian product of parameter bindings is never built. Along the way:
 * a precondition with disjunctions is split into one operator per disjunct (its
   disjunctive normal form); a disjunctive goal becomes zero-cost goal operators;
 * universal effects expand; conditional effects whose condition is static are decided,
-  those with a changing condition are rejected with a clear error;
+  and those whose condition changes during a plan become conditional effects of the
+  operator (condition and effect bitmasks, split per disjunct of the condition), tested
+  in the state the operator is applied in;
+* an action's cost is what its ``(increase (total-cost) ...)`` adds (a number, or a static
+  function's value from the problem's ``:init``) when the problem minimises the total cost,
+  0 without a cost effect, and 1 for every action when the problem has no metric;
 * quantified subformulas and universal effects are expanded once per value of the
   parameters they depend on, and the reachability fixpoint joins on atoms indexed by
   argument, revisiting an action only when a predicate it mentions gains atoms.
@@ -21,23 +26,34 @@ The result (``StripsTask``) holds facts as bit positions, so a state is one Pyth
 from __future__ import annotations
 
 import itertools
-from collections import defaultdict
+from collections import defaultdict, deque
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 
 from pddlpy import pddl as _pp
 
-from atr_tamp.pddl import Domain, PDDLError, Problem
+from atr_tamp.limits import UNLIMITED, Limits
+from atr_tamp.pddl import TOTAL_COST, Domain, PDDLError, Problem
 
 Atom = tuple[str, ...]
 
 #: Name given to the artificial operators that achieve a disjunctive goal.
 GOAL_OPERATOR = "__goal__"
+#: The most disjuncts a precondition or goal may have in disjunctive normal form.
+MAX_DISJUNCTS = 100_000
+
+
+#: A conditional effect: (condition facts, forbidden facts, added facts, deleted facts).
+Effect = tuple[int, int, int, int]
 
 
 @dataclass(frozen=True)
 class Operator:
-    """A ground STRIPS operator; preconditions and effects are fact bitmasks."""
+    """A ground STRIPS operator; preconditions and effects are fact bitmasks.
+
+    ``effects`` holds the conditional effects: each adds and deletes its facts when its
+    condition holds in the state the operator is applied in.
+    """
 
     name: str
     args: tuple[str, ...]
@@ -46,6 +62,7 @@ class Operator:
     add: int
     delete: int
     cost: int = 1
+    effects: tuple[Effect, ...] = ()
 
     def applicable(self, state: int) -> bool:
         """Return whether the operator applies in ``state``."""
@@ -53,7 +70,14 @@ class Operator:
 
     def apply(self, state: int) -> int:
         """Return the successor of ``state`` (deletes first, then adds)."""
-        return (state & ~self.delete) | self.add
+        if not self.effects:
+            return (state & ~self.delete) | self.add
+        add, delete = self.add, self.delete
+        for condition, forbidden, added, deleted in self.effects:
+            if state & condition == condition and not state & forbidden:
+                add |= added
+                delete |= deleted
+        return (state & ~delete) | add
 
     @property
     def is_goal_operator(self) -> bool:
@@ -82,7 +106,7 @@ class StripsTask:
         """Yield ``(operator, successor)`` for every operator applicable in ``state``."""
         for op in self.operators:
             if state & op.pre == op.pre and not state & op.neg:
-                yield op, (state & ~op.delete) | op.add
+                yield op, op.apply(state)
 
     def atoms(self, state: int) -> frozenset[Atom]:
         """Return the ground atoms true in ``state``."""
@@ -148,6 +172,8 @@ def _effects(node, variables=(), condition=None) -> list[tuple]:
     if isinstance(node, _pp.Universal):
         extra = tuple((v.lower(), t.lower() if t else None) for v, t in node.varlist.items())
         return _effects(node.effect, variables + extra, condition)
+    if isinstance(node, _pp.NumEff) and node.effect.head.head == (TOTAL_COST,):
+        return []  # the action's cost: Action.cost
     raise PDDLError(None, None, f"unsupported effect {node!r} (numeric effects are not "
                     "supported by the built-in planner; try --planner fast-downward)")
 
@@ -155,8 +181,10 @@ def _effects(node, variables=(), condition=None) -> list[tuple]:
 class _Grounder:
     """Grounding state for one (domain, problem) pair."""
 
-    def __init__(self, domain: Domain, problem: Problem, only: str | None = None) -> None:
+    def __init__(self, domain: Domain, problem: Problem, only: str | None = None,
+                 limits: Limits = UNLIMITED) -> None:
         self.domain = domain
+        self.limits = limits
         self.problem = problem
         self.init = frozenset(problem.init)
         # Static predicates are those no action changes, so they need every action's effects.
@@ -172,6 +200,7 @@ class _Grounder:
         self._truths: dict[tuple, bool] = {}
         self._free: dict[int, tuple[str, ...]] = {}
         self._object_sets: dict[str | None, frozenset[str]] = {}
+        self._parameter_types: dict[str, dict[str, str | None]] = {}
 
     def objects_of_type(self, type_name: str | None) -> list[str]:
         """Return (cached) the objects that fit ``type_name``."""
@@ -266,7 +295,9 @@ class _Grounder:
         names = [v for v, _ in variables]
         domains = [self.objects_of_type(t) for _, t in variables]
         parts = []
+        tick = self.limits.tick
         for combo in itertools.product(*domains):
+            tick("grounding")
             inner = dict(binding)
             inner.update(zip(names, combo, strict=True))
             parts.append(self.simplify(body, inner, negate))
@@ -283,35 +314,51 @@ class _Grounder:
     # -- binding enumeration -----------------------------------------------------------
     def bindings(self, action, precondition: tuple, reachable: _Reachable):
         """Yield parameter bindings whose top-level positive atoms are reachable."""
-        params = [(v.lower(), t.lower() if t else None) for v, t in action.parameters]
-        literals = [
+        literals = self.join_literals(precondition)
+        order = _join_order(literals, set())
+        for partial in self.join([literals[k] for k in order], [{}], reachable):
+            yield from self.complete(action, partial)
+
+    def join_literals(self, precondition: tuple) -> list[tuple]:
+        """Return the atoms of a precondition's top-level conjunction, which bindings join."""
+        return [
             f for f in (precondition[1] if precondition[0] == "and" else (precondition,))
             if f[0] == "atom" and all(a.startswith("?") or a in self.problem.objects
                                       for a in f[2])
         ]
-        # Join the most selective atoms first: fewer reachable atoms means fewer partials.
-        literals.sort(key=lambda f: len(reachable.get(f[1], ())))
-        types = dict(params)
-        partials: list[dict[str, str]] = [{}]
+
+    def join(self, literals: list[tuple], partials: list[dict[str, str]],
+             reachable: _Reachable) -> list[dict[str, str]]:
+        """Extend ``partials`` by matching each literal, in order, with reachable atoms."""
+        tick = self.limits.tick
         for _, pred, args in literals:
             extended = []
             for partial in partials:
+                tick("grounding")
                 for atom in reachable.matching(pred, args, partial):
                     binding = _unify(partial, args, atom[1:])
                     if binding is not None:
                         extended.append(binding)
             partials = extended
             if not partials:
-                return
-        for partial in partials:
-            free = [v for v, _ in params if v not in partial]
-            if any(not self._fits(partial[v], types[v]) for v in partial if v in types):
-                continue
-            domains = [self.objects_of_type(types[v]) for v in free]
-            for combo in itertools.product(*domains):
-                binding = dict(partial)
-                binding.update(zip(free, combo, strict=True))
-                yield binding
+                break
+        return partials
+
+    def complete(self, action, partial: dict[str, str]) -> Iterator[dict[str, str]]:
+        """Yield the bindings of all parameters that extend ``partial`` and fit the types."""
+        types = self._parameter_types.get(action.name)
+        if types is None:
+            types = {v.lower(): t.lower() if t else None for v, t in action.parameters}
+            self._parameter_types[action.name] = types
+        if any(not self._fits(partial[v], types[v]) for v in partial if v in types):
+            return
+        free = [v for v in types if v not in partial]
+        tick = self.limits.tick
+        for combo in itertools.product(*(self.objects_of_type(types[v]) for v in free)):
+            tick("grounding")
+            binding = dict(partial)
+            binding.update(zip(free, combo, strict=True))
+            yield binding
 
     def _fits(self, obj: str, type_name: str | None) -> bool:
         if type_name not in self._object_sets:
@@ -319,11 +366,17 @@ class _Grounder:
         return obj in self._object_sets[type_name]
 
     # -- effects -----------------------------------------------------------------------
-    def ground_effects(self, leaves, binding) -> tuple[set[Atom], set[Atom]]:
-        """Return the add and delete sets of an action instance."""
+    def ground_effects(self, leaves, binding) -> tuple[set[Atom], set[Atom], dict]:
+        """Return the add and delete sets of an action instance and its conditional effects.
+
+        The conditional effects map each condition that changes during a plan (a grounded
+        formula in negation normal form) to the atoms it adds and deletes.
+        """
         adds: set[Atom] = set()
         deletes: set[Atom] = set()
+        conditional: dict[tuple, tuple[set[Atom], set[Atom]]] = {}
         for leaf in leaves:
+            self.limits.tick("grounding")
             variables, condition, is_add, pred, args = leaf
             target = adds if is_add else deletes
             names = [v for v, _ in variables]
@@ -344,19 +397,39 @@ class _Grounder:
             slots = [names.index(a) if a in names else -1 for a in args]
             fixed = [binding.get(a, a) for a in args]
             for combo in itertools.product(*domains):
-                if condition is not None:
-                    full = dict(binding)
-                    full.update(zip(names, combo, strict=True))
-                    decided = self.simplify(condition, full)
-                    if decided == _FALSE:
-                        continue
-                    if decided != _TRUE:
-                        raise PDDLError(self.domain.path, None, (
-                            "conditional effects whose condition changes over time are not "
-                            "supported by the built-in planner; try --planner fast-downward"))
-                target.add((pred, *[combo[k] if k >= 0 else value
-                                    for k, value in zip(slots, fixed, strict=True)]))
-        return adds, deletes
+                self.limits.tick("grounding")
+                full = dict(binding)
+                full.update(zip(names, combo, strict=True))
+                decided = self.simplify(condition, full)
+                if decided == _FALSE:
+                    continue
+                atom = (pred, *[combo[k] if k >= 0 else value
+                                for k, value in zip(slots, fixed, strict=True)])
+                if decided == _TRUE:
+                    target.add(atom)
+                else:
+                    conditional.setdefault(decided, (set(), set()))[0 if is_add else 1].add(atom)
+        return adds, deletes, conditional
+
+    def cost(self, action, binding: Mapping[str, str]) -> int:
+        """Return the cost of an action instance (see the module docstring).
+
+        Raises:
+            PDDLError: if a static function's value is not given in the problem's ``:init``.
+        """
+        if not self.problem.cost_metric:
+            return 1
+        cost = action.cost
+        if cost is None or isinstance(cost, int):
+            return cost or 0
+        term = (cost[0], *[binding.get(a, a) for a in cost[1:]])
+        value = self.problem.values.get(term)
+        if value is None:
+            shown = "(" + " ".join(term) + ")"
+            instance = f"({action.name} {' '.join(binding[v] for v, _ in action.parameters)})"
+            raise PDDLError(self.problem.path, None, f"the cost {shown} of {instance} is not "
+                            "given in :init; give it a value such as (= " + shown + " 1)")
+        return value
 
 
 def _free_variables(formula: tuple) -> set[str]:
@@ -403,12 +476,20 @@ class _Reachable:
 
     def matching(self, predicate: str, args: tuple[str, ...],
                  binding: Mapping[str, str]) -> list[Atom]:
-        """Return candidate atoms for ``(predicate *args)``, narrowed by a bound argument."""
+        """Return candidate atoms for ``(predicate *args)``.
+
+        They share the bound argument that the fewest atoms have.
+        """
+        best = self.by_predicate.get(predicate, [])
         for position, term in enumerate(args):
-            value = binding.get(term) if term.startswith("?") else term
+            value = binding.get(term) if term[0] == "?" else term
             if value is not None:
-                return self.by_argument.get((predicate, position, value), [])
-        return self.by_predicate.get(predicate, [])
+                bucket = self.by_argument.get((predicate, position, value), [])
+                if len(bucket) < len(best):
+                    best = bucket
+                    if not best:
+                        break
+        return best
 
 
 def _predicates(formula: tuple) -> set[str]:
@@ -464,10 +545,12 @@ def _junction(kind: str, parts: list[tuple]) -> tuple:
     return (kind, tuple(flat))
 
 
-def _dnf(formula: tuple) -> list[tuple[frozenset[Atom], frozenset[Atom]]]:
+def _dnf(formula: tuple, limits: Limits = UNLIMITED,
+         ) -> list[tuple[frozenset[Atom], frozenset[Atom]]]:
     """Return the disjuncts (positive atoms, negative atoms) of an NNF formula.
 
-    Contradictory disjuncts (an atom both required and forbidden) are dropped.
+    Contradictory disjuncts (an atom both required and forbidden) are dropped; the size of
+    a disjunctive normal form can grow exponentially, so ``limits`` are checked as it grows.
     """
     kind = formula[0]
     if kind == "true":
@@ -479,74 +562,185 @@ def _dnf(formula: tuple) -> list[tuple[frozenset[Atom], frozenset[Atom]]]:
     if kind == "neg":
         return [(frozenset(), frozenset([formula[1]]))]
     if kind == "or":
-        return _dedupe([d for f in formula[1] for d in _dnf(f)])
+        return _dedupe([d for f in formula[1] for d in _dnf(f, limits)], limits)
     if kind == "and":
         result = [(frozenset(), frozenset())]
         for f in formula[1]:
-            options = _dnf(f)
+            options = _dnf(f, limits)
+            limits.check("grounding")
+            if len(result) * len(options) > MAX_DISJUNCTS:
+                raise _TooManyDisjuncts
             result = [
                 (pos | p, neg | n) for pos, neg in result for p, n in options
                 if not (pos | p) & (neg | n)
             ]
             if not result:
                 return []
-        return _dedupe(result)
+        return _dedupe(result, limits)
     raise AssertionError(f"not in negation normal form: {formula!r}")
 
 
-def _dedupe(disjuncts):
+class _TooManyDisjuncts(Exception):
+    """A formula has more than ``MAX_DISJUNCTS`` disjuncts in disjunctive normal form."""
+
+
+def _too_many(path: str | None, what: str) -> PDDLError:
+    """Return the error for a formula whose disjunctive normal form is too large."""
+    return PDDLError(path, None, f"{what} has more than {MAX_DISJUNCTS} disjuncts in "
+                     "disjunctive normal form, more than the built-in planner grounds; try "
+                     "--planner fast-downward")
+
+
+def _dedupe(disjuncts, limits: Limits = UNLIMITED):
     """Drop repeated disjuncts and those implied by a weaker one."""
     unique = list(dict.fromkeys(disjuncts))
-    return [
-        d for d in unique
-        if not any(o != d and o[0] <= d[0] and o[1] <= d[1] for o in unique)
-    ]
+    if len(unique) < 2:
+        return unique
+    kept = []
+    for d in unique:
+        limits.tick("grounding")
+        if not any(o != d and o[0] <= d[0] and o[1] <= d[1] for o in unique):
+            kept.append(d)
+    return kept
 
 
-def ground(domain: Domain, problem: Problem) -> StripsTask:
+def ground(domain: Domain, problem: Problem, limits: Limits | None = None) -> StripsTask:
     """Return the STRIPS task of ``problem`` with only relaxed-reachable operators.
 
     Raises:
         PDDLError: if the task uses a feature the built-in planner does not support.
+        LimitReached: if ``limits`` (time, memory) are reached first.
     """
-    grounder = _Grounder(domain, problem)
+    limits = limits or UNLIMITED
+    grounder = _Grounder(domain, problem, limits=limits)
     fluent_init = {a for a in problem.init if a[0] not in grounder.static}
-    reachable = _Reachable()
-    for atom in problem.init:
-        reachable.add(atom)
-    known = reachable.atoms
+    reached = _Reachability(grounder)
+    reached.run(sorted(problem.init))
+    known = reached.known
+    try:
+        goal = _dnf(grounder.simplify(_formula(problem.goal), {}), limits)
+    except _TooManyDisjuncts:
+        raise _too_many(problem.path, "the goal") from None
+    goal_disjuncts = [d for d in goal if d[0] <= known]
+    return _index(grounder, fluent_init, reached.instances, goal_disjuncts, known)
 
-    instances: dict[tuple[str, tuple[str, ...]], list] = {}
-    pending = list(grounder.actions.items())
-    uses = {name: sorted(_predicates(pre)) for name, (_, pre, _) in pending}
-    seen: dict[str, tuple[int, ...]] = {}
-    # Relaxed fixpoint: new reachable atoms may enable further bindings. An action is
-    # enumerated again only when a predicate of its precondition gained atoms.
-    changed = True
-    while changed:
-        changed = False
-        for name, (action, precondition, leaves) in pending:
-            counts = tuple(reachable.count(pred) for pred in uses[name])
-            if seen.get(name) == counts:
-                continue
-            seen[name] = counts
-            for binding in grounder.bindings(action, precondition, reachable):
-                args = tuple(binding[v.lower()] for v, _ in action.parameters)
-                if (name, args) in instances:
+
+class _Reachability:
+    """The relaxed reachability analysis that finds a task's action instances.
+
+    Atoms are processed one at a time from a queue. When an atom is processed, each action
+    whose precondition's top-level conjunction has an atom of its predicate joins it with
+    the atoms processed before it, so that each binding is found once, when the last of
+    its atoms is processed (semi-naive evaluation: a task whose reachable atoms grow over
+    many steps, as sokoban's player walking its grid, is not re-enumerated at each step).
+    A binding whose precondition (in disjunctive normal form) is not yet satisfiable waits
+    on one missing atom per disjunct, and is checked again when that atom is reached.
+    """
+
+    def __init__(self, grounder: _Grounder) -> None:
+        self.grounder = grounder
+        self.known: set[Atom] = set()
+        self.processed = _Reachable()
+        self.queue: deque[Atom] = deque()
+        self.instances: dict[tuple[str, tuple[str, ...]], list] = {}
+        self.considered: set[tuple[str, tuple[str, ...]]] = set()
+        self.waiting: dict[Atom, list[tuple[list, int]]] = defaultdict(list)
+        self.literals: dict[str, list[tuple]] = {}
+        self.orders: dict[tuple[str, int], list[tuple]] = {}
+        self.triggers: dict[str, list[tuple[str, int]]] = defaultdict(list)
+        for name, (_, precondition, _) in grounder.actions.items():
+            literals = grounder.join_literals(precondition)
+            self.literals[name] = literals
+            for k, literal in enumerate(literals):
+                self.triggers[literal[1]].append((name, k))
+                bound = {a for a in literal[2] if a.startswith("?")}
+                rest = [literals[i] for i in range(len(literals)) if i != k]
+                self.orders[(name, k)] = [rest[i] for i in _join_order(rest, bound)]
+
+    def run(self, init: Iterable[Atom]) -> None:
+        """Reach ``init`` and everything the actions reach from it, in the relaxation."""
+        for atom in init:
+            self.reach(atom)
+        grounder = self.grounder
+        for name, (action, _, _) in grounder.actions.items():
+            if not self.literals[name]:
+                for binding in grounder.complete(action, {}):
+                    self.consider(name, binding)
+        tick = grounder.limits.tick
+        while self.queue:
+            tick("grounding")
+            atom = self.queue.popleft()
+            self.processed.add(atom)
+            for entry, disjunct in self.waiting.pop(atom, ()):
+                self.check(entry, disjunct)
+            for name, k in self.triggers.get(atom[0], ()):
+                partial = _unify({}, self.literals[name][k][2], atom[1:])
+                if partial is None:
                     continue
-                condition = grounder.simplify(precondition, binding)
-                disjuncts = _dnf(condition)
-                if not any(pos <= known for pos, _ in disjuncts):
-                    continue
-                adds, deletes = grounder.ground_effects(leaves, binding)
-                instances[(name, args)] = [disjuncts, adds, deletes]
-                for atom in adds:
-                    if reachable.add(atom):
-                        changed = True
-    goal_disjuncts = [
-        d for d in _dnf(grounder.simplify(_formula(problem.goal), {})) if d[0] <= known
-    ]
-    return _index(grounder, fluent_init, instances, goal_disjuncts, known)
+                action = grounder.actions[name][0]
+                for joined in grounder.join(self.orders[(name, k)], [partial], self.processed):
+                    for binding in grounder.complete(action, joined):
+                        self.consider(name, binding)
+
+    def reach(self, atom: Atom) -> None:
+        """Mark ``atom`` reached and queue it for processing."""
+        if atom not in self.known:
+            self.known.add(atom)
+            self.queue.append(atom)
+
+    def consider(self, name: str, binding: dict[str, str]) -> None:
+        """Take a binding whose top-level atoms are reached: add it, or let it wait."""
+        action, precondition, _ = self.grounder.actions[name]
+        key = (name, tuple(binding[v.lower()] for v, _ in action.parameters))
+        if key in self.considered:
+            return
+        self.considered.add(key)
+        try:
+            disjuncts = _dnf(self.grounder.simplify(precondition, binding),
+                             self.grounder.limits)
+        except _TooManyDisjuncts:
+            instance = "(" + " ".join([name, *key[1]]) + ")"
+            raise _too_many(self.grounder.domain.path, f"the precondition of {instance}"
+                            ) from None
+        entry = [key, disjuncts, binding, False]
+        for index in range(len(disjuncts)):
+            self.check(entry, index)
+
+    def check(self, entry: list, index: int) -> None:
+        """Add the instance of ``entry`` if its disjunct ``index`` holds, else wait on it."""
+        key, disjuncts, binding, active = entry
+        if active:
+            return
+        missing = next((atom for atom in disjuncts[index][0] if atom not in self.known), None)
+        if missing is not None:
+            self.waiting[missing].append((entry, index))
+            return
+        entry[3] = True
+        name = key[0]
+        action, _, leaves = self.grounder.actions[name]
+        adds, deletes, conditional = self.grounder.ground_effects(leaves, binding)
+        self.instances[key] = [disjuncts, adds, deletes, conditional,
+                               self.grounder.cost(action, binding)]
+        # Relaxed reachability takes every conditional effect as one that may fire.
+        for atom in itertools.chain(adds, *(a for a, _ in conditional.values())):
+            self.reach(atom)
+
+
+def _join_order(literals: list[tuple], bound: set[str]) -> list[int]:
+    """Return an order to join ``literals`` in: next, the one with the most bound arguments."""
+    bound = set(bound)
+    order: list[int] = []
+    left = list(range(len(literals)))
+    while left:
+        def unbound(k: int) -> tuple[int, int]:
+            args = literals[k][2]
+            return (sum(a.startswith("?") and a not in bound for a in args), -len(args))
+
+        best = min(left, key=unbound)
+        order.append(best)
+        left.remove(best)
+        bound.update(a for a in literals[best][2] if a.startswith("?"))
+    return order
 
 
 def applicable_groundings(domain: Domain, problem: Problem, action: str,
@@ -639,11 +833,22 @@ def precondition_formula(action) -> tuple:
 
 def _index(grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTask:
     """Number the fluent facts and build bitmask operators."""
+    limits = grounder.limits
     relevant: set[Atom] = set(fluent_init)
-    for disjuncts, adds, _ in instances.values():
+    for instance in instances.values():
+        disjuncts, adds, _, conditional, _ = instance
+        # The conditional effects in disjunctive normal form, reachable ones only.
+        try:
+            instance[3] = [(pos, neg, cadds, cdels) for condition, (cadds, cdels) in
+                           conditional.items() for pos, neg in _dnf(condition, limits)
+                           if pos <= known]
+        except _TooManyDisjuncts:
+            raise _too_many(grounder.domain.path, "a conditional effect's condition") from None
         for pos, neg in disjuncts:
             relevant |= pos | neg
         relevant |= adds
+        for pos, neg, cadds, _ in instance[3]:
+            relevant |= pos | neg | cadds
     for pos, neg in goal_disjuncts:
         relevant |= pos | neg
     relevant = {a for a in relevant if a[0] not in grounder.static}
@@ -663,12 +868,18 @@ def _index(grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTas
         return value
 
     operators = []
-    for (name, args), (disjuncts, adds, deletes) in sorted(instances.items()):
+    for (name, args), (disjuncts, adds, deletes, conditional, cost) in sorted(instances.items()):
+        limits.tick("grounding")
         # Keep only the disjuncts whose positive atoms turned out reachable.
         for pos, neg in disjuncts:
-            if pos <= known:
-                operators.append(Operator(name, args, mask(pos), mask(neg), mask(adds),
-                                          mask(deletes - adds)))
+            if not pos <= known:
+                continue
+            add, delete, effects = _conditional_effects(pos, neg, set(adds), set(deletes),
+                                                        conditional)
+            operators.append(Operator(name, args, mask(pos), mask(neg), mask(add),
+                                      mask(delete - add), cost,
+                                      tuple((mask(c), mask(f), mask(a), mask(d - add))
+                                            for c, f, a, d in effects)))
     if not goal_disjuncts:
         goal, goal_neg = 1 << len(facts), 0  # a fact no operator adds: unsolvable
     elif goal_fact is None:
@@ -685,3 +896,46 @@ def _index(grounder, fluent_init, instances, goal_disjuncts, known) -> StripsTas
         goal_neg=goal_neg,
         operators=tuple(operators),
     )
+
+
+def _conditional_effects(pos: frozenset[Atom], neg: frozenset[Atom], adds: set[Atom],
+                         deletes: set[Atom], conditional: list[tuple]) -> tuple:
+    """Simplify an operator's conditional effects against its precondition ``pos``/``neg``.
+
+    A condition that contradicts the precondition never holds (the effect goes), parts of
+    it the precondition implies are dropped, and ``(when (not a) a)`` and ``(when a (not
+    a))`` lose their condition on ``a`` when no other effect of the operator touches ``a``
+    the other way (adding a true atom, or deleting a false one, changes nothing). An effect
+    left without a condition joins the unconditional ones.
+
+    Returns:
+        The unconditional adds and deletes, and the effects as (condition, forbidden, adds,
+        deletes) atom sets, merged by condition.
+    """
+    single = [(cpos - pos, cneg - neg, atom, True) for cpos, cneg, cadds, _ in conditional
+              if not (cpos & neg or cneg & pos) for atom in cadds]
+    single += [(cpos - pos, cneg - neg, atom, False) for cpos, cneg, _, cdels in conditional
+               if not (cpos & neg or cneg & pos) for atom in cdels]
+    may_add = adds | {atom for _, _, atom, is_add in single if is_add}
+    may_delete = deletes | {atom for _, _, atom, is_add in single if not is_add}
+    merged: dict[tuple[frozenset, frozenset], tuple[set, set]] = {}
+    for cpos, cneg, atom, is_add in single:
+        if is_add and atom in cneg and atom not in may_delete:
+            cneg = cneg - {atom}
+        elif not is_add and atom in cpos and atom not in may_add:
+            cpos = cpos - {atom}
+        if is_add and atom in adds:
+            continue  # added anyway
+        if not cpos and not cneg:
+            (adds if is_add else deletes).add(atom)
+            continue
+        merged.setdefault((cpos, cneg), (set(), set()))[0 if is_add else 1].add(atom)
+    effects = [(c, f, a, d) for (c, f), (a, d) in sorted(merged.items(), key=_effect_order)
+               if a or d - adds]
+    return adds, deletes, effects
+
+
+def _effect_order(item: tuple) -> tuple:
+    """Order conditional effects deterministically (by their condition's atoms)."""
+    (cpos, cneg), _ = item
+    return (sorted(cpos), sorted(cneg))

@@ -6,12 +6,28 @@ none) and an artificial goal operator whose add effect is the goal fact. Negativ
 preconditions and negative goals are ignored, which only relaxes further, so h_max and
 LM-cut stay admissible. Every heuristic returns ``INFINITY`` for a state from which the
 goal is unreachable even without deletes: such a state is a proven dead end.
+
+An operator with conditional effects becomes several relaxed operators: one for its
+unconditional adds, and one per conditional effect whose precondition is the operator's
+and the effect's condition. They share the operator's cost: LM-cut lowers the cost of an
+operator in all its relaxed copies at once, so that a plan, which pays for an operator
+once however many of its effects fire, still pays for every landmark (a landmark of the
+split relaxation, mapped to the operators it comes from, is a landmark of the task: the
+relaxed copies of a plan's operators whose conditions held form a relaxed plan).
 """
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import heapq
+import os
+import sys
+import weakref
+import zlib
+from array import array
 from collections.abc import Callable
+from pathlib import Path
 
 from atr_tamp.grounding import StripsTask, bits
 
@@ -31,17 +47,34 @@ class RelaxedTask:
         pre: list[tuple[int, ...]] = []
         add: list[tuple[int, ...]] = []
         cost: list[int] = []
-        for op in task.operators:
+        #: The task operator each relaxed operator comes from (the goal operator's is the
+        #: number of task operators).
+        self.origin: list[int] = []
+        #: The relaxed operators of each task operator.
+        self.copies: list[list[int]] = []
+        for k, op in enumerate(task.operators):
+            mine = [len(pre)]
             pre.append(tuple(bits(op.pre)) or (self.always_fact,))
             add.append(tuple(bits(op.add)))
-            cost.append(op.cost)
+            for condition, _, added, _ in op.effects:
+                if added:
+                    mine.append(len(pre))
+                    pre.append(tuple(bits(op.pre | condition)) or (self.always_fact,))
+                    add.append(tuple(bits(added)))
+            cost.extend([op.cost] * len(mine))
+            self.origin.extend([k] * len(mine))
+            self.copies.append(mine)
         pre.append(tuple(bits(task.goal)) or (self.always_fact,))
         add.append((self.goal_fact,))
         cost.append(0)
+        self.origin.append(len(task.operators))
+        self.copies.append([len(pre) - 1])
         self.goal_operator = len(pre) - 1
         self.pre = pre
         self.add = add
         self.cost = cost
+        #: Whether some operator has several relaxed copies (conditional effects).
+        self.split = len(pre) > len(task.operators) + 1
         self.num_pre = [len(p) for p in pre]
         self.pre_of: list[list[int]] = [[] for _ in range(self.num_facts)]
         self.achievers: list[list[int]] = [[] for _ in range(self.num_facts)]
@@ -130,9 +163,18 @@ class RelaxedTask:
         return fact_cost, supporter
 
 
-def hmax_heuristic(task: StripsTask) -> Heuristic:
-    """Return the admissible h_max heuristic of ``task``."""
+def hmax_heuristic(task: StripsTask, compiled: bool | None = None) -> Heuristic:
+    """Return the admissible h_max heuristic of ``task``.
+
+    Args:
+        task: The ground task.
+        compiled: Use the compiled core (True), the Python code (False), or the compiled
+            core where it is available (None, the default).
+    """
     relaxed = RelaxedTask(task)
+    core = _core(relaxed, compiled)
+    if core is not None:
+        return core.hmax
     cost = relaxed.cost
 
     def h(state: int) -> float:
@@ -141,8 +183,11 @@ def hmax_heuristic(task: StripsTask) -> Heuristic:
     return h
 
 
-def lmcut_heuristic(task: StripsTask) -> Heuristic:
+def lmcut_heuristic(task: StripsTask, compiled: bool | None = None) -> Heuristic:
     """Return the admissible LM-cut heuristic (Helmert & Domshlak 2009) of ``task``.
+
+    ``compiled`` chooses the compiled core or the Python code as for :func:`hmax_heuristic`;
+    both compute the same values.
 
     As in Fast Downward, h_max is computed in full once per state; after each cut only
     the facts whose cost drops are updated.
@@ -156,10 +201,19 @@ def lmcut_heuristic(task: StripsTask) -> Heuristic:
     total on blocks and depot, while an evaluation runs about 2.5x faster.
     """
     relaxed = RelaxedTask(task)
+    core = _core(relaxed, compiled)
+    if core is not None:
+        return core.lmcut
+    return _python_lmcut(relaxed)
+
+
+def _python_lmcut(relaxed: RelaxedTask) -> Heuristic:
+    """Return LM-cut on ``relaxed``, in Python (the compiled core mirrors this code)."""
     base_cost = relaxed.cost
     goal_fact, num_facts = relaxed.goal_fact, relaxed.num_facts
     num_ops = len(base_cost)
     achievers, pre_of, pre, add = relaxed.achievers, relaxed.pre_of, relaxed.pre, relaxed.add
+    split, copies, origin = relaxed.split, relaxed.copies, relaxed.origin
     pop, push = heapq.heappop, heapq.heappush
 
     def h(state: int) -> float:
@@ -193,10 +247,15 @@ def lmcut_heuristic(task: StripsTask) -> Heuristic:
                         cut.append(o)
             landmark = min(cost[o] for o in cut)
             total += landmark
+            if split:
+                # The copies of an operator share its cost: lower it in all of them once.
+                cut = list(dict.fromkeys(c for o in cut for c in copies[origin[o]]))
             # Lower the cut's costs and propagate the decrease through h_max.
             heap = []
             for o in cut:
                 cost[o] -= landmark
+                if supporter[o] < 0:
+                    continue
                 reached = supporter_cost[o] + cost[o]
                 for e in add[o]:
                     if reached < fact_cost[e]:
@@ -240,7 +299,7 @@ def hadd_heuristic(task: StripsTask) -> Heuristic:
 def hff_heuristic(task: StripsTask) -> Heuristic:
     """Return the (inadmissible) FF heuristic: the cost of a relaxed plan built on h_add."""
     relaxed = RelaxedTask(task)
-    goal_fact, pre, cost = relaxed.goal_fact, relaxed.pre, relaxed.cost
+    goal_fact, pre, cost, origin = relaxed.goal_fact, relaxed.pre, relaxed.cost, relaxed.origin
 
     def h(state: int) -> float:
         fact_cost, supporter = relaxed.hadd(state)
@@ -254,9 +313,141 @@ def hff_heuristic(task: StripsTask) -> Heuristic:
                 continue
             chosen.add(o)
             stack.extend(f for f in pre[o] if fact_cost[f] > 0)
-        return sum(cost[o] for o in chosen)
+        # An operator is paid once however many of its relaxed copies the plan uses.
+        return sum(cost[relaxed.copies[k][0]] for k in {origin[o] for o in chosen})
 
     return h
+
+
+# -- the compiled core ------------------------------------------------------------------------
+
+#: The C source of the compiled core of h_max and LM-cut.
+CORE_SOURCE = Path(__file__).with_name("lmcut.c")
+#: Set to ``1`` to plan with the Python code only.
+PURE_PYTHON_ENV = "ATR_TAMP_PURE_PYTHON"
+
+
+@functools.cache
+def compiled_core() -> ctypes.CDLL | None:
+    """Return the compiled core of h_max and LM-cut, building it on first use; None if absent.
+
+    ``lmcut.c`` is compiled with the C compiler (``$CC``, else ``cc``) into the package's
+    ``__pycache__`` folder (or atr-tamp's cache folder when that is not writable), named by
+    a hash of the source and the platform, and loaded from there by later processes. Where
+    there is no compiler (or ``ATR_TAMP_PURE_PYTHON=1``), the heuristics run in Python:
+    the same values, about 10x slower.
+    """
+    if os.environ.get(PURE_PYTHON_ENV) == "1" or os.name == "nt":
+        return None
+    try:
+        source = CORE_SOURCE.read_bytes()
+    except OSError:
+        return None
+    tag = zlib.crc32(source + f"{os.uname().machine}-{sys.platform}".encode())
+    name = f"lmcut-{tag:08x}-{len(source)}.so"
+    folders = [CORE_SOURCE.parent / "__pycache__"]
+    for folder in folders:
+        if (folder / name).is_file():
+            return _load_core(folder / name)
+    from atr_tamp.suites import cache_dir  # only when the package's folder is read-only
+
+    folders.append(cache_dir() / "compiled")
+    if (folders[1] / name).is_file():
+        return _load_core(folders[1] / name)
+    return _build_core(folders, name)
+
+
+def _build_core(folders: list[Path], name: str) -> ctypes.CDLL | None:
+    """Compile ``lmcut.c`` into the first folder that takes it; None without a compiler."""
+    import shutil
+    import subprocess
+    import tempfile
+
+    compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    if compiler is None:
+        return None
+    for folder in folders:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=folder) as work:
+                built = Path(work) / name
+                subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(built),
+                                str(CORE_SOURCE)], check=True, capture_output=True, timeout=120)
+                os.replace(built, folder / name)
+            return _load_core(folder / name)
+        except (OSError, subprocess.SubprocessError):
+            continue
+    return None
+
+
+def _load_core(path: Path) -> ctypes.CDLL | None:
+    """Load the compiled core and declare its functions; None if it cannot be loaded."""
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError:
+        return None
+    pointer, integer = ctypes.c_void_p, ctypes.c_int
+    lib.atr_task_new.restype = pointer
+    lib.atr_task_new.argtypes = [integer] * 6 + [pointer] * 11 + [integer, pointer]
+    lib.atr_task_free.argtypes = [pointer]
+    # The evaluations are called per state: without argtypes (their arguments are already
+    # a c_void_p, bytes and an int) a call costs a third less.
+    for name in ("atr_hmax", "atr_lmcut"):
+        function = getattr(ctypes.CDLL(str(path)), name)
+        function.restype = ctypes.c_int64
+        setattr(lib, f"{name}_raw", function)
+    return lib
+
+
+def _flat(lists: list[list[int]] | list[tuple[int, ...]]) -> tuple[array, array]:
+    """Return lists of integers as (start offsets, concatenated values) arrays."""
+    starts, values = array("i", [0]), array("i")
+    for items in lists:
+        values.extend(items)
+        starts.append(len(values))
+    return starts, values
+
+
+class _CompiledTask:
+    """A relaxed task held by the compiled core; ``hmax`` and ``lmcut`` evaluate states."""
+
+    def __init__(self, relaxed: RelaxedTask, lib: ctypes.CDLL) -> None:
+        arrays = [*_flat(relaxed.pre), *_flat(relaxed.add), *_flat(relaxed.pre_of),
+                  *_flat(relaxed.achievers), *_flat(relaxed.copies)]
+        self._keep = [*arrays, array("i", relaxed.origin), array("q", relaxed.cost)]
+        address = [buffer.buffer_info()[0] for buffer in self._keep]
+        handle = lib.atr_task_new(
+            relaxed.num_facts, len(relaxed.pre), relaxed.always_fact, relaxed.goal_fact,
+            relaxed.goal_operator, int(relaxed.split), *address[:11], len(relaxed.copies),
+            address[11])
+        weakref.finalize(self, lib.atr_task_free, handle)
+        size = (relaxed.always_fact + 7) // 8 or 1
+        self.hmax = _evaluator(lib.atr_hmax_raw, ctypes.c_void_p(handle), size, self)
+        self.lmcut = _evaluator(lib.atr_lmcut_raw, ctypes.c_void_p(handle), size, self)
+
+
+def _evaluator(function: Callable, handle: ctypes.c_void_p, size: int,
+               owner: _CompiledTask) -> Heuristic:
+    """Return the heuristic that evaluates a state with the compiled ``function``."""
+    def h(state: int) -> float:
+        value = function(handle, state.to_bytes(size, "little"), size)
+        return INFINITY if value < 0 else value
+
+    h.owner = owner  # type: ignore[attr-defined]  # keeps the task's arrays alive
+    return h
+
+
+def _core(relaxed: RelaxedTask, compiled: bool | None) -> _CompiledTask | None:
+    """Return the compiled core's task for ``relaxed`` as ``compiled`` asks, or None."""
+    if compiled is False:
+        return None
+    lib = compiled_core()
+    if lib is None:
+        if compiled:
+            raise RuntimeError("the compiled core of the heuristics is not available (no C "
+                               "compiler, or ATR_TAMP_PURE_PYTHON=1)")
+        return None
+    return _CompiledTask(relaxed, lib)
 
 
 #: Heuristic factories by name.

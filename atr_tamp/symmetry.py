@@ -18,11 +18,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from atr_tamp.grounding import Operator, StripsTask, bits
+from atr_tamp.limits import UNLIMITED, Limits
 
 Atom = tuple[str, ...]
 Renaming = tuple[tuple[str, str], ...]
 
-#: Largest number of (object pair x operator) checks spent looking for symmetries.
+#: Largest number of (object pair x (fact + operator)) checks spent looking for symmetries.
 DETECTION_BUDGET = 400_000
 
 
@@ -38,21 +39,22 @@ class _Class:
 class Symmetries:
     """The interchangeable-object classes of one task and their canonical renaming."""
 
-    def __init__(self, task: StripsTask, classes: Sequence[Sequence[str]]) -> None:
+    def __init__(self, task: StripsTask, classes: Sequence[Sequence[str]],
+                 limits: Limits = UNLIMITED) -> None:
         self.task = task
         self.index = {fact: i for i, fact in enumerate(task.facts)}
+        members = {obj: (c, k) for c, cls in enumerate(classes) for k, obj in enumerate(cls)}
+        mentions: list[list[list[tuple[int, int]]]] = [[[] for _ in cls] for cls in classes]
         patterns: dict[tuple, int] = {}
-        built = []
-        for members in classes:
-            mentions = []
-            for obj in members:
-                mine = []
-                for i, fact in enumerate(task.facts):
-                    if obj in fact[1:]:
-                        pattern = (fact[0], *("*" if a == obj else a for a in fact[1:]))
-                        mine.append((1 << i, patterns.setdefault(pattern, len(patterns))))
-                mentions.append(tuple(mine))
-            built.append(_Class(tuple(members), tuple(mentions)))
+        for i, fact in enumerate(task.facts):
+            limits.tick("symmetry detection")
+            for obj in dict.fromkeys(fact[1:]):
+                if obj in members:
+                    c, k = members[obj]
+                    pattern = (fact[0], *("*" if a == obj else a for a in fact[1:]))
+                    mentions[c][k].append((1 << i, patterns.setdefault(pattern, len(patterns))))
+        built = [_Class(tuple(cls), tuple(map(tuple, mentions[c])))
+                 for c, cls in enumerate(classes)]
         self.classes = tuple(built)
         self._by_key: dict[tuple[str, tuple[str, ...]], list[Operator]] = defaultdict(list)
         for op in task.operators:
@@ -134,18 +136,27 @@ def _swap(fact: Atom, a: str, b: str) -> Atom:
     return (fact[0], *(b if x == a else a if x == b else x for x in fact[1:]))
 
 
-def _is_symmetry(task: StripsTask, index: dict[Atom, int], ops: dict, a: str, b: str) -> bool:
-    """Return whether swapping objects ``a`` and ``b`` maps the task onto itself."""
-    permutation = []
-    for fact in task.facts:
-        image = index.get(_swap(fact, a, b))
+def _is_symmetry(task: StripsTask, index: dict[Atom, int], ops: dict, a: str, b: str,
+                 mentions: dict[str, int], limits: Limits = UNLIMITED) -> bool:
+    """Return whether swapping objects ``a`` and ``b`` maps the task onto itself.
+
+    ``mentions`` holds, per object, the mask of the facts that mention it: only those
+    facts move under the swap.
+    """
+    touched = mentions.get(a, 0) | mentions.get(b, 0)
+    permutation = {}
+    for i in bits(touched):
+        image = index.get(_swap(task.facts[i], a, b))
         if image is None:
             return False
-        permutation.append(image)
+        permutation[i] = image
 
     def image(mask: int) -> int:
-        result = 0
-        for i in bits(mask):
+        moved = mask & touched
+        if not moved:
+            return mask
+        result = mask ^ moved
+        for i in bits(moved):
             result |= 1 << permutation[i]
         return result
 
@@ -153,39 +164,42 @@ def _is_symmetry(task: StripsTask, index: dict[Atom, int], ops: dict, a: str, b:
         return False
     if image(task.goal_neg) != task.goal_neg:
         return False
-    touched = _mentions(task, index, a, b)
     for op in task.operators:
+        limits.tick("symmetry detection")
         args = tuple(b if x == a else a if x == b else x for x in op.args)
-        if args == op.args and not (op.pre | op.neg | op.add | op.delete) & touched:
+        mentioned = op.pre | op.neg | op.add | op.delete
+        for effect in op.effects:
+            mentioned |= effect[0] | effect[1] | effect[2] | effect[3]
+        if args == op.args and not mentioned & touched:
             continue
-        mapped = (image(op.pre), image(op.neg), image(op.add), image(op.delete), op.cost)
+        mapped = (image(op.pre), image(op.neg), image(op.add), image(op.delete), op.cost,
+                  frozenset(tuple(map(image, effect)) for effect in op.effects))
         if mapped not in ops.get((op.name, args), ()):
             return False
     return True
 
 
-def _mentions(task: StripsTask, index: dict[Atom, int], a: str, b: str) -> int:
-    """Return the mask of facts that mention ``a`` or ``b``."""
-    mask = 0
-    for fact, i in index.items():
-        if a in fact[1:] or b in fact[1:]:
-            mask |= 1 << i
-    return mask
+def find_symmetries(task: StripsTask, limits: Limits | None = None) -> Symmetries:
+    """Return the classes of interchangeable objects of ``task`` (possibly none).
 
-
-def find_symmetries(task: StripsTask) -> Symmetries:
-    """Return the classes of interchangeable objects of ``task`` (possibly none)."""
+    Raises:
+        LimitReached: if ``limits`` (time, memory) are reached first.
+    """
+    limits = limits or UNLIMITED
     if task.goal >> len(task.facts):
         return Symmetries(task, [])  # grounding marked the goal unreachable: nothing to gain
     index = {fact: i for i, fact in enumerate(task.facts)}
     ops: dict[tuple[str, tuple[str, ...]], set] = defaultdict(set)
     for op in task.operators:
-        ops[(op.name, op.args)].add((op.pre, op.neg, op.add, op.delete, op.cost))
+        ops[(op.name, op.args)].add((op.pre, op.neg, op.add, op.delete, op.cost,
+                                     frozenset(op.effects)))
     # Objects can only be interchangeable if they occur alike: group by a cheap profile.
     profile: dict[str, list] = defaultdict(lambda: [0, 0, 0, defaultdict(int)])
     init, goal = set(bits(task.init)), set(bits(task.goal))
+    mentions: dict[str, int] = defaultdict(int)
     for fact, i in index.items():
         for position, obj in enumerate(fact[1:]):
+            mentions[obj] |= 1 << i
             entry = profile[obj]
             entry[0] += 1
             entry[1] += i in init
@@ -198,16 +212,21 @@ def find_symmetries(task: StripsTask) -> Symmetries:
     for obj, (count, in_init, in_goal, roles) in profile.items():
         groups[(count, in_init, in_goal, tuple(sorted(roles.items())))].append(obj)
     budget = DETECTION_BUDGET
+    work = len(task.facts) + len(task.operators)  # what checking one pair costs
     classes = []
     for members in groups.values():
         pending = sorted(members)
         while len(pending) > 1:
             first, rest = pending[0], pending[1:]
-            if budget < len(task.operators) * len(rest):
-                return Symmetries(task, classes)
-            budget -= len(task.operators) * len(rest)
-            same = [other for other in rest if _is_symmetry(task, index, ops, first, other)]
+            if budget < work * len(rest):
+                return Symmetries(task, classes, limits)
+            budget -= work * len(rest)
+            same = []
+            for other in rest:
+                limits.check("symmetry detection")
+                if _is_symmetry(task, index, ops, first, other, mentions, limits):
+                    same.append(other)
             if same:
                 classes.append((first, *same))
             pending = [other for other in rest if other not in same]
-    return Symmetries(task, classes)
+    return Symmetries(task, classes, limits)
