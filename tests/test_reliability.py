@@ -3,6 +3,7 @@
 import json
 import os
 import socket
+import stat
 import subprocess
 import sys
 
@@ -113,3 +114,27 @@ def test_sizes_must_be_three_lengths_within_physical_bounds():
     graph.add_relation("on", "salt", "table")
     with pytest.raises(InfeasibleScene, match=r"a can is between .* \(SIZE_LIMITS\)"):
         check_realisable(graph)
+
+
+def test_atomic_write_syncs_the_file_before_the_rename_and_the_folder_after(tmp_path,
+                                                                           monkeypatch):
+    from atr_tamp.files import atomic_write
+
+    events = []
+    real_fsync, real_replace = os.fsync, os.replace
+    monkeypatch.setattr(os, "fsync", lambda fd: events.append(
+        ("fsync", stat.S_ISDIR(os.fstat(fd).st_mode))) or real_fsync(fd))
+    monkeypatch.setattr(os, "replace", lambda a, b: events.append(("replace",))
+                        or real_replace(a, b))
+    atomic_write(tmp_path / "run" / "state.json", lambda stream: stream.write(b"{}"))
+    assert (tmp_path / "run" / "state.json").read_bytes() == b"{}"
+    assert events == [("fsync", False), ("replace",), ("fsync", True)]
+
+
+def test_a_layout_without_skills_given_numbers_the_registry():
+    from atr_tamp.scene_graph import TaskVectorLayout
+    from atr_tamp.skill import REGISTRY
+
+    layout = TaskVectorLayout(skills=None)
+    assert layout.skills == tuple(sorted(REGISTRY.names()))
+    assert layout.length == TaskVectorLayout().length
