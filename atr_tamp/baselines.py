@@ -20,12 +20,13 @@ import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 import torch
 
 from atr_tamp.files import atomic_write
-from atr_tamp.policy import ACTION_DIM, PointCloudPolicy, PolicyConfig
+from atr_tamp.policy import ACTION_DIM, PointCloudPolicy, PolicyConfig, batch_observations
 from atr_tamp.scene_graph import TaskVectorLayout
 
 #: First reset seed of the search's tasks: far from every evaluation's.
@@ -50,6 +51,10 @@ class ConstantSearch:
     """Standard deviation of the first round, in normalised action units."""
     min_std: float = 0.03
     """Floor of the standard deviation."""
+    scripted_start: bool = True
+    """Start at the median of the scripted policy's actions on the search's tasks, in the
+    policy's frame and units (an oracle's actions: a baseline only measures), besides the
+    bounds' middle; where the skill has no scripted policy, at the middle alone."""
 
 
 def untrained_policy(skill: str, config: PolicyConfig, points_per_object: int = 128,
@@ -152,13 +157,17 @@ def _search(skill: str, config: PolicyConfig, suite: str, physics_hz: int,
                        for episode in usable)
             return wins / max(len(usable), 1)
 
-        mean = np.zeros(ACTION_DIM)
+        starts = [np.zeros(ACTION_DIM)]
+        if search.scripted_start:
+            starts = _scripted_median(skill, config, env, usable, reset) + starts
+        mean = starts[0]
         std = np.full(ACTION_DIM, search.initial_std)
         best_u, best = mean.copy(), -1.0
         for round_ in range(search.rounds):
-            candidates = [mean.copy()] + [
+            fixed = starts if round_ == 0 else [mean.copy()]
+            candidates = fixed + [
                 np.clip(mean + std * rng.standard_normal(ACTION_DIM), -U_LIMIT, U_LIMIT)
-                for _ in range(search.population - 1)]
+                for _ in range(search.population - len(fixed))]
             scores = [score(u) for u in candidates]
             order = np.argsort(scores)[::-1]
             if scores[order[0]] > best:
@@ -171,6 +180,27 @@ def _search(skill: str, config: PolicyConfig, suite: str, physics_hz: int,
     finally:
         env.close()
     return best_u, best
+
+
+def _scripted_median(skill: str, config: PolicyConfig, env: Any, episodes: list,
+                     reset: Callable[[Any], dict]) -> list[np.ndarray]:
+    """Return ``[u]``: the scripted policy's actions' median in ``config``'s units.
+
+    The median is over ``episodes``, each action mapped into a policy of ``config``'s
+    frames and normalised units; ``[]`` for a skill without a scripted policy.
+    """
+    from atr_tamp.skill import get_skill
+
+    if get_skill(skill).scripted_policy is None or not episodes:
+        return []
+    policy = constant_policy(skill, np.zeros(ACTION_DIM), config, 64, env.layout)
+    units = []
+    for episode in episodes:
+        obs = reset(episode)
+        action = torch.as_tensor(env.scripted_action(), dtype=torch.float32)[None]
+        with torch.no_grad():
+            units.append(policy.to_units(batch_observations([obs]), action)[0].numpy())
+    return [np.clip(np.median(np.stack(units), axis=0), -U_LIMIT, U_LIMIT)]
 
 
 __all__ = ["SEARCH_SEED", "ConstantSearch", "best_constant", "constant_policy",

@@ -542,12 +542,19 @@ class PointCloudPolicy(nn.Module):
         half_i = (cloud_i[..., 2].max(1).values - cloud_i[..., 2].min(1).values) / 2
         return half_i, _support_height(cloud_j) - _middle(cloud_j) + half_i
 
+    def to_units(self, obs: ObservationBatch, actions: torch.Tensor) -> torch.Tensor:
+        """Return actions ``(B, 6)`` in the skill's units as this policy's normalised ones.
+
+        That is offsets in its frames and heights, scaled to the bounds' box (-1..1 inside
+        it): the units its mean is in.
+        """
+        return self._normalise(self._to_local(actions, obs))
+
     def log_prob(self, obs: ObservationBatch, actions: torch.Tensor) -> torch.Tensor:
         """Return ``log pi(a | s)`` ``(B,)`` of actions ``(B, 6)`` in the skill's units."""
         log_weights, mean, log_std = self.mixture(obs)
         # Into the objects' frames (a rigid map: the density needs no Jacobian for it).
-        local = self._to_local(actions.to(mean.dtype), obs)
-        units = self._normalise(local)[:, None, :]  # (B, 1, 6) against (B, K, 6)
+        units = self.to_units(obs, actions.to(mean.dtype))[:, None, :]  # against (B, K, 6)
         z = (units - mean) / log_std.exp()
         per_dim = -0.5 * z.pow(2) - log_std - 0.5 * math.log(2 * math.pi)
         per_component = log_weights + per_dim.sum(dim=-1)

@@ -144,7 +144,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             for policy in POLICIES:
                 if policy == "learned" and checkpoint is None:
                     continue
-                reports[policy] = evaluate(skill, policy, suite, args.episodes, checkpoint,
+                # The scripted heuristic has no checkpoint; the others act in its frame.
+                reports[policy] = evaluate(skill, policy, suite, args.episodes,
+                                           None if policy == "scripted" else checkpoint,
                                            args.physics_hz)
             row["suites"][suite] = reports
             if "learned" in reports:

@@ -97,3 +97,16 @@ def test_atr_eval_runs_the_baselines(cache, capsys):
                       "--suite", "problems", "--json"]) == 0
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert report["source"] == "untrained" and report["suite"] == "problems"
+
+
+def test_the_constant_search_starts_at_the_scripted_actions_median(cache):
+    # In the objects' frames the scripted pulls' median, as one constant, solves most
+    # pull-with tasks; the bounds' middle none (measured: 5 and 0 of these 6).
+    config = PolicyConfig(action_frame="objects")
+    one_round = dict(tasks=6, population=1, elites=1, rounds=1)
+    u, from_scripted = best_constant("pull-with", config, "default",
+                                     search=ConstantSearch(**one_round))
+    _, from_middle = best_constant("pull-with", config, "default",
+                                   search=ConstantSearch(**one_round, scripted_start=False))
+    assert from_scripted >= 0.5 > from_middle
+    assert np.abs(u).max() > 0.05  # not the middle
