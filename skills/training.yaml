@@ -1,6 +1,7 @@
-# The recipe of the shipped pull-with checkpoint (skills/pull_with.pt), and the base of
-# place-onto's (skills/training_place_onto.yaml) and place-nextto's
-# (skills/training_place_nextto.yaml); every field is a TrainConfig field. Reproduce it with
+# The recipe of the shipped pull-with checkpoint (skills/pull_with.pt), with aids (the
+# feasible-task generator and the scripted warm-up); place-onto's and place-nextto's
+# recipes (skills/training_place_*.yaml) use none. Every field is a TrainConfig field.
+# Reproduce it with
 #   atr-train --skill pull-with --sampler atr --seed 0 --config skills/training.yaml \
 #             --iterations 2500 --out runs/shipped/pull-with
 # and copy runs/shipped/pull-with/policy.pt to skills/pull_with.pt. docs/training.md gives
