@@ -297,17 +297,21 @@ def cost_model(serial: Phase, args: argparse.Namespace) -> list[str]:
 
 
 def busy(phases: list[Phase]) -> list[str]:
-    """Return a warning when other work loaded the machine during the sitting (or nothing)."""
-    loads = [load for phase in phases for load in phase.load]
+    """Return a warning when other work loaded the machine before the sitting (or nothing).
+
+    Only the load at the first run's start counts: later readings include the load of
+    this benchmark's own trials (two at a time in the sweep).
+    """
+    before = phases[0].load[0]
     cpus = os.cpu_count() or 1
-    if max(loads) < cpus / 2:
+    if before < cpus / 2:
         return []
-    return [f"The machine was busy during this sitting (1-minute load {min(loads):.1f} to "
-            f"{max(loads):.1f} on {cpus} CPUs, most of it other jobs'), so the speed-ups above "
-            "are not the sweep's own: with every core already taken, two trials at a time "
-            "share them with that work and gain nothing, while the sweep's fixed costs (Ray's "
-            "start, a fresh worker process per trial) remain. Rerun it on an otherwise idle "
-            "machine for the speed-up.", ""]
+    return [f"The machine was busy when this sitting began (1-minute load {before:.1f} on "
+            f"{cpus} CPUs, other jobs'), so the speed-ups above are not the sweep's own: "
+            "with the cores already taken, two trials at a time share them with that work "
+            "and gain little, while the sweep's fixed costs (Ray's start, a fresh worker "
+            "process per trial) remain. Rerun it on an otherwise idle machine for the "
+            "speed-up.", ""]
 
 
 def section(phases: list[Phase], args: argparse.Namespace) -> str:
