@@ -3,8 +3,8 @@
 # per ATR proposal instead of 64 and a collector process (and a 120-Hz world, the default
 # since 2026-12-21):
 #   python benchmarks/training.py --samplers atr --workers 1 --config benchmarks/training_fast.yaml
-# Skills trained this way meet the shipped bar (docs/benchmarks.md, "8 iterations per
-# second"); the shipped checkpoints were trained with 64 candidates.
+# Skills trained this way meet the shipped bar (docs/benchmarks.md, "A policy trained
+# with the fast settings"); the shipped checkpoints were trained with 64 candidates.
 sampler: atr
 iterations: 1500
 eval_every: 500
