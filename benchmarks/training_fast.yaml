@@ -1,10 +1,9 @@
 # The fast training settings of the throughput benchmark (issue 5, point 8):
 # skills/training.yaml (the recipe of the shipped pull-with checkpoint) with 32 candidates
-# per ATR proposal instead of 64 and a collector process (and a 120-Hz world, the default
-# since 2026-12-21):
+# per ATR proposal instead of 64 and a collector process:
 #   python benchmarks/training.py --samplers atr --workers 1 --config benchmarks/training_fast.yaml
-# Skills trained this way meet the shipped bar (docs/benchmarks.md, "A policy trained
-# with the fast settings"); the shipped checkpoints were trained with 64 candidates.
+# What a skill trained this way reaches: docs/benchmarks.md, "A policy trained with the
+# fast settings"; the shipped checkpoints were trained with 64 candidates.
 sampler: atr
 iterations: 1500
 eval_every: 500
