@@ -24,7 +24,9 @@ Ray is imported here only, when a sweep runs; nothing else in atr_tamp imports i
 Beside the trial folders ``DIR`` holds the sweep's own files: ``sweep.json`` (the grid and
 every trial's state, rewritten as they change), ``sweep_logs/<skill>.<sampler>.seed<S>.log``
 (each trial's progress lines and, when it fails, its traceback), ``report.md`` and
-``learning_curves.png`` (the learning curves, mean and standard deviation over seeds).
+``learning_curves.png`` (the learning curves, mean and standard deviation over seeds), and
+with ``tensorboard`` the curves as TensorBoard scalars in ``tensorboard/``
+(:mod:`atr_tamp.sweep_tensorboard`).
 """
 
 from __future__ import annotations
@@ -44,7 +46,14 @@ from typing import Any
 
 from atr_tamp.files import atomic_write
 from atr_tamp.runlock import LOCK_FILE, RunLock, holder_gone, lock_holder
-from atr_tamp.sweep_report import curve_tables, done_iterations, markdown_table, plot_groups
+from atr_tamp.sweep_report import (
+    curve_tables,
+    done_iterations,
+    markdown_table,
+    plot_groups,
+    read_curve,
+)
+from atr_tamp.sweep_tensorboard import TensorBoardMirror, TensorBoardUnavailable, writer_class
 from atr_tamp.train import (
     CHECKPOINT_FILE,
     CONFIG_FILE,
@@ -351,13 +360,22 @@ def _first_line(text: str) -> str:
     return lines[0] if lines else ""
 
 
+def _start_mirror(root: Path, states: list[TrialState]) -> TensorBoardMirror:
+    """Start the TensorBoard mirror with every trial's curve so far."""
+    mirror = TensorBoardMirror(root)
+    for state in states:
+        _mirror(mirror, state, root)
+    return mirror
+
+
 class _Driver:
     """The sweep's loop: submit the trials, watch their folders, retry, record."""
 
     def __init__(self, ray: Any, states: list[TrialState], root: Path, retries: int,
-                 cpus_per_trial: float, say: Callable[[str], None]) -> None:
+                 cpus_per_trial: float, say: Callable[[str], None],
+                 mirror: TensorBoardMirror | None = None) -> None:
         self.ray, self.states, self.root = ray, states, root
-        self.retries, self.say = retries, say
+        self.retries, self.say, self.mirror = retries, say, mirror
         self.token = secrets.token_hex(8)
         self.running: dict[Any, TrialState] = {}
         variables = {name: os.environ.get(name, "1") for name in THREAD_VARIABLES}
@@ -405,6 +423,7 @@ class _Driver:
         else:
             state.status, state.error, state.host = "finished", None, summary["host"]
             state.latest = _latest(state.trial.folder(self.root)) or state.latest
+            _mirror(self.mirror, state, self.root)
             self.announce(state, f"finished{_shown(state.latest)}")
             return
         state.error = message
@@ -432,6 +451,7 @@ class _Driver:
             seen = state.latest["iteration"] if state.latest else None
             if latest and latest["iteration"] != seen and state.status == "running":
                 state.latest = latest
+                _mirror(self.mirror, state, self.root)
                 self.announce(state, f"evaluated{_shown(latest)}")
 
     def run(self) -> None:
@@ -456,10 +476,14 @@ class _Driver:
             self.record()
 
 
+def _mirror(mirror: TensorBoardMirror | None, state: TrialState, root: Path) -> None:
+    """Write a trial's new learning-curve rows to TensorBoard, when the sweep does."""
+    if mirror is not None:
+        mirror.sync(state.trial.name, read_curve(state.trial.folder(root)))
+
+
 def _latest(folder: Path) -> dict[str, Any] | None:
     """Return a run folder's last learning-curve row (its last evaluation)."""
-    from atr_tamp.sweep_report import read_curve
-
     rows = read_curve(folder)
     return rows[-1] if rows else None
 
@@ -496,7 +520,8 @@ class SweepResult:
 
 def run_sweep(states: list[TrialState], out: str | Path, *, address: str | None = None,
               cpus: int | None = None, cpus_per_trial: float | None = None, retries: int = 2,
-              overwrite: bool = False, say: Callable[[str], None] = print) -> SweepResult:
+              overwrite: bool = False, tensorboard: bool = False,
+              say: Callable[[str], None] = print) -> SweepResult:
     """Run the trials of :func:`plan_sweep` on Ray and write the report (see the module).
 
     Args:
@@ -509,12 +534,20 @@ def run_sweep(states: list[TrialState], out: str | Path, *, address: str | None 
             (``1 + collect_workers``).
         retries: Attempts after the first for a trial whose worker dies.
         overwrite: Start every trial over, deleting an earlier run's files in its folder.
+        tensorboard: Mirror every trial's learning curve into ``out/tensorboard``
+            (:mod:`atr_tamp.sweep_tensorboard`).
         say: Where the progress lines go.
 
     Raises:
-        SweepError: If Ray is missing, cannot start or join ``address``, or no node can
-            hold a trial; ``RunLocked`` if another sweep holds ``out``.
+        SweepError: If Ray is missing, cannot start or join ``address``, no node can
+            hold a trial, or ``tensorboard`` is asked for without its package;
+            ``RunLocked`` if another sweep holds ``out``.
     """
+    if tensorboard:
+        try:
+            writer_class()
+        except TensorBoardUnavailable as error:
+            raise SweepError(str(error)) from error
     ray = _import_ray()
     root = Path(out)
     per_trial = cpus_per_trial or float(1 + max(state.config.collect_workers
@@ -526,15 +559,20 @@ def run_sweep(states: list[TrialState], out: str | Path, *, address: str | None 
         if overwrite:
             for state in states:
                 clear_run(state.trial.folder(root))
-        if any(state.status == "waiting" for state in states):
-            _start_ray(ray, address, cpus)
-            try:
-                if _largest_node(ray) < per_trial:
-                    raise SweepError(f"--cpus-per-trial {per_trial:g}: no node of the Ray "
-                                     f"cluster has that many CPUs")
-                _Driver(ray, states, root, retries, per_trial, say).run()
-            finally:
-                ray.shutdown()
+        mirror = _start_mirror(root, states) if tensorboard else None
+        try:
+            if any(state.status == "waiting" for state in states):
+                _start_ray(ray, address, cpus)
+                try:
+                    if _largest_node(ray) < per_trial:
+                        raise SweepError(f"--cpus-per-trial {per_trial:g}: no node of the "
+                                         f"Ray cluster has that many CPUs")
+                    _Driver(ray, states, root, retries, per_trial, say, mirror).run()
+                finally:
+                    ray.shutdown()
+        finally:
+            if mirror is not None:
+                mirror.close()
         report, plot = write_report(states, root)
     return SweepResult(states, root, report, plot)
 

@@ -51,6 +51,10 @@ def _parser() -> argparse.ArgumentParser:
                         help="skip the finished trials of the sweep in DIR, continue the rest")
     parser.add_argument("--overwrite", action="store_true",
                         help="start every trial over, deleting earlier runs' files in DIR")
+    parser.add_argument("--tensorboard", action="store_true",
+                        help="also write every trial's learning curve as TensorBoard scalars "
+                             "to DIR/tensorboard (needs: pip install "
+                             "'atr-tamp[tensorboard]')")
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object as the last line of stdout")
     return parser
@@ -90,7 +94,7 @@ def sweep_main(argv: Sequence[str] | None = None) -> int:
               flush=True)
         result = run_sweep(states, args.out, address=args.address, cpus=args.cpus,
                            cpus_per_trial=args.cpus_per_trial, retries=args.retries,
-                           overwrite=args.overwrite,
+                           overwrite=args.overwrite, tensorboard=args.tensorboard,
                            say=lambda line: print(line, file=sys.stderr, flush=True))
     except (OSError, ValueError, TypeError) as error:
         print(f"atr-sweep: error: {error}", file=sys.stderr)

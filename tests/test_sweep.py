@@ -3,10 +3,12 @@
 import importlib.util
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -22,6 +24,9 @@ pytestmark = pytest.mark.usefixtures("torch_single_thread")
 needs_ray = pytest.mark.skipif(importlib.util.find_spec("ray") is None,
                                reason="Ray is not installed (pip install -e '.[ray]'; the "
                                       "test extra has it, so CI runs these)")
+needs_tensorboard = pytest.mark.skipif(
+    importlib.util.find_spec("tensorboard") is None,
+    reason="TensorBoard is not installed (the test extra has it, so CI runs these)")
 REPO = Path(__file__).resolve().parents[1]
 TINY = ["--eval-episodes", "1", "--eval-sampled-episodes", "1", "--points-per-object", "16",
         "--set", "sampler_batch=8", "--set", "audit_auc_draws=12"]
@@ -80,6 +85,53 @@ def test_without_ray_the_sweep_says_how_to_install_it(tmp_path, capsys, monkeypa
 def test_a_cluster_that_does_not_answer_exits_2_naming_the_address(tmp_path, capsys, address):
     assert sweep_main(_grid(tmp_path / "sweep", "--address", address)) == 2
     assert f"--address {address}:" in capsys.readouterr().err
+
+
+def _scalars(folder):
+    """Return ``{tag: [(step, value), ...]}`` of the TensorBoard events in ``folder``."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(folder))
+    events.Reload()
+    return {tag: [(e.step, round(e.value, 6)) for e in events.Scalars(tag)]
+            for tag in events.Tags()["scalars"]}
+
+
+def _write_curve(folder, rows):
+    folder.mkdir(parents=True, exist_ok=True)
+    lines = ["iteration,problem_success,value_auc"] + [",".join(row) for row in rows]
+    (folder / "learning_curve.csv").write_text("\n".join(lines) + "\n")
+
+
+@needs_tensorboard
+def test_the_tensorboard_mirror_writes_every_curve_row_once(tmp_path):
+    from atr_tamp.sweep_report import read_curve
+    from atr_tamp.sweep_tensorboard import TensorBoardMirror
+
+    run = tmp_path / "place-onto" / "atr" / "seed0"
+    _write_curve(run, [("0", "0.25", ""), ("3", "0.5", "0.75")])
+    mirror = TensorBoardMirror(tmp_path)
+    assert mirror.sync("place-onto/atr/seed0", read_curve(run)) == 2
+    assert mirror.sync("place-onto/atr/seed0", read_curve(run)) == 0  # nothing new
+    _write_curve(run, [("0", "0.25", ""), ("3", "0.5", "0.75"), ("6", "1.0", "0.5")])
+    assert mirror.sync("place-onto/atr/seed0", read_curve(run)) == 1
+    mirror.close()
+    events = tmp_path / "tensorboard" / "place-onto" / "atr" / "seed0"
+    assert _scalars(events) == {"problem_success": [(0, 0.25), (3, 0.5), (6, 1.0)],
+                                "value_auc": [(3, 0.75), (6, 0.5)]}  # blank cells left out
+    # A new sweep rebuilds the view from the curves: each row once, whatever ran before.
+    mirror = TensorBoardMirror(tmp_path)
+    mirror.sync("place-onto/atr/seed0", read_curve(run))
+    mirror.close()
+    assert len(list(events.iterdir())) == 1
+    assert _scalars(events)["problem_success"] == [(0, 0.25), (3, 0.5), (6, 1.0)]
+
+
+def test_without_tensorboard_the_sweep_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "torch.utils.tensorboard", None)
+    assert sweep_main(_grid(tmp_path / "sweep", "--tensorboard")) == 2
+    assert "pip install 'atr-tamp[tensorboard]'" in capsys.readouterr().err
+    assert not (tmp_path / "sweep").exists()
 
 
 def test_only_the_sweep_imports_ray_and_only_when_it_runs():
@@ -149,7 +201,7 @@ def test_a_sweep_trial_is_atr_train_bit_for_bit_and_resume_skips_it(tmp_path, ca
                        "--iterations", "6", "--eval-every", "3", *TINY,
                        "--out", str(tmp_path / "atr-train")]) == 0
     capsys.readouterr()
-    assert sweep_main(_grid(out, "--cpus", "2", "--json")) == 0
+    assert sweep_main(_grid(out, "--cpus", "2", "--json", "--tensorboard")) == 0
     captured = capsys.readouterr()
     result = _last_json(captured.out)
     assert [(t["trial"], t["status"], t["attempts"]) for t in result["trials"]] == [
@@ -165,6 +217,9 @@ def test_a_sweep_trial_is_atr_train_bit_for_bit_and_resume_skips_it(tmp_path, ca
     report = (out / "report.md").read_text()
     assert "| `place-onto` | atr |" in report and "Sampled: final (mean ± std)" in report
     assert (out / "learning_curves.png").stat().st_size > 0
+    if importlib.util.find_spec("tensorboard") is not None:
+        scalars = _scalars(out / "tensorboard" / "place-onto" / "atr" / "seed1")
+        assert [step for step, _ in scalars["problem_success"]] == [0, 3, 6]
 
     assert sweep_main(_grid(out, "--resume", "--json")) == 0
     assert {t["status"] for t in _last_json(capsys.readouterr().out)["trials"]} == {
@@ -235,3 +290,47 @@ def test_an_interrupted_sweep_resumes_and_ends_as_an_uninterrupted_one(tmp_path)
     train(TrainConfig.from_yaml(trial / "config.yaml"), tmp_path / "uninterrupted",
           progress=lambda line: None)
     assert run_differences(tmp_path / "uninterrupted", trial) == []
+
+
+def _free_port():
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def _kill_processes_naming(text):
+    """SIGKILL every process whose command line contains ``text`` (Linux /proc)."""
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and text.encode() in (entry / "cmdline").read_bytes():
+                os.kill(int(entry.name), signal.SIGKILL)
+        except (OSError, ProcessLookupError):
+            continue
+
+
+@needs_ray
+@pytest.mark.skipif(importlib.util.find_spec("grpc") is None,
+                    reason="Ray Client needs ray[client] (the test extra has it)")
+def test_a_sweep_joins_a_cluster_through_ray_client(tmp_path):
+    temp = tempfile.mkdtemp(prefix="atr-ray-", dir="/tmp")  # short: Ray's socket paths
+    client = _free_port()
+    head = [str(Path(sys.executable).with_name("ray")), "start", "--head", "--num-cpus", "1",
+            "--port", str(_free_port()), "--ray-client-server-port", str(client),
+            "--temp-dir", temp, "--include-dashboard", "false", "--disable-usage-stats"]
+    try:
+        subprocess.run(head, check=True, capture_output=True, timeout=180)
+        out = tmp_path / "sweep"
+        sweep = subprocess.run(
+            [sys.executable, "-m", "atr_tamp.sweep_cli",
+             *_grid(out, "--address", f"ray://127.0.0.1:{client}", "--json", seeds=("0",))],
+            capture_output=True, text=True, cwd=REPO, timeout=600)
+    finally:
+        _kill_processes_naming(temp)
+        shutil.rmtree(temp, ignore_errors=True)
+    assert sweep.returncode == 0, sweep.stderr
+    [state] = _last_json(sweep.stdout)["trials"]
+    assert (state["trial"], state["status"]) == ("place-onto/atr/seed0", "finished")
+    assert train_main(["--skill", "place-onto", "--sampler", "atr", "--seed", "0",
+                       "--iterations", "6", "--eval-every", "3", *TINY,
+                       "--out", str(tmp_path / "atr-train")]) == 0
+    assert run_differences(tmp_path / "atr-train", out / "place-onto" / "atr" / "seed0") == []
