@@ -121,6 +121,15 @@ def test_atr_prefers_tasks_that_value_rates_feasible():
     print(f"share of tasks with a box as i: prior {prior_rate:.3f}, ATR {atr_rate:.3f} "
           f"({len(scored)} scored picks from batches of {config.batch_size})")
     assert atr_rate > prior_rate + 0.08
+    # At the paper's temperature (f as the logits) the same V barely moves the choice;
+    # at the default one (0.05) ATR proposes what V rates feasible nearly every time.
+    sampler.config.temperature = 1.0
+    picks = sampler.propose(150)
+    paper_rate = np.mean([_box_rule(task) for task, flag
+                          in zip(picks, sampler.last_from_prior, strict=True) if not flag])
+    print(f"at temperature 1.0: {paper_rate:.3f}")
+    assert ATRConfig().temperature == 0.05
+    assert atr_rate > 0.9 and paper_rate < prior_rate + 0.5 * (atr_rate - prior_rate)
     # The value term itself separates the two kinds of task.
     candidates = prior.sample_batch(SKILL, 200)
     values = sampler.scores(to_vectors(candidates)).value

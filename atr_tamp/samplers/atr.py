@@ -45,7 +45,8 @@ from atr_tamp.task_encoder import TaskEncoder
 
 @dataclass
 class ATRConfig(ValueLearningConfig):
-    """Hyperparameters of :class:`ATRSampler` (the paper's values are the defaults)."""
+    """Hyperparameters of :class:`ATRSampler` (the paper's values are the defaults, but for
+    ``temperature``)."""
 
     batch_size: int = 64
     """Candidate tasks drawn from the prior and scored for each proposed task."""
@@ -57,8 +58,13 @@ class ATRConfig(ValueLearningConfig):
     """K: diversity is the distance to the K-th nearest stored task."""
     neighbour_subset: int = 256
     """Stored tasks drawn at random per proposal to search the neighbours among."""
-    temperature: float = 1.0
-    """Temperature of the softmax over the scores."""
+    temperature: float = 0.05
+    """Temperature of the softmax over the scores: the scale of f. The paper takes f as
+    the logits (1.0); with V in (0, 1) and beta = 0.1 the best of 64 candidates is then
+    favoured by at most about e, and ATR proposes little that Uniform would not. 0.05 is
+    chosen by measurement (``benchmarks/proposals.py``, docs/benchmarks.md): on place-onto's
+    prior, over iterations 1001-2000, 0.53 of its proposals are feasible against Uniform's
+    0.06 (0.09 at 1.0, 0.38 at 0.1), though less diverse than Uniform's."""
     epsilon: float = 0.1
     """Chance of taking a task straight from the prior instead of the scored batch."""
 
