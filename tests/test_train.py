@@ -112,7 +112,7 @@ LEARNING = {"learning_starts": 1, "scripted_warmup_iterations": 6, "scripted_fra
 
 
 # Seeds whose six tiny iterations include a success (most prior tasks are infeasible).
-SEEDS_WITH_A_SUCCESS = {"atr": 4, "uniform": 1}
+SEEDS_WITH_A_SUCCESS = {"atr": 0, "uniform": 1}
 
 
 def _straight_and_resumed(tmp_path, run):
@@ -388,7 +388,7 @@ def faults_of_a_large_tensor():
 
 if KEEP:
     assert keep_freed_memory() is True
-print(sum([faults_of_a_large_tensor() for _ in range(8)][4:]))
+print(sum([faults_of_a_large_tensor() for _ in range(24)][16:]))
 """
 
 
@@ -401,9 +401,12 @@ def test_freed_memory_is_reused_without_page_faults():
                               check=True)
         return int(done.stdout.split()[-1])
 
-    # Fresh pages fault 16384 times a tensor (4 KiB each); the last four of eight
-    # allocations fault every time without the setting, and hardly at all with it.
-    assert faults(keep=False) > 4 * 16000
+    # Fresh pages fault 16384 times a tensor (4 KiB each); the last eight of 24
+    # allocations fault every time without the setting, and hardly at all with it. With
+    # it, the first few may still fault: torch's aligned allocations need a little more
+    # than one freed block until a few freed blocks have merged (measured: up to the
+    # seventh, depending on where the heap starts), as in a training run's first steps.
+    assert faults(keep=False) > 8 * 16000
     assert faults(keep=True) < 1000
 
 
