@@ -2,15 +2,16 @@
 
     python benchmarks/proposals.py [--skills place-onto pull-with] [--samplers atr uniform]
         [--seeds 0] [--iterations 2000] [--config benchmarks/proposals.yaml]
-        [--set KEY=VALUE ...] [--variant KEY=VALUE ...] [--variant-skills K...]
+        [--set KEY=VALUE ...] [--variant [SKILL:]KEY=VALUE ...] [--variant-skills K...]
         [--jobs J] [--runs runs/proposals] [--report-only]
         [--out docs/benchmarks.md] [--section NAME] [--title TEXT]
 
 The grid of (skill, sampler, seed) is one resumed ``atr-sweep`` into ``--runs`` (like
 ``benchmarks/skill_learning.py``), each run configured by ``--config``: its top-level
 fields for every run, its ``skills:`` mapping for each skill's own, then ``--set``. Each
-``--variant KEY=VALUE`` adds ATR runs with that one setting changed (on the
-``--variant-skills``, into ``RUNS/variants/KEY=VALUE/``), reported beside the default. From
+``--variant [SKILL:]KEY=VALUE`` adds ATR runs with that one setting changed (on SKILL, else
+on the ``--variant-skills``, into ``RUNS/variants/KEY=VALUE/``), reported beside the
+default. From
 each run's ``learning_curve.csv`` (the proposal audit, :mod:`atr_tamp.proposal_audit`:
 simulator truth that measures, never fed to training) it reports over the second half of
 the run (iterations ``N/2 + 1`` to ``N``):
@@ -66,10 +67,14 @@ def grids(args: argparse.Namespace) -> list[tuple[str, Path, list[Trial]]]:
     """Return the runs as (label, sweep folder, trials): the samplers, then each variant."""
     found = [("", args.runs, [Trial(skill, sampler, seed) for skill in args.skills
                                for sampler in args.samplers for seed in args.seeds])]
-    for variant in args.variant:
+    for given in args.variant:
+        skill, colon, variant = given.partition(":")
+        if not colon or "=" in skill:
+            skills, variant = args.variant_skills, given
+        else:
+            skills = [skill]
         found.append((variant, args.runs / "variants" / variant,
-                      [Trial(skill, "atr", seed) for skill in args.variant_skills
-                       for seed in args.seeds]))
+                      [Trial(skill, "atr", seed) for skill in skills for seed in args.seeds]))
     return found
 
 
@@ -135,7 +140,7 @@ def table(figures: dict[tuple[str, str], dict], skill: str) -> list[str]:
     for (name, sampler), row in figures.items():
         if name != skill:
             continue
-        rows.append([sampler, str(row["seeds"]), _shown(row["feasible"]),
+        rows.append([sampler, str(row["seeds"]), _shown(row["feasible"], 3),
                      _ratio(row["feasible"], base.get("feasible", math.nan)),
                      *(_shown(row[label], 2 if label == "k-NN" else 1)
                        for _, label in DIVERSITY),
@@ -198,8 +203,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--config", type=Path, default=REPO / "benchmarks" / "proposals.yaml")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a TrainConfig field for every run, after --config")
-    parser.add_argument("--variant", action="append", default=[], metavar="KEY=VALUE",
-                        help="also run ATR with this one setting changed (repeatable)")
+    parser.add_argument("--variant", action="append", default=[], metavar="[SKILL:]KEY=VALUE",
+                        help="also run ATR with this one setting changed, on SKILL or on "
+                             "--variant-skills (repeatable)")
     parser.add_argument("--variant-skills", nargs="+", default=["place-onto"], metavar="K",
                         help="the skills the variants run on (default place-onto)")
     parser.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1))
