@@ -36,7 +36,9 @@ import json
 import logging
 import os
 import secrets
+import signal
 import socket
+import threading
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -464,16 +466,50 @@ class _Driver:
                 state.resumed = (folder / CHECKPOINT_FILE).is_file()
                 self.submit(state)
         try:
-            while self.running:
-                ready, _ = self.ray.wait(list(self.running), num_returns=1,
-                                         timeout=POLL_SECONDS)
-                for ref in ready:
-                    self.settle(ref)
-                self.watch()
+            with _NotedInterrupts() as interrupts:
+                while self.running:
+                    ready, _ = self.ray.wait(list(self.running), num_returns=1,
+                                             timeout=POLL_SECONDS)
+                    for ref in ready:
+                        self.settle(ref)
+                    self.watch()
+                    interrupts.check()
+                interrupts.check()
         finally:
             for state in self.running.values():
                 state.status = "interrupted"
             self.record()
+
+
+class _NotedInterrupts:
+    """Ctrl-C raised as KeyboardInterrupt and also noted, so that no library call loses it.
+
+    A KeyboardInterrupt raised while Ray's wait is in C code may not reach the driver's
+    loop (a sweep interrupted in CI once ran on to its end); the loop checks the note
+    after each poll. Only the main thread can handle signals: elsewhere this does nothing.
+    """
+
+    def __init__(self) -> None:
+        self.seen = False
+        self._previous: Any = None
+
+    def __enter__(self) -> _NotedInterrupts:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._note)
+        return self
+
+    def _note(self, signum: int, frame: Any) -> None:
+        self.seen = True
+        raise KeyboardInterrupt
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if Ctrl-C came since the loop began."""
+        if self.seen:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
 
 
 def _mirror(mirror: TensorBoardMirror | None, state: TrialState, root: Path) -> None:

@@ -298,11 +298,22 @@ def _free_port():
         return probe.getsockname()[1]
 
 
-def _kill_processes_naming(text):
-    """SIGKILL every process whose command line contains ``text`` (Linux /proc)."""
+def _uses(entry, text):
+    """Whether process ``entry`` (a /proc folder) names ``text`` or holds a file under it."""
+    if text.encode() in (entry / "cmdline").read_bytes():
+        return True
+    return any(text in os.readlink(fd) for fd in (entry / "fd").iterdir())
+
+
+def _kill_processes_using(text):
+    """SIGKILL every process that names ``text`` or holds a file under it (Linux /proc).
+
+    Every process of a Ray node started with ``--temp-dir`` logs into that folder, those
+    whose command line does not name it (the client server, the agents) included.
+    """
     for entry in Path("/proc").iterdir():
         try:
-            if entry.name.isdigit() and text.encode() in (entry / "cmdline").read_bytes():
+            if entry.name.isdigit() and int(entry.name) != os.getpid() and _uses(entry, text):
                 os.kill(int(entry.name), signal.SIGKILL)
         except (OSError, ProcessLookupError):
             continue
@@ -316,18 +327,26 @@ def test_a_sweep_joins_a_cluster_through_ray_client(tmp_path):
     client = _free_port()
     head = [str(Path(sys.executable).with_name("ray")), "start", "--head", "--num-cpus", "1",
             "--port", str(_free_port()), "--ray-client-server-port", str(client),
+            # A port of its own: left to Ray, the client server was sometimes told port 0
+            # and could not start the server a client connects to.
+            "--runtime-env-agent-port", str(_free_port()),
             "--temp-dir", temp, "--include-dashboard", "false", "--disable-usage-stats"]
     try:
-        subprocess.run(head, check=True, capture_output=True, timeout=180)
+        # Every Ray process of this head, the client's own server included, keeps its
+        # files under temp, away from the local Rays of the tests before it.
+        env = {**os.environ, "RAY_TMPDIR": temp}
+        subprocess.run(head, check=True, capture_output=True, timeout=180, env=env)
         out = tmp_path / "sweep"
         sweep = subprocess.run(
             [sys.executable, "-m", "atr_tamp.sweep_cli",
              *_grid(out, "--address", f"ray://127.0.0.1:{client}", "--json", seeds=("0",))],
-            capture_output=True, text=True, cwd=REPO, timeout=600)
+            capture_output=True, text=True, cwd=REPO, timeout=600, env=env)
+        logs = "".join(f"\n== {path.name}\n{path.read_text()[-2000:]}" for path in
+                       sorted(Path(temp).glob("session_latest/logs/ray_client_server*")))
     finally:
-        _kill_processes_naming(temp)
+        _kill_processes_using(temp)
         shutil.rmtree(temp, ignore_errors=True)
-    assert sweep.returncode == 0, sweep.stderr
+    assert sweep.returncode == 0, sweep.stderr + logs
     [state] = _last_json(sweep.stdout)["trials"]
     assert (state["trial"], state["status"]) == ("place-onto/atr/seed0", "finished")
     assert train_main(["--skill", "place-onto", "--sampler", "atr", "--seed", "0",
