@@ -45,8 +45,7 @@ from atr_tamp.task_encoder import TaskEncoder
 
 @dataclass
 class ATRConfig(ValueLearningConfig):
-    """Hyperparameters of :class:`ATRSampler` (the paper's values are the defaults, but for
-    ``temperature``)."""
+    """Hyperparameters of :class:`ATRSampler` (the paper's values, but ``temperature``)."""
 
     batch_size: int = 64
     """Candidate tasks drawn from the prior and scored for each proposed task."""
