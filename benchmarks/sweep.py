@@ -143,6 +143,19 @@ def processes() -> dict[int, tuple[int, str]]:
     return table
 
 
+def holding_files_under(folder: str) -> set[int]:
+    """Return the processes that hold an open file under ``folder``."""
+    found = set()
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and any(os.readlink(fd).startswith(folder)
+                                            for fd in (entry / "fd").iterdir()):
+                found.add(int(entry.name))
+        except OSError:
+            continue
+    return found
+
+
 def with_descendants(roots: set[int]) -> set[int]:
     """Return ``roots`` and every process below them."""
     table, found = processes(), set(roots)
@@ -185,8 +198,10 @@ class Cluster:
                     and f"--node_manager_port={self.node_port}" in command)
 
     def stop(self) -> None:
-        """Stop every process of the cluster (those whose command names its folder)."""
+        """Stop every process of the cluster: those whose command names its folder, those
+        that log into it (the head's client server names neither) and their children."""
         ours = {pid for pid, (_, command) in processes().items() if self.temp in command}
+        ours |= holding_files_under(self.temp) - {os.getpid()}
         pids = with_descendants(ours)
         kill(pids, signal.SIGTERM)
         time.sleep(5)
