@@ -163,8 +163,9 @@ class PolicyConfig:
     it reads nothing of any task. Where the middle of the bounds is no action at all
     (``"support"`` heights: it grips i 3 cm above its top), exploring from it at
     ``initial_std`` finds no success to learn from."""
-    initial_std: float = 0.01
-    """Standard deviation of the untrained policy in every action dimension, metres.
+    initial_std: float | tuple[float, ...] = 0.01
+    """Standard deviation of the untrained policy, metres: one value for every action
+    dimension, or six (p_i xyz, p_j xyz), e.g. wider horizontally than in height.
 
     The bias of the log-std output is set per dimension from the skill's bounds. A
     physical scale, not a share of the bounds: the bounds' half widths run from 6 to
@@ -299,8 +300,16 @@ class PointCloudPolicy(nn.Module):
                 self.logit_out.weight.mul_(0.1)
                 self.logit_out.bias.zero_()
             self.log_std_out.weight.mul_(0.1)
-            self.log_std_out.bias.copy_((cfg.initial_std / self.action_half).log().clamp(
+            self.log_std_out.bias.copy_((self._initial_std() / self.action_half).log().clamp(
                 cfg.min_log_std, cfg.max_log_std).repeat(k))
+
+    def _initial_std(self) -> torch.Tensor:
+        """Return ``initial_std`` as six standard deviations, metres."""
+        std = torch.as_tensor(self.config.initial_std, dtype=torch.float32).flatten()
+        if std.numel() not in (1, ACTION_DIM) or not bool((std > 0).all()):
+            raise ValueError(f"initial_std must be one positive value or {ACTION_DIM} "
+                             f"(p_i xyz, p_j xyz), got {self.config.initial_std}")
+        return std.expand(ACTION_DIM)
 
     def _initial_units(self) -> torch.Tensor:
         """Return the mean output's bias for ``initial_action`` (zeros: the bounds' middle)."""

@@ -5,6 +5,7 @@ from conftest import BUILTIN_SKILLS
 
 from atr_tamp.policy import CheckpointMismatch, PointCloudPolicy, PolicyConfig, load_policy
 from atr_tamp.skill import get_skill
+from atr_tamp.train import TrainConfig
 
 pytestmark = pytest.mark.usefixtures("torch_single_thread")
 SMALL = PolicyConfig(point_widths=(16, 32), object_width=32, scene_width=16,
@@ -544,6 +545,26 @@ def test_initial_action_is_the_untrained_mean_in_the_world_frame():
         PointCloudPolicy("place-onto", 16, PolicyConfig(initial_action=(0, 0, 0, 0, 0, 0.5)))
     with pytest.raises(ValueError, match="needs 6 values"):
         PointCloudPolicy("place-onto", 16, PolicyConfig(initial_action=(0.0, 0.0)))
+
+
+def test_initial_std_per_dimension_sets_the_untrained_spread(tmp_path):
+    """Six initial standard deviations explore each dimension by its own (world frame)."""
+    rng = np.random.default_rng(3)
+    wanted = (0.03, 0.03, 0.01, 0.02, 0.02, 0.005)
+    torch.manual_seed(0)
+    policy = PointCloudPolicy("place-onto", 16, PolicyConfig(
+        point_widths=(16, 32), object_width=32, scene_width=16, head_widths=(64,),
+        initial_std=wanted))
+    obs = _obs(rng)
+    actions = np.array([policy.act(obs, deterministic=False) for _ in range(2000)])
+    np.testing.assert_allclose(actions.std(axis=0), wanted, rtol=0.15)
+    loaded = load_policy(policy.save(tmp_path / "spread.pt"), "place-onto")
+    np.testing.assert_allclose(loaded.config.initial_std, wanted)
+    config = TrainConfig.from_dict({"policy": {"initial_std": list(wanted)}})
+    assert config.policy.initial_std == wanted
+    for wrong in ((0.01, 0.02), (0.01, 0.01, 0.0, 0.01, 0.01, 0.01)):
+        with pytest.raises(ValueError, match="initial_std must be one positive value or 6"):
+            PointCloudPolicy("place-onto", 16, PolicyConfig(initial_std=wrong))
 
 
 def _hook_cloud(yaw, centre, handle=0.30, head=0.12, width=0.02, points=128):
