@@ -16,6 +16,7 @@ from atr_tamp.samplers import (
     UniformSampler,
     make_sampler,
 )
+from atr_tamp.samplers.atr import DISTANCE_FLOOR
 from atr_tamp.scene_graph import SceneGraph
 from atr_tamp.task import TaskParams, TaskPrior, to_vectors
 
@@ -151,6 +152,22 @@ def test_diversity_is_larger_far_from_the_stored_tasks():
     assert scores.diversity[0] == pytest.approx(0.0, abs=1e-4)
     assert scores.diversity[1] > scores.diversity[0] + 1e-3
     assert np.allclose(scores.score, scores.value + 0.1 * scores.diversity, atol=1e-6)
+
+
+def test_log_distance_diversity_is_the_log_of_the_same_neighbour_distance():
+    def scored(diversity: str):
+        sampler = ATRSampler(SKILL, np.random.default_rng(0),
+                             ATRConfig(gradient_steps=0, diversity=diversity))
+        sampler.update([(_task(1), 1.0)] * 20 + [(_task(2), 1.0)] * 3)
+        return sampler.scores(to_vectors([_task(1), _task(5), _task(3)]))
+
+    plain, logged = scored("distance"), scored("log_distance")
+    # A copy of a stored task sits at the floor; the others at the log of their distance.
+    assert logged.diversity[0] == pytest.approx(np.log(DISTANCE_FLOOR), abs=1e-5)
+    np.testing.assert_allclose(logged.diversity[1:], np.log(plain.diversity[1:]), rtol=1e-5)
+    assert np.allclose(logged.score, logged.value + 0.1 * logged.diversity, atol=1e-6)
+    with pytest.raises(ValueError, match="diversity must be one of distance, log_distance"):
+        ATRSampler(SKILL, np.random.default_rng(0), ATRConfig(diversity="entropy"))
 
 
 def test_epsilon_greedy_share():

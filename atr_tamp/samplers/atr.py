@@ -7,8 +7,10 @@ from the prior ``p(w)``, embeds them with the task encoder ``phi`` and scores th
 
 where ``d`` is the Euclidean distance to the ``k_nearest``-th nearest neighbour among
 the embeddings of a random subset (``neighbour_subset`` tasks) of the tasks already
-trained on. With fewer stored tasks than ``k_nearest`` the farthest stored task stands
-in for ``w_K``, and with none ``d`` is 0. It then draws one candidate from
+trained on (``diversity: log_distance`` takes its logarithm, the k-NN estimate of
+``-log p(w)`` up to scale and offset: see :class:`ATRConfig`). With fewer stored tasks
+than ``k_nearest`` the farthest stored task stands in for ``w_K``, and with none ``d``
+is 0. It then draws one candidate from
 ``softmax(f / temperature)``; with probability ``epsilon`` it takes a task straight from
 the prior instead. :meth:`ATRSampler.update` stores the tasks just run with their
 rewards and trains ``phi`` and ``V`` jointly for a few gradient steps on minibatches
@@ -42,6 +44,12 @@ from atr_tamp.scene_graph import TaskVectorLayout
 from atr_tamp.task import TaskParams
 from atr_tamp.task_encoder import TaskEncoder
 
+#: Smallest k-NN distance whose logarithm ``diversity: log_distance`` takes (a copy of a
+#: stored task is at distance 0).
+DISTANCE_FLOOR = 1e-3
+#: The ways d enters the score (``ATRConfig.diversity``).
+DIVERSITY_TERMS = ("distance", "log_distance")
+
 
 @dataclass
 class ATRConfig(ValueLearningConfig):
@@ -66,6 +74,13 @@ class ATRConfig(ValueLearningConfig):
     0.06 (0.09 at 1.0, 0.38 at 0.1), though less diverse than Uniform's."""
     epsilon: float = 0.1
     """Chance of taking a task straight from the prior instead of the scored batch."""
+    diversity: str = "distance"
+    """How d enters f: ``"distance"`` (the paper's), the k-th neighbour's distance, or
+    ``"log_distance"``, its logarithm (floored at ``DISTANCE_FLOOR``). The paper defines
+    diversity as the entropy ``E[-log p(w)]``, whose k-NN estimate is the log of that
+    distance times the embedding's dimension, plus a constant: the log makes d
+    independent of the embedding's scale and penalises a near-copy of a stored task
+    more than it rewards one far from all of them."""
 
 
 class Scores(NamedTuple):
@@ -98,6 +113,9 @@ class ATRSampler(PriorSampler):
         encoder: TaskEncoder | None = None,
     ) -> None:
         super().__init__(skill, rng, config, layout)
+        if self.config.diversity not in DIVERSITY_TERMS:
+            raise ValueError(f"diversity must be one of {', '.join(DIVERSITY_TERMS)}, "
+                             f"got {self.config.diversity!r}")
         if encoder is None:
             encoder = seeded_encoder(self.layout, self.config.encoder, rng)
         if encoder.layout != self.layout:
@@ -134,8 +152,12 @@ class ATRSampler(PriorSampler):
         reference = self.encoder.embed(self.history.vectors()[subset])
         distances = torch.cdist(embeddings, reference)  # (B, size)
         if size < self.config.k_nearest:
-            return distances.max(dim=1).values
-        return distances.kthvalue(self.config.k_nearest, dim=1).values
+            distance = distances.max(dim=1).values
+        else:
+            distance = distances.kthvalue(self.config.k_nearest, dim=1).values
+        if self.config.diversity == "log_distance":
+            return distance.clamp_min(DISTANCE_FLOOR).log()
+        return distance
 
     @torch.no_grad()
     def values(self, vectors: np.ndarray | torch.Tensor) -> np.ndarray:
