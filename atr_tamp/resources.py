@@ -129,12 +129,12 @@ def single_step_dir(skill: str) -> Path:
     return problems_dir() / SINGLE_STEP / skill
 
 
-def training_config(name: str = "training") -> Path:
+def training_config(name: str) -> Path:
     """Return the path of a training config shipped with the built-in skills.
 
     Args:
-        name: The config's name with or without ``.yaml``, e.g. ``"training"`` or
-            ``"training_place_onto"``.
+        name: The config's name with or without ``.yaml``, e.g. ``"training_pull_with"``
+            or ``"training_place_onto.yaml"``.
 
     Returns:
         The YAML file in the ``atr_tamp_skills`` package (the repository's ``skills/``).

@@ -9,9 +9,9 @@
 The grid of (skill, sampler, seed) is one resumed ``atr-sweep`` into ``--runs`` (like
 ``benchmarks/skill_learning.py``), each run configured by ``--config``: its top-level
 fields for every run, its ``skills:`` mapping for each skill's own, then ``--set``. Each
-``--variant [SKILL:]KEY=VALUE`` adds ATR runs with that one setting changed (on SKILL, else
+``--variant [SKILL:]KEY=VALUE`` adds ATR runs with that setting changed (on SKILL, else
 on the ``--variant-skills``, into ``RUNS/variants/KEY=VALUE/``), reported beside the
-default. From
+default; ``KEY=VALUE;KEY=VALUE`` changes several at once. From
 each run's ``learning_curve.csv`` (the proposal audit, :mod:`atr_tamp.proposal_audit`:
 simulator truth that measures, never fed to training) it reports over the second half of
 the run (iterations ``N/2 + 1`` to ``N``):
@@ -83,7 +83,8 @@ def sweep(args: argparse.Namespace) -> None:
     for variant, root, trials in grids(args):
         states = []
         for skill in dict.fromkeys(trial.skill for trial in trials):
-            config = skill_config(args, skill).with_settings([variant] if variant else [])
+            config = skill_config(args, skill).with_settings(
+                variant.split(";") if variant else [])
             states += plan_sweep(config, [skill],
                                  list(dict.fromkeys(t.sampler for t in trials)),
                                  args.seeds, root, resume=True)

@@ -1,7 +1,7 @@
 """Training throughput: iterations per second, where an iteration's time goes, scoring share.
 
     python benchmarks/training.py [--skill place-onto] [--iterations 300]
-        [--samplers atr uniform] [--workers 0 1] [--config skills/training.yaml]
+        [--samplers atr uniform] [--workers 0 1] [--config benchmarks/training_fast.yaml]
         [--seed 0] [--out docs/benchmarks.md]
 
 Runs ``atr_tamp.train.train`` for each sampler with the same config, seed and budget
@@ -148,7 +148,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--skill", default="place-onto")
     parser.add_argument("--iterations", type=int, default=300)
     parser.add_argument("--samplers", nargs="+", default=["atr", "uniform"])
-    parser.add_argument("--config", type=Path, default=REPO / "skills" / "training.yaml",
+    parser.add_argument("--config", type=Path, default=REPO / "benchmarks" / "training_fast.yaml",
                         help="a TrainConfig YAML; 'none' for the paper's defaults")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, nargs="+", default=[0, 1], choices=(0, 1),

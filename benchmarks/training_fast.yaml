@@ -1,5 +1,5 @@
 # The fast training settings of the throughput benchmark (issue 5, point 8):
-# skills/training.yaml (the recipe of the shipped pull-with checkpoint) with 32 candidates
+# benchmarks/aided_pull_with.yaml (an aided pull-with recipe) with 32 candidates
 # per ATR proposal instead of 64 and a collector process:
 #   python benchmarks/training.py --samplers atr --workers 1 --config benchmarks/training_fast.yaml
 # What a skill trained this way reaches: docs/benchmarks.md, "A policy trained with the

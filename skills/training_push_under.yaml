@@ -6,7 +6,7 @@
 # The shipped file is the policy at iteration 6000 of a run of this recipe continued to
 # 9000 (the run is the same up to 6000: nothing in it depends on the total); on 50 + 50
 # episodes it reaches 0.82 / 0.82 at 6000 and 0.72 / 0.72 at 9000 (docs/benchmarks.md).
-# skills/training.yaml's recipe with these changes (docs/benchmarks.md measures them):
+# benchmarks/aided_pull_with.yaml's recipe with these changes (docs/benchmarks.md measures them):
 # - the "edge" action frame: p_i's origin on i's back face, p_j's on the edge of rack j
 #   that faces i, both axes along the line from i to j, so that where a push starts and
 #   how deep it ends do not depend on the objects' sizes;

@@ -27,12 +27,17 @@ def test_json_line_reports_the_success_rate(capsys: pytest.CaptureFixture[str]) 
 
 
 def test_a_checkpoint_s_aids_are_printed(capsys: pytest.CaptureFixture[str]) -> None:
-    assert eval_main(["--skill", "pull-with", "--policy", "learned", "--episodes", "1",
+    assert eval_main(["--skill", "push-under", "--policy", "learned", "--episodes", "1",
                       "--json"]) == 0
     out = capsys.readouterr().out
     assert "trained with aids true_object_sizes=True, p_generator=0.5" in out
     report = json.loads(out.strip().splitlines()[-1])
     assert {"name": "p_generator", "value": 0.5} in report["aids"]
+    assert eval_main(["--skill", "pull-with", "--policy", "learned", "--episodes", "1",
+                      "--json"]) == 0
+    out = capsys.readouterr().out
+    assert "trained with no aids" in out
+    assert json.loads(out.strip().splitlines()[-1])["aids"] == []
 
 
 def test_tasks_folder_cycles_over_problem_files(capsys: pytest.CaptureFixture[str]) -> None:

@@ -36,8 +36,8 @@ def test_shipped_problem_names():
 
 
 def test_training_configs_are_shipped():
-    assert resources.training_config().read_bytes() == (
-        REPO / "skills" / "training.yaml").read_bytes()
+    assert resources.training_config("training_pull_with").read_bytes() == (
+        REPO / "skills" / "training_pull_with.yaml").read_bytes()
     assert resources.training_config("training_place_onto.yaml").name == (
         "training_place_onto.yaml")
     with pytest.raises(FileNotFoundError, match="training_place_onto"):
