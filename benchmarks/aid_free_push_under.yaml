@@ -1,0 +1,24 @@
+# The best aid-free push-under run so far (docs/benchmarks.md, "Skill learning in the
+# paper's regime"): no aids, every task from the prior, only the policy acts. Not shipped:
+# in the closed loop it tips the tall sugar box of unstack_and_store. Run it with
+#   atr-train --skill push-under --seed 0 --config benchmarks/aid_free_push_under.yaml \
+#             --out runs/aid-free/push-under
+# Departures from the paper's hyperparameters, as in skills/training_pull_with.yaml:
+# targets among the pairs the action applies to, ATR at temperature 0.05 over 32
+# candidates, one gradient step per success, the "push" frame with "level" heights, and
+# exploration 3 cm wide horizontally, 1 cm in height.
+sampler: atr
+iterations: 8000
+eval_every: 1000
+eval_episodes: 20
+eval_sampled_episodes: 20
+applicable_targets: true
+sampler_batch: 32
+updates_per_success: 1
+collect_workers: 0
+sampler_options:
+  temperature: 0.05
+policy:
+  action_frame: push
+  heights: level
+  initial_std: [0.03, 0.03, 0.01, 0.03, 0.03, 0.01]
