@@ -174,12 +174,17 @@ def section(finished: Sequence[tuple[str, Path, Trial]], args: argparse.Namespac
                       *(f"--set {item}" for item in args.set),
                       *(f"--variant {item}" for item in args.variant),
                       *([f"--variant-skills {' '.join(args.variant_skills)}"]
-                        if args.variant else [])])
+                        if args.variant else []),
+                      *([f"--section {args.section} --title '{args.title}'"]
+                        if args.section != DEFAULT_SECTION else [])])
     figures = means(finished, args)
+    applicable = any(item.replace(" ", "") == "applicable_targets=true" for item in args.set)
+    prior = ("its targets among the pairs the action applies to" if applicable
+             else "typed targets")
     lines = [f"<!-- {args.section}:start -->", f"## {args.title}", "",
              f"Produced by `python benchmarks/proposals.py {flags}` on "
              f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC ({platform.platform()}, "
-             f"{os.cpu_count()} CPUs). No aids: every task from the prior (typed targets), "
+             f"{os.cpu_count()} CPUs). No aids: every task from the prior ({prior}), "
              "only the policy acts. Figures over iterations "
              f"{args.iterations // 2 + 1}-{args.iterations}, means over seeds; *feasible* is "
              "the share of proposals that build, apply, are not already done and that the "
