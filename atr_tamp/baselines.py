@@ -11,7 +11,8 @@ frame, heights and reference points, mapped to the world by the same observation
 * :func:`best_constant`: the ``u`` a cross-entropy search finds best on generated tasks
   of a suite, on seeds disjoint from every evaluation seed (``SEARCH_SEED``), cached in
   a file keyed by the skill, its bounds, the frame, the heights, the physics rate and
-  the suite (the first call runs the search: minutes).
+  the suite (for ``problems``, the problem files' contents too; the first call runs the
+  search: minutes).
 """
 
 from __future__ import annotations
@@ -86,7 +87,23 @@ def _key(skill: str, config: PolicyConfig, suite: str, physics_hz: int,
     bounds = get_skill(skill).bounds
     parts = [skill, repr(bounds.low), repr(bounds.high), config.action_frame, config.heights,
              str(physics_hz), suite, repr(asdict(search))]
+    if suite == "problems":
+        parts.append(_problems_digest(skill))
     return hashlib.sha256("|".join(parts).encode()).hexdigest()[:16]
+
+
+def _problems_digest(skill: str) -> str:
+    """Return a digest of the skill's single-step problem files (names and contents).
+
+    The problems suite's constant is searched on those files: an edited problem is a new
+    suite, and its cached constant would be stale.
+    """
+    from atr_tamp.suites import problem_folder
+
+    digest = hashlib.sha256()
+    for path in sorted(problem_folder(skill).glob("*.pddl")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def best_constant(skill: str, config: PolicyConfig, suite: str = "default",

@@ -392,7 +392,8 @@ def _from_dict(cls: type, data: dict[str, Any], origin: str) -> Any:
             if not isinstance(value, dict):
                 raise ValueError(f"{origin}: {name} must be a mapping")
             value = _from_dict(type(default), value, f"{origin}: {name}")
-        elif isinstance(default, tuple) or isinstance(value, list):
+        elif isinstance(default, tuple) or (
+                isinstance(value, list) and "tuple" in str(fields[name].type)):
             value = tuple(value)
         elif isinstance(value, str) and str(fields[name].type).startswith("float"):
             # YAML 1.1 reads 1e-4 (no dot) as a string.

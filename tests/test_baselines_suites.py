@@ -81,6 +81,22 @@ def test_the_constant_search_is_cached_by_skill_frame_and_suite(cache, monkeypat
     assert len(list((cache / "constants").glob("place-onto-*.json"))) == 2
 
 
+def test_the_problems_constant_is_keyed_by_the_problem_files(tmp_path, monkeypatch):
+    import atr_tamp.suites as suites
+
+    source = suites.problem_folder("place-onto")
+    folder = tmp_path / "problems"
+    folder.mkdir()
+    for path in sorted(source.glob("*.pddl"))[:2]:
+        (folder / path.name).write_bytes(path.read_bytes())
+    monkeypatch.setattr(suites, "problem_folder", lambda skill: folder)
+    search, config = ConstantSearch(), PolicyConfig()
+    before = baselines._key("place-onto", config, "problems", 120, search)
+    edited = sorted(folder.glob("*.pddl"))[0]
+    edited.write_text(";; size box 0.05 0.05 0.05\n" + edited.read_text())
+    assert baselines._key("place-onto", config, "problems", 120, search) != before
+
+
 def test_atr_eval_runs_the_baselines(cache, capsys):
     from atr_tamp.eval_cli import eval_main
 
