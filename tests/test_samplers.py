@@ -167,7 +167,7 @@ def test_log_distance_diversity_is_the_log_of_the_same_neighbour_distance():
     np.testing.assert_allclose(logged.diversity[1:], np.log(plain.diversity[1:]), rtol=1e-5)
     assert np.allclose(logged.score, logged.value + 0.1 * logged.diversity, atol=1e-6)
     with pytest.raises(ValueError, match="diversity must be one of distance, log_distance"):
-        ATRSampler(SKILL, np.random.default_rng(0), ATRConfig(diversity="entropy"))
+        ATRConfig(diversity="entropy")
 
 
 def test_epsilon_greedy_share():

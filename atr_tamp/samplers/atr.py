@@ -82,6 +82,11 @@ class ATRConfig(ValueLearningConfig):
     independent of the embedding's scale and penalises a near-copy of a stored task
     more than it rewards one far from all of them."""
 
+    def __post_init__(self) -> None:
+        if self.diversity not in DIVERSITY_TERMS:
+            raise ValueError(f"diversity must be one of {', '.join(DIVERSITY_TERMS)}, "
+                             f"got {self.diversity!r}")
+
 
 class Scores(NamedTuple):
     """The score of each candidate task and its two terms, as numpy arrays."""
@@ -113,9 +118,6 @@ class ATRSampler(PriorSampler):
         encoder: TaskEncoder | None = None,
     ) -> None:
         super().__init__(skill, rng, config, layout)
-        if self.config.diversity not in DIVERSITY_TERMS:
-            raise ValueError(f"diversity must be one of {', '.join(DIVERSITY_TERMS)}, "
-                             f"got {self.config.diversity!r}")
         if encoder is None:
             encoder = seeded_encoder(self.layout, self.config.encoder, rng)
         if encoder.layout != self.layout:
