@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,6 +31,9 @@ from atr_tamp.scene_graph import (
 )
 from atr_tamp.sim.objects import TABLE_SIZE, sample_size
 from atr_tamp.vocabulary import FIXED_TYPES, OBJECT_TYPES
+
+if TYPE_CHECKING:
+    from atr_tamp.skill_action import SkillAction
 
 #: Types the prior draws objects from (every type but the table, uniformly).
 PRIOR_TYPES: tuple[str, ...] = tuple(type_ for type_ in OBJECT_TYPES if type_ != "table")
@@ -335,9 +338,10 @@ class TaskPrior:
         rng, cfg = self.rng, self.config
         if cfg.p_generator and rng.random() < cfg.p_generator:
             return None, self._generated(skill)
-        for _ in range(cfg.max_scene_draws if cfg.applicable_targets else 1):
+        action = self._action(skill) if cfg.applicable_targets else None
+        for _ in range(cfg.max_scene_draws if action is not None else 1):
             scene, names, types = self._scene()
-            pairs = self._applicable_pairs(skill, scene) if cfg.applicable_targets else []
+            pairs = action.applicable_actions(scene) if action is not None else []
             if pairs:
                 i, j = pairs[int(rng.integers(len(pairs)))]
                 break
@@ -346,10 +350,10 @@ class TaskPrior:
         return TaskParams._adopt(scene, ((skill, i, j),), self._env_context()), None
 
     @staticmethod
-    def _applicable_pairs(skill: str, scene: SceneGraph) -> list[tuple[str, str]]:
+    def _action(skill: str) -> SkillAction:
         from atr_tamp.skill_action import skill_action
 
-        return skill_action(skill).applicable_actions(scene)
+        return skill_action(skill)
 
     def _scene(self) -> tuple[SceneGraph, list[str], list[str]]:
         """Draw one scene of the prior; return it, its object names and their types."""

@@ -203,3 +203,29 @@ def test_applicable_targets_draw_only_tasks_the_skill_applies_to(skill):
     assert [again.sample(skill) for _ in range(60)] == tasks  # seeded
     # Some are still physically unbuildable: that stays the sampler's to learn.
     assert 0 < sum(_feasible(t) for t in tasks) < 60
+
+
+@pytest.mark.parametrize("skill", BUILTIN_SKILLS)
+def test_the_cheap_applicability_check_never_rules_out_a_scene_the_action_applies_in(skill):
+    """``may_apply`` skips grounding only where the full grounding finds no pair."""
+    from atr_tamp.grounding import applicable_groundings
+    from atr_tamp.pddl import make_problem
+    from atr_tamp.skill_action import skill_action
+
+    action = skill_action(skill)
+    prior = TaskPrior(np.random.default_rng(5))
+    ruled_out = applying = 0
+    for _ in range(300):
+        scene, _, _ = prior._scene()
+        objects, facts = scene.objects(), scene.to_propositions()
+        problem = make_problem(action.domain, objects, facts, sorted(facts)[:1])
+        direct = sorted((args[0], args[1])
+                        for args in applicable_groundings(action.domain, problem, skill))
+        assert action.applicable_actions(scene) == direct
+        if not action.may_apply(objects, facts):
+            ruled_out += 1
+            assert direct == []
+        applying += bool(direct)
+    assert applying > 0
+    if action.required_types or action.target_facts:
+        assert ruled_out > 0

@@ -24,6 +24,7 @@ to reach beyond the workspace); :func:`default_size` gives real-world sizes.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Sequence
@@ -159,11 +160,18 @@ def sample_size(type: str, rng: np.random.Generator) -> Size:
         ValueError: If the type is unknown.
     """
     _check_type(type)
-    low, high = (np.asarray(bound, dtype=float) for bound in SIZE_RANGES[type])
+    low, high = _size_bounds(type)
     values = np.round(rng.uniform(low, high), 3)
     if type == "can":
         values[1] = values[0]
     return (float(values[0]), float(values[1]), float(values[2]))
+
+
+@functools.cache
+def _size_bounds(type_: str) -> tuple[np.ndarray, np.ndarray]:
+    low, high = (np.asarray(bound, dtype=float) for bound in SIZE_RANGES[type_])
+    low.flags.writeable = high.flags.writeable = False
+    return low, high
 
 
 def _yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
