@@ -239,7 +239,23 @@ def check_realisable(graph: SceneGraph) -> None:
 
 
 def _check(graph: SceneGraph) -> _Request:
+    """Return the checked request of ``graph``: its sizes, supports and relations."""
     types = graph.objects()
+    _check_table(types)
+    sizes = _checked_sizes(graph, types)
+    _check_relations(graph, types)
+    support, under_rack = _supports(graph, types)
+    carried = _loads(types, support)
+    beside = _neighbours(graph, support, under_rack)
+    request = _Request(types, sizes, support, under_rack, beside,
+                       {name: graph.workspace(name) for name in types}, carried)
+    _check_rack_workspaces(request)
+    _check_geometry(request)
+    return request
+
+
+def _check_table(types: dict[str, str]) -> None:
+    """Check that the scene has one table, named ``table``."""
     tables = [name for name, type_ in types.items() if type_ == "table"]
     if not tables:
         raise InfeasibleScene("the scene has no table: add an object 'table' of type table")
@@ -249,6 +265,9 @@ def _check(graph: SceneGraph) -> _Request:
     if tables[0] != TABLE:
         raise InfeasibleScene(f"the table must be named 'table', not {tables[0]!r}")
 
+
+def _checked_sizes(graph: SceneGraph, types: dict[str, str]) -> dict[str, Size]:
+    """Return every object's size (its type's default where unstated), checked."""
     sizes: dict[str, Size] = {}
     for name, type_ in types.items():
         size = graph.size(name)
@@ -277,7 +296,11 @@ def _check(graph: SceneGraph) -> _Request:
             raise InfeasibleScene(f"hook {name} ({_fmt(size)}) is thicker (z) than its handle "
                                   "(x) or head (y) is long")
         sizes[name] = size
+    return sizes
 
+
+def _check_relations(graph: SceneGraph, types: dict[str, str]) -> None:
+    """Check each relation against its objects' types (a rack only on the table, ...)."""
     for relation, a, b in sorted(graph.relations()):
         atom = _atom(relation, a, b)
         if types[a] == "table":
@@ -292,6 +315,10 @@ def _check(graph: SceneGraph) -> _Request:
             raise InfeasibleScene(f"{atom}: {_called(types, a)} is fixed; a rack stands on the "
                                   "table and nowhere else")
 
+
+def _supports(graph: SceneGraph, types: dict[str, str]
+              ) -> tuple[dict[str, str], dict[str, str]]:
+    """Return each object's one support and the rack each object under one is under."""
     support: dict[str, str] = {}
     under_rack: dict[str, str] = {}
     for name, type_ in types.items():
@@ -315,7 +342,11 @@ def _check(graph: SceneGraph) -> _Request:
                     f"(under {name} {racks[0]}) needs (on {name} table): only objects standing "
                     f"on the table are under a rack, and {name} is on {support[name]}")
             under_rack[name] = racks[0]
+    return support, under_rack
 
+
+def _loads(types: dict[str, str], support: dict[str, str]) -> dict[str, list[str]]:
+    """Return what rests on each support, checking loads and that ``on`` has no cycle."""
     carried: dict[str, list[str]] = {}
     for name, base in support.items():
         carried.setdefault(base, []).append(name)
@@ -333,7 +364,12 @@ def _check(graph: SceneGraph) -> _Request:
             chain.append(support[chain[-1]])
             if chain[-1] in chain[:-1]:
                 raise InfeasibleScene("the on relations form a cycle: " + " on ".join(chain))
+    return carried
 
+
+def _neighbours(graph: SceneGraph, support: dict[str, str],
+                under_rack: dict[str, str]) -> dict[str, set[str]]:
+    """Return the objects each object stands next to, checking both stand on the table."""
     beside: dict[str, set[str]] = {name: set() for name in support}
     for _, a, b in sorted(graph.relations("nextto")):
         for name in (a, b):
@@ -345,9 +381,12 @@ def _check(graph: SceneGraph) -> _Request:
                                       "where nothing counts as next to anything")
         beside[a].add(b)
         beside[b].add(a)
+    return beside
 
-    request = _Request(types, sizes, support, under_rack, beside,
-                       {name: graph.workspace(name) for name in types}, carried)
+
+def _check_rack_workspaces(request: _Request) -> None:
+    """Check that what is on or under a rack has the rack's workspace fact."""
+    types, under_rack = request.types, request.under
     for rack in (name for name, type_ in types.items() if type_ == "rack"):
         fact = request.workspace[rack]
         for load in sorted(request.loads(rack)):
@@ -357,8 +396,6 @@ def _check(graph: SceneGraph) -> _Request:
                 raise InfeasibleScene(
                     f"({fact} {rack}) and ({other} {load}): {load} is {where} {rack}, so it "
                     "stands where the rack stands")
-    _check_geometry(request)
-    return request
 
 
 def _together(names: list[str]) -> str:
