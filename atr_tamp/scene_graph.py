@@ -1229,13 +1229,27 @@ class TaskVectorLayout:
         Raises:
             SceneGraphError: If the vector is not one that :meth:`encode` could write.
         """
-        n = self.max_objects
         values = np.asarray(vector, dtype=np.float64)
         if values.shape != (self.length,):
             raise SceneGraphError(
                 f"task vector has shape {values.shape}; this layout needs ({self.length},)"
             )
-        ranges = self.ranges()
+        count = self._occupied_slots(values)
+        types = self._slot_types(values, count)
+        if names is None:
+            names = self.canonical_names(types)
+        names = list(names)
+        if len(names) != count:
+            raise SceneGraphError(f"{len(names)} names given for {count} occupied slots")
+
+        graph = self._decoded_scene(values, names, types)
+        contexts = self._decoded_contexts(values, names)
+        env_context = EnvironmentContext.from_vector(values[self.ranges()["environment"]])
+        return graph, tuple(contexts), env_context
+
+    def _occupied_slots(self, values: np.ndarray) -> int:
+        """Return how many slots a vector occupies, checking its presence bits and padding."""
+        n = self.max_objects
         presence = [_as_int(v, f"presence bit {s}") for s, v in enumerate(values[:n])]
         if any(bit not in (0, 1) for bit in presence):
             raise SceneGraphError(f"presence bits must be 0 or 1, got {presence}")
@@ -1247,7 +1261,11 @@ class TaskVectorLayout:
             columns += [k * n + s for k in range(5, 9)]
             if np.any(values[columns] != 0.0):
                 raise SceneGraphError(f"slot {s} is empty but has non-zero entries")
+        return count
 
+    def _slot_types(self, values: np.ndarray, count: int) -> list[str]:
+        """Return the types of the occupied slots; slot 0 must hold the table."""
+        n = self.max_objects
         types = []
         for s in range(count):
             code = _as_int(values[n + s], f"type code of slot {s}")
@@ -1259,12 +1277,13 @@ class TaskVectorLayout:
             types.append(OBJECT_TYPES[code])
         if not types or types[0] != "table":
             raise SceneGraphError("slot 0 must hold the table")
-        if names is None:
-            names = self.canonical_names(types)
-        names = list(names)
-        if len(names) != count:
-            raise SceneGraphError(f"{len(names)} names given for {count} occupied slots")
+        return types
 
+    def _decoded_scene(self, values: np.ndarray, names: list[str],
+                       types: list[str]) -> SceneGraph:
+        """Return the scene a vector's slots describe, its objects called ``names``."""
+        n, count = self.max_objects, len(names)
+        ranges = self.ranges()
         graph = SceneGraph()
         for s, (name, type_) in enumerate(zip(names, types, strict=True)):
             workspace_code = _as_int(values[5 * n + s], f"workspace code of slot {s}")
@@ -1290,7 +1309,13 @@ class TaskVectorLayout:
             for t in range(count):
                 if mask >> t & 1:
                     graph.add_relation("nextto", name, names[t])
+        return graph
 
+    def _decoded_contexts(self, values: np.ndarray, names: list[str]
+                          ) -> list[SkillContext]:
+        """Return a vector's skill contexts, padding dropped."""
+        count = len(names)
+        ranges = self.ranges()
         contexts: list[SkillContext] = []
         start = ranges["skill_contexts"].start
         padding = False
@@ -1316,6 +1341,4 @@ class TaskVectorLayout:
                     f"skill context {number} names slots {i} and {j}; occupied are 0..{count - 1}"
                 )
             contexts.append((self.skills[code - 1], names[i], names[j]))
-
-        env_context = EnvironmentContext.from_vector(values[ranges["environment"]])
-        return graph, tuple(contexts), env_context
+        return contexts
