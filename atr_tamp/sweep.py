@@ -528,7 +528,8 @@ def _shown(row: dict[str, Any] | None) -> str:
     if not row:
         return ""
     rates = ", ".join(f"{label} {row[key]:.2f}" for key, label in
-                      (("problem_success", "problems"), ("sampled_success", "sampled"))
+                      (("problem_success", "problems"), ("sampled_success", "sampled"),
+                       ("wide_success", "wide"))
                       if row.get(key) == row.get(key) and row.get(key) is not None)
     return f" (at iteration {int(row['iteration'])}: {rates or 'no rates'})"
 

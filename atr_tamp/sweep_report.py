@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,15 +20,13 @@ import numpy as np
 
 from atr_tamp.files import atomic_write
 
-#: The curve's columns that are reported, with their labels.
-METRICS = (("sampled_success", "feasible sampled tasks"),
-           ("problem_success", "single-step problems"))
+#: The curve's columns that are reported (those some run of the report has), with their
+#: labels and their tables' short names.
+METRICS = (("sampled_success", "feasible sampled tasks", "Sampled"),
+           ("problem_success", "single-step problems", "Problems"),
+           ("wide_success", "wide-suite tasks", "Wide"))
 #: The share of a run's steps whose evaluations make the *early* range of the range table.
 EARLY_SHARE = 0.3
-#: The summary table's header (one row per group).
-SUMMARY_HEADER = ["Skill", "Sampler", "Sampled: start", "Sampled: final (mean ± std)",
-                  "Problems: start", "Problems: final (mean ± std)", "Seeds", "Steps",
-                  "Training successes (mean)", "Minutes per run (mean)"]
 
 #: (skill, sampler) -> the run folders of its seeds.
 Groups = Mapping[tuple[str, str], Sequence[Path]]
@@ -65,7 +64,8 @@ def band(folders: Sequence[Path], metric: str) -> Band:
     if not curves:
         return Band(np.zeros(0), np.zeros(0), np.zeros(0), 0)
     common = sorted(set.intersection(*({row["iteration"] for row in curve} for curve in curves)))
-    values = np.array([[next(row[metric] for row in curve if row["iteration"] == it)
+    values = np.array([[next(row.get(metric, math.nan) for row in curve
+                              if row["iteration"] == it)
                         for it in common] for curve in curves])
     return Band(np.array(common), values.mean(axis=0), values.std(axis=0), len(curves))
 
@@ -76,12 +76,29 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list
             *("| " + " | ".join(row) + " |" for row in rows)]
 
 
-def summary_rows(groups: Groups) -> list[list[str]]:
-    """Return one row per group (``SUMMARY_HEADER``): start and final rates, budget."""
+def reported_metrics(groups: Groups) -> list[tuple[str, str, str]]:
+    """Return the ``METRICS`` that some run of ``groups`` evaluated."""
+    def evaluated(metric: str) -> bool:
+        return any(np.isfinite(band(folders, metric).mean).any() for folders in groups.values())
+
+    return [entry for entry in METRICS if evaluated(entry[0])] or list(METRICS[:2])
+
+
+def summary_header(metrics: Sequence[tuple[str, str, str]]) -> list[str]:
+    """Return the summary table's header (one row per group) for the reported metrics."""
+    rates = [cell for _, _, name in metrics
+             for cell in (f"{name}: start", f"{name}: final (mean ± std)")]
+    return ["Skill", "Sampler", *rates, "Seeds", "Steps", "Training successes (mean)",
+            "Minutes per run (mean)"]
+
+
+def summary_rows(groups: Groups, metrics: Sequence[tuple[str, str, str]] = METRICS[:2]
+                 ) -> list[list[str]]:
+    """Return one row per group (``summary_header``): start and final rates, budget."""
     rows = []
     for (skill, sampler), folders in groups.items():
         cells = [f"`{skill}`", sampler]
-        bands = [band(folders, metric) for metric, _ in METRICS]
+        bands = [band(folders, metric) for metric, _, _ in metrics]
         for shown in bands:
             start = f"{shown.mean[0]:.2f}" if shown.seeds else "–"
             final = f"{shown.mean[-1]:.2f} ± {shown.std[-1]:.2f}" if shown.seeds else "–"
@@ -97,7 +114,8 @@ def summary_rows(groups: Groups) -> list[list[str]]:
     return rows
 
 
-def range_table(groups: Groups) -> tuple[list[str], list[list[str]]]:
+def range_table(groups: Groups, metrics: Sequence[tuple[str, str, str]] = METRICS[:2]
+                ) -> tuple[list[str], list[list[str]]]:
     """Return the header and rows of the range table: mean rates early and late in the runs.
 
     Each cell averages over seeds and over the evaluations in its range of steps (the
@@ -107,7 +125,7 @@ def range_table(groups: Groups) -> tuple[list[str], list[list[str]]]:
     header, rows = ["Skill", "Sampler"], []
     for (skill, sampler), folders in groups.items():
         cells = [f"`{skill}`", sampler]
-        for metric, _ in METRICS:
+        for metric, _, name in metrics:
             shown = band(folders, metric)
             if not shown.seeds:
                 cells += ["–", "–"]
@@ -118,9 +136,8 @@ def range_table(groups: Groups) -> tuple[list[str], list[list[str]]]:
             for chosen in (early, late):
                 cells.append(f"{shown.mean[chosen].mean():.2f} ({int(chosen.sum())})"
                              if chosen.any() else "–")
-            if len(header) < 2 + 2 * len(METRICS):
+            if len(header) < 2 + 2 * len(metrics):
                 bound = int(steps[early][-1]) if early.any() else 0
-                name = "Sampled" if metric == "sampled_success" else "Problems"
                 header += [f"{name}: steps 1-{bound}",
                            f"{name}: steps {bound + 1}-{int(steps[-1])}"]
         rows.append(cells)
@@ -132,10 +149,11 @@ def plot_groups(groups: Groups, path: Path) -> Path:
     from matplotlib.figure import Figure
 
     skills = list(dict.fromkeys(skill for skill, _ in groups))
-    figure = Figure(figsize=(4.2 * max(1, len(skills)), 3.2 * len(METRICS)))
-    axes = figure.subplots(len(METRICS), max(1, len(skills)), squeeze=False, sharey=True)
+    metrics = reported_metrics(groups)
+    figure = Figure(figsize=(4.2 * max(1, len(skills)), 3.2 * len(metrics)))
+    axes = figure.subplots(len(metrics), max(1, len(skills)), squeeze=False, sharey=True)
     for column, skill in enumerate(skills):
-        for row, (metric, label) in enumerate(METRICS):
+        for row, (metric, label, _) in enumerate(metrics):
             axis = axes[row][column]
             for (group_skill, sampler), folders in groups.items():
                 shown = band(folders, metric) if group_skill == skill else None
@@ -151,7 +169,7 @@ def plot_groups(groups: Groups, path: Path) -> Path:
             axis.set_title(f"{skill}: {label}", fontsize=10)
             axis.set_ylim(0, 1)
             axis.grid(alpha=0.3)
-            if row == len(METRICS) - 1:
+            if row == len(metrics) - 1:
                 axis.set_xlabel("environment steps")
             if column == 0:
                 axis.set_ylabel("success rate")
@@ -166,11 +184,12 @@ def plot_groups(groups: Groups, path: Path) -> Path:
 
 def curve_tables(groups: Groups) -> list[str]:
     """Return the Markdown lines of the summary table and the range table."""
-    return [*markdown_table(SUMMARY_HEADER, summary_rows(groups)), "",
+    metrics = reported_metrics(groups)
+    return [*markdown_table(summary_header(metrics), summary_rows(groups, metrics)), "",
             "Mean over seeds and over the evaluations in a range of steps (how many in "
-            "brackets):", "", *markdown_table(*range_table(groups))]
+            "brackets):", "", *markdown_table(*range_table(groups, metrics))]
 
 
-__all__ = ["EARLY_SHARE", "METRICS", "SUMMARY_HEADER", "Band", "band", "curve_tables",
-           "done_iterations", "markdown_table", "plot_groups", "range_table", "read_curve",
-           "summary_rows"]
+__all__ = ["EARLY_SHARE", "METRICS", "Band", "band", "curve_tables", "done_iterations",
+           "markdown_table", "plot_groups", "range_table", "read_curve", "reported_metrics",
+           "summary_header", "summary_rows"]

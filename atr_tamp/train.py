@@ -68,15 +68,15 @@ CHECKPOINT_FILE = "checkpoint.pt"
 POLICY_FILE = "policy.pt"
 SUMMARY_FILE = "summary.json"
 #: Columns of the learning-curve CSV.
-CURVE_COLUMNS = ("iteration", "problem_success", "sampled_success", "train_success",
-                 "successes_stored", "seconds", *AUDIT_COLUMNS)
+CURVE_COLUMNS = ("iteration", "problem_success", "sampled_success", "wide_success",
+                 "train_success", "successes_stored", "seconds", *AUDIT_COLUMNS)
 #: What a run's checkpoint holds.
 RUN_CHECKPOINT_KEYS = ("config", "iteration", "policy", "optimizer", "replay", "sampler", "rng",
                        "curve", "train_successes", "infeasible", "recent")
 #: Config fields that may differ between a run and its resumption.
 RESUMABLE_FIELDS = frozenset({"iterations", "eval_every", "eval_episodes",
-                              "eval_sampled_episodes", "checkpoint_every", "log_every",
-                              "audit_proposals"})
+                              "eval_sampled_episodes", "eval_wide_episodes",
+                              "checkpoint_every", "log_every", "audit_proposals"})
 
 
 @dataclass
@@ -110,6 +110,12 @@ class TrainConfig:
     """Deterministic episodes on the skill's single-step problems, cycled, per evaluation."""
     eval_sampled_episodes: int = 50
     """Deterministic episodes on feasible tasks from sample_task per evaluation."""
+    eval_wide_episodes: int = 0
+    """Deterministic episodes on the first tasks of the ``wide`` suite per evaluation
+    (:mod:`atr_tamp.suites`: sizes over each type's whole range, kept where the scripted
+    policy succeeds; the same tasks and seeds at every evaluation and for every run).
+    0 (the default) leaves them out; a skill without a scripted policy has no wide suite.
+    Building a skill's list the first time takes minutes (it is cached)."""
     audit_proposals: int = 50
     """Proposals per evaluation window whose feasibility the curve reports (a reservoir
     sample, checked in a world of its own with the scripted oracle; see
@@ -197,7 +203,10 @@ class TrainConfig:
         if not self.skill:
             raise ValueError(f"no skill to train: set skill (--skill); registered skills: "
                              f"{', '.join(REGISTRY.names())}")
-        REGISTRY.get(self.skill)  # SkillError, a ValueError, names the registered skills
+        skill = REGISTRY.get(self.skill)  # SkillError, a ValueError, names the skills
+        if self.eval_wide_episodes and skill.scripted_policy is None:
+            raise ValueError(f"eval_wide_episodes: {self.skill} has no scripted policy, so "
+                             "no wide suite (its tasks are those the scripted policy solves)")
         if self.sampler not in SAMPLERS:
             raise ValueError(f"unknown sampler {self.sampler!r}; known samplers: "
                              f"{', '.join(SAMPLERS)}")
@@ -205,8 +214,8 @@ class TrainConfig:
                      "sampler_batch", "gradient_steps", "learning_starts", "physics_hz"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("eval_episodes", "eval_sampled_episodes", "scripted_warmup_iterations",
-                     "log_every"):
+        for name in ("eval_episodes", "eval_sampled_episodes", "eval_wide_episodes",
+                     "scripted_warmup_iterations", "log_every"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must not be negative, got {getattr(self, name)}")
         if not 0.0 <= self.p_generator <= 1.0:
@@ -455,6 +464,7 @@ def write_curve_png(path: str | Path, rows: list[dict[str, Any]], title: str) ->
     axes = figure.subplots()
     series = (("problem_success", "single-step problems", "-"),
               ("sampled_success", "sampled tasks", "-"),
+              ("wide_success", "wide-suite tasks", "-"),
               ("train_success", "training (last 100 episodes)", "-"),
               ("proposal_feasible", "proposals feasible (audit)", "--"),
               ("value_auc", "V's ROC-AUC on feasibility (audit)", ":"))
@@ -580,6 +590,7 @@ class TrainResult:
                 "aids": self.aids,
                 "problem_success": final.get("problem_success"),
                 "sampled_success": final.get("sampled_success"),
+                "wide_success": final.get("wide_success"),
                 "train_successes": self.train_successes,
                 "infeasible": self.infeasible,
                 "timings": {k: round(v, 3) for k, v in self.timings.items()},
@@ -599,9 +610,18 @@ def _problem_tasks(config: TrainConfig) -> list[Any]:
     return [task_from_problem(path, config.skill) for path in sorted(folder.glob("*.pddl"))]
 
 
-def _evaluate(env: Any, policy: PointCloudPolicy, config: TrainConfig,
-              problems: list[Any]) -> tuple[float | None, float | None]:
-    """Return the deterministic success rates on the problems and on sampled tasks."""
+def _wide_episodes(config: TrainConfig) -> list[Any]:
+    """Return the wide-suite episodes a run evaluates on (none unless it asks for them)."""
+    from atr_tamp.suites import wide_episodes
+
+    if not config.eval_wide_episodes:
+        return []
+    return wide_episodes(config.skill, config.eval_wide_episodes, physics_hz=config.physics_hz)
+
+
+def _evaluate(env: Any, policy: PointCloudPolicy, config: TrainConfig, problems: list[Any],
+              wide: list[Any]) -> tuple[float | None, float | None, float | None]:
+    """Return the deterministic success rates on the problems, sampled and wide tasks."""
     from atr_tamp.sim.generate import InfeasibleScene
 
     # The same episodes at every evaluation (independent of the training generators), so
@@ -609,8 +629,8 @@ def _evaluate(env: Any, policy: PointCloudPolicy, config: TrainConfig,
     # 20 fresh tasks per evaluation, the untrained policy's rate alone moved by +-0.1.
     seeds = np.random.default_rng([config.seed, 1])
 
-    def run(task: Any | None) -> float:
-        seed = int(seeds.integers(2**31))
+    def run(task: Any | None, seed: int | None = None) -> float:
+        seed = int(seeds.integers(2**31)) if seed is None else seed
         try:
             obs, _ = env.reset(seed=seed, options={"task": task} if task is not None else None)
         except (InfeasibleScene, RuntimeError):
@@ -618,14 +638,17 @@ def _evaluate(env: Any, policy: PointCloudPolicy, config: TrainConfig,
         reward, _ = env.execute(policy.act(obs, deterministic=True))
         return float(reward)
 
-    problem_rate = sampled_rate = None
+    problem_rate = sampled_rate = wide_rate = None
     if problems and config.eval_episodes:
         rewards = [run(problems[k % len(problems)]) for k in range(config.eval_episodes)]
         problem_rate = float(np.mean(rewards))
     if config.eval_sampled_episodes:
         rewards = [run(None) for _ in range(config.eval_sampled_episodes)]
         sampled_rate = float(np.mean(rewards))
-    return problem_rate, sampled_rate
+    if wide:
+        # The suite's own seeds, drawn after the others: the other rates stay as they were.
+        wide_rate = float(np.mean([run(episode.task, episode.seed) for episode in wide]))
+    return problem_rate, sampled_rate, wide_rate
 
 
 def _allowed_steps(config: TrainConfig, successes: int, updates: int) -> int:
@@ -825,26 +848,29 @@ class _Run:
 
     # -- the steps of an iteration ---------------------------------------------------------
 
-    def evaluate(self, iteration: int, problems: list[Any], began: float) -> None:
-        """Evaluate the policy, add the curve's row and write the curve's files."""
+    def evaluate(self, iteration: int, episodes: tuple[list[Any], list[Any]],
+                 began: float) -> None:
+        """Evaluate the policy on (problems, wide episodes), add the curve's row, write it."""
         config = self.config
         clock = time.perf_counter()
-        problem_rate, sampled_rate = _evaluate(self.env, self.policy, config, problems)
+        problem_rate, sampled_rate, wide_rate = _evaluate(self.env, self.policy, config,
+                                                          *episodes)
         self.timings["eval"] += time.perf_counter() - clock
         clock = time.perf_counter()
         audited = {} if self.audit is None else self.audit.close_window(self.sampler)
         self.timings["audit"] += time.perf_counter() - clock
         recent = self.recent
         self.curve.append({"iteration": iteration, "problem_success": problem_rate,
-                           "sampled_success": sampled_rate,
+                           "sampled_success": sampled_rate, "wide_success": wide_rate,
                            "train_success": float(np.mean(recent)) if recent else None,
                            "successes_stored": len(self.replay.successes()),
                            "seconds": round(self.seconds_before + time.perf_counter() - began,
                                             2), **audited})
         write_curve_csv(self.out / CURVE_CSV, self.curve)
         write_curve_png(self.out / CURVE_PNG, self.curve, run_title(config))
+        wide = "" if wide_rate is None else f", wide {_rate(wide_rate)}"
         self.bar.say(f"[{self.label}] eval at {iteration}: problems "
-                     f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}")
+                     f"{_rate(problem_rate)}, sampled {_rate(sampled_rate)}{wide}")
 
     def prepare(self, iteration: int) -> tuple[Any, Job]:
         """Propose the iteration's task and draw its episode's seeds."""
@@ -923,7 +949,7 @@ class _Run:
         config = self.config
         self.env = SkillEnv(config.skill, points_per_object=config.points_per_object,
                             physics_hz=config.physics_hz, layout=self.layout)
-        problems = _problem_tasks(config)
+        episodes = (_problem_tasks(config), _wide_episodes(config))
         checkpoint_every = config.checkpoint_every or config.eval_every
         began = time.perf_counter()
         if config.collect_workers:
@@ -939,7 +965,7 @@ class _Run:
         try:
             if self.start == 0:
                 # The untrained policy's rates: where the learning curve starts from.
-                self.evaluate(0, problems, began)
+                self.evaluate(0, episodes, began)
             for iteration in range(self.start + 1, config.iterations + 1):
                 last = iteration == config.iterations
                 boundary = (iteration % config.eval_every == 0 or last
@@ -947,7 +973,7 @@ class _Run:
                 step(iteration, boundary)
                 self.bar.advance(iteration, self.status() if self.bar.due(iteration) else None)
                 if iteration % config.eval_every == 0 or last:
-                    self.evaluate(iteration, problems, began)
+                    self.evaluate(iteration, episodes, began)
                 if iteration % checkpoint_every == 0 or last:
                     self.write_checkpoint(iteration)
         finally:

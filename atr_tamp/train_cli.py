@@ -65,6 +65,9 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
                         help="evaluation episodes on the single-step problems (default 50)")
     parser.add_argument("--eval-sampled-episodes", type=int, default=None, metavar="N",
                         help="evaluation episodes on sampled feasible tasks (default 50)")
+    parser.add_argument("--eval-wide-episodes", type=int, default=None, metavar="N",
+                        help="evaluation episodes on the wide suite's first N tasks "
+                             "(default 0: none; see atr-eval --suite wide)")
     parser.add_argument("--points-per-object", type=int, default=None, metavar="P",
                         help="points in each object's cloud (default 128)")
     parser.add_argument("--scripted-warmup", type=int, default=None, metavar="N",
@@ -88,6 +91,7 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
 _FLAGS = {"skill": "skill", "sampler": "sampler", "iterations": "iterations", "seed": "seed",
           "eval_every": "eval_every", "eval_episodes": "eval_episodes",
           "eval_sampled_episodes": "eval_sampled_episodes",
+          "eval_wide_episodes": "eval_wide_episodes",
           "points_per_object": "points_per_object", "scripted_warmup":
           "scripted_warmup_iterations", "collect_workers": "collect_workers",
           "physics_hz": "physics_hz"}
@@ -150,8 +154,10 @@ def train_main(argv: Sequence[str] | None = None) -> int:
           f"({result.train_successes} successes, {result.infeasible} infeasible tasks)")
     if collected > 0:
         print("time: " + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()))
+    wide = ("" if summary["wide_success"] is None
+            else f", wide {summary['wide_success']}")
     print(f"final evaluation: problems {summary['problem_success']}, "
-          f"sampled {summary['sampled_success']}; files in {args.out}")
+          f"sampled {summary['sampled_success']}{wide}; files in {args.out}")
     if args.json:
         print(json.dumps(summary))
     return EXIT_OK

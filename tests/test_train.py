@@ -435,3 +435,35 @@ def test_the_skill_is_required_and_help_lists_the_registered_ones(tmp_path, caps
     with pytest.raises(SystemExit):
         train_main(["--help"])
     assert "place-onto" in capsys.readouterr().out
+
+
+def test_the_wide_suite_is_evaluated_when_asked_and_reported_as_its_own_column(
+        tmp_path, monkeypatch):
+    """The curve's wide_success is the run's policy's rate on the suite's first tasks."""
+    from atr_tamp.policy import load_policy
+    from atr_tamp.sim.env import SkillEnv
+    from atr_tamp.suites import wide_episodes
+    from atr_tamp.sweep_report import curve_tables, read_curve
+
+    monkeypatch.setenv("ATR_TAMP_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "run"
+    result = train(_tiny(iterations=3, eval_wide_episodes=3), out)
+    rows = read_curve(out)
+    assert all(0.0 <= row["wide_success"] <= 1.0 for row in rows)
+    assert result.to_json()["wide_success"] == rows[-1]["wide_success"]
+    policy = load_policy(out / "policy.pt", "place-onto")
+    env = SkillEnv("place-onto", points_per_object=16, layout=policy.layout)
+    rewards = []
+    for episode in wide_episodes("place-onto", 3):
+        observation, _ = env.reset(seed=episode.seed, options={"task": episode.task})
+        rewards.append(env.execute(policy.act(observation, deterministic=True))[0])
+    env.close()
+    assert rows[-1]["wide_success"] == pytest.approx(np.mean(rewards))
+    # The report gains the wide columns for runs that have them, and only then.
+    assert "Wide: start" in "\n".join(curve_tables({("place-onto", "atr"): [out]}))
+    plain = tmp_path / "plain"
+    train(_tiny(iterations=3), plain)
+    assert np.isnan(read_curve(plain)[-1]["wide_success"])
+    assert "Wide" not in "\n".join(curve_tables({("place-onto", "atr"): [plain]}))
+    with pytest.raises(ValueError, match="eval_wide_episodes must not be negative"):
+        _tiny(eval_wide_episodes=-1).validate()
