@@ -144,6 +144,70 @@ def range_table(groups: Groups, metrics: Sequence[tuple[str, str, str]] = METRIC
     return header, rows
 
 
+#: Student's t quantile (0.975) by degrees of freedom, for intervals over 2..11 seeds.
+_T_975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228)
+
+
+def mean_interval(values: Sequence[float]) -> tuple[float, float, float]:
+    """Return the mean of per-seed ``values`` and its 95% interval (Student's t).
+
+    One value has no interval (both ends NaN); beyond eleven, the normal quantile.
+    """
+    values = np.asarray(values, dtype=float)
+    mean = float(values.mean())
+    if len(values) < 2:
+        return mean, math.nan, math.nan
+    quantile = _T_975[len(values) - 2] if len(values) - 2 < len(_T_975) else 1.96
+    half = quantile * float(values.std(ddof=1)) / math.sqrt(len(values))
+    return mean, mean - half, mean + half
+
+
+def area_under_curve(steps: np.ndarray, rates: np.ndarray) -> float:
+    """Return the area under a rate curve over its steps, as a share of the whole (0..1)."""
+    if len(steps) < 2:
+        return float(rates[0]) if len(rates) else math.nan
+    area = float(np.sum((rates[1:] + rates[:-1]) / 2 * np.diff(steps)))
+    return area / float(steps[-1] - steps[0])
+
+
+def interval_table(groups: Groups, metrics: Sequence[tuple[str, str, str]] = METRICS[:2]
+                   ) -> tuple[list[str], list[list[str]]]:
+    """Return the header and rows of the final and area-under-curve rates, 95% intervals.
+
+    Per seed: the rate at the last evaluation all of a group's runs reached, and the area
+    under its curve up to there (the mean rate over the steps); each cell is the mean over
+    seeds with its 95% interval over seeds (Student's t; none for one seed).
+    """
+    header = ["Skill", "Sampler", "Seeds"]
+    for _, _, name in metrics:
+        header += [f"{name}: final [95%]", f"{name}: AUC [95%]"]
+    rows = []
+    for (skill, sampler), folders in groups.items():
+        cells = [f"`{skill}`", sampler]
+        seeds = 0
+        for metric, _, _ in metrics:
+            shown = band(folders, metric)
+            seeds = max(seeds, shown.seeds)
+            if not shown.seeds:
+                cells += ["–", "–"]
+                continue
+            curves = [read_curve(folder) for folder in folders]
+            per_seed = [np.array([next(row.get(metric, math.nan) for row in curve
+                                       if row["iteration"] == step) for step in shown.steps])
+                        for curve in curves if curve]
+            finals = mean_interval([rates[-1] for rates in per_seed])
+            areas = mean_interval([area_under_curve(shown.steps, rates) for rates in per_seed])
+            cells += [_with_interval(*finals), _with_interval(*areas)]
+        rows.append([*cells[:2], str(seeds), *cells[2:]])
+    return header, rows
+
+
+def _with_interval(mean: float, low: float, high: float) -> str:
+    if math.isnan(low):
+        return f"{mean:.2f}"
+    return f"{mean:.2f} [{max(low, 0.0):.2f}, {min(high, 1.0):.2f}]"
+
+
 def plot_groups(groups: Groups, path: Path) -> Path:
     """Plot every group's bands against environment steps (a column per skill), atomically."""
     from matplotlib.figure import Figure
@@ -187,9 +251,13 @@ def curve_tables(groups: Groups) -> list[str]:
     metrics = reported_metrics(groups)
     return [*markdown_table(summary_header(metrics), summary_rows(groups, metrics)), "",
             "Mean over seeds and over the evaluations in a range of steps (how many in "
-            "brackets):", "", *markdown_table(*range_table(groups, metrics))]
+            "brackets):", "", *markdown_table(*range_table(groups, metrics)), "",
+            "Final rate and area under the curve (the mean rate over the steps), mean over "
+            "seeds with its 95% interval over seeds (Student's t):", "",
+            *markdown_table(*interval_table(groups, metrics))]
 
 
-__all__ = ["EARLY_SHARE", "METRICS", "Band", "band", "curve_tables", "done_iterations",
-           "markdown_table", "plot_groups", "range_table", "read_curve", "reported_metrics",
-           "summary_header", "summary_rows"]
+__all__ = ["EARLY_SHARE", "METRICS", "Band", "area_under_curve", "band", "curve_tables",
+           "done_iterations", "interval_table", "markdown_table", "mean_interval",
+           "plot_groups", "range_table", "read_curve", "reported_metrics", "summary_header",
+           "summary_rows"]

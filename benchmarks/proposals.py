@@ -41,7 +41,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
-import yaml
+from _grid import skill_config as grid_config
 from _markdown import write_section
 
 from atr_tamp.sweep import Trial, plan_sweep, run_sweep
@@ -57,10 +57,7 @@ DIVERSITY = (("proposal_structures", "structures"), ("proposal_type_sets", "type
 
 def skill_config(args: argparse.Namespace, skill: str) -> TrainConfig:
     """Return the config of ``skill``'s runs: the file's shared fields, its own, ``--set``."""
-    data = yaml.safe_load(args.config.read_text()) or {}
-    own = (data.pop("skills", None) or {}).get(skill, {})
-    merged = {**data, **own, "skill": skill, "iterations": args.iterations, "log_every": 0}
-    return TrainConfig.from_dict(merged).with_settings(args.set)
+    return grid_config(args.config, skill, args.iterations, args.set)
 
 
 def grids(args: argparse.Namespace) -> list[tuple[str, Path, list[Trial]]]:

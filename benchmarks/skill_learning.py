@@ -8,16 +8,20 @@
 
 The grid of (skill, sampler, seed) is one ``atr-sweep`` (``atr_tamp.sweep``, on a local
 Ray, ``--jobs`` trials at a time, one core each) into ``--runs``: every trial is one
-``atr-train`` run in ``RUNS/<skill>/<sampler>/seed<S>/``, with the same budget,
-evaluation schedule and config file. The sweep is always resumed: a finished run is
-skipped and an unfinished one continues from its checkpoint up to ``--iterations``, so a
-budget too long for one sitting is run in parts by calling the script again with the same
-arguments.
+``atr-train`` run in ``RUNS/<skill>/<sampler>/seed<S>/``, with the same budget and
+evaluation schedule, configured by ``--config``: its top-level fields for every run, its
+``skills:`` mapping for each skill's own (``benchmarks/figure3.yaml``: each skill's
+shipped aid-free recipe, evaluated on the wide suite too). The sweep is always resumed:
+a finished run is skipped and an unfinished one continues from its checkpoint up to
+``--iterations``, so a budget too long for one sitting is run in parts by calling the
+script again with the same arguments.
 
 Then, from every run's ``learning_curve.csv``, it plots the mean and standard deviation
-over seeds of the deterministic success rate on feasible sampled tasks and on the
-skill's single-step problems against environment steps (one per training iteration),
-like the paper's Figure 3, and writes the final numbers between the markers
+over seeds of the deterministic success rate on feasible sampled tasks, on the skill's
+single-step problems and (for runs evaluated on them) on the wide suite's tasks against
+environment steps (one per training iteration), like the paper's Figure 3, and writes
+the numbers (with the final rates and the areas under the curves, 95% intervals over
+seeds) between the markers
 ``<!-- NAME:start -->`` and ``<!-- NAME:end -->`` of ``docs/benchmarks.md`` (``NAME`` is
 ``--section``, ``skill-learning-benchmark`` by default), whatever they show: the tables
 of ``atr-sweep``'s report (``atr_tamp.sweep_report``). Runs that have not reached
@@ -39,6 +43,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import yaml
+from _grid import skill_config
 from _markdown import write_section
 
 from atr_tamp.sweep import Trial, TrialState, plan_sweep, run_sweep
@@ -57,19 +62,23 @@ def markers(section: str) -> tuple[str, str]:
     return f"<!-- {section}:start -->", f"<!-- {section}:end -->"
 
 
-def base_config(args: argparse.Namespace) -> TrainConfig:
-    """Return the config every trial shares (its cell sets skill, sampler and seed)."""
-    config = TrainConfig.from_yaml(args.config) if args.config else TrainConfig()
-    config.iterations, config.eval_every = args.iterations, args.eval_every
+def skill_runs_config(args: argparse.Namespace, skill: str) -> TrainConfig:
+    """Return the config of ``skill``'s trials (each cell sets the sampler and the seed).
+
+    ``--config``'s shared fields and its ``skills:`` entry for ``skill``, with this call's
+    budget and evaluation schedule.
+    """
+    config = skill_config(args.config, skill, args.iterations)
+    config.eval_every = args.eval_every
     config.eval_episodes = config.eval_sampled_episodes = args.eval_episodes
-    config.log_every = 0
     return config
 
 
 def sweep(args: argparse.Namespace) -> list[TrialState]:
     """Run (or continue) the grid as one resumed sweep; return its trials' states."""
-    states = plan_sweep(base_config(args), args.skills, args.samplers, args.seeds,
-                        args.runs, resume=True)
+    states = [state for skill in args.skills
+              for state in plan_sweep(skill_runs_config(args, skill), [skill], args.samplers,
+                                      args.seeds, args.runs, resume=True)]
     return run_sweep(states, args.runs, cpus=args.jobs,
                      say=lambda line: print(line, file=sys.stderr, flush=True)).states
 
@@ -137,6 +146,8 @@ def section(finished: Sequence[Trial], args: argparse.Namespace, log: list[str])
                       f"--eval-episodes {args.eval_episodes}"]
                      + ([f"--config {args.config}"] if args.config else []))
     plot_path = os.path.relpath(args.plot, args.out.parent)
+    wide = max((skill_runs_config(args, skill).eval_wide_episodes for skill in args.skills),
+               default=0)
     lines = [
         markers(args.section)[0],
         f"## {args.title}",
@@ -148,11 +159,13 @@ def section(finished: Sequence[Trial], args: argparse.Namespace, log: list[str])
         f"{os.cpu_count()} CPUs, Python {platform.python_version()}; {args.jobs} runs at a "
         "time, one core each.",
         "",
-        "Every run is one `atr-train` run with the same budget and config; rates are the "
-        "deterministic policy's (the Gaussian's mean) on feasible tasks from `sample_task` "
-        "(*sampled*) and on the skill's five single-step problems, cycled (*problems*), "
-        f"{args.eval_episodes} episodes each per evaluation. *Start* is the untrained "
-        "policy (iteration 0). Mean and standard deviation are over seeds.",
+        "Every run is one `atr-train` run with the same budget and its skill's config; rates "
+        "are the deterministic policy's (the Gaussian's mean) on feasible tasks from "
+        "`sample_task` (*sampled*) and on the skill's five single-step problems, cycled "
+        f"(*problems*), {args.eval_episodes} episodes each per evaluation"
+        + (f", and on the wide suite's first {wide} tasks (*wide*)" if wide else "")
+        + ". *Start* is the untrained policy (iteration 0). Mean and standard deviation are "
+        "over seeds.",
         "",
         f"![ATR against Uniform]({plot_path})",
         "",
@@ -176,7 +189,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1))
     parser.add_argument("--runs", type=Path, default=REPO / "runs" / "skill_learning")
     parser.add_argument("--config", type=Path, default=None,
-                        help="YAML file of TrainConfig fields given to every run")
+                        help="YAML file of TrainConfig fields given to every run, and under "
+                             "skills: SKILL: those of each skill's runs")
     parser.add_argument("--keep", type=Path, default=None,
                         help="copy each finished run's curve, summary and config here")
     parser.add_argument("--report-only", action="store_true",
