@@ -519,6 +519,18 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
                   load_average: tuple[float, float, float] | None, seconds: float,
                   physics_hz: int = PHYSICS_HZ, ik_every: int = 1) -> str:
     """Return the Markdown section, markers included."""
+    lines = _report_header(command, rows, trips, load_average, seconds, physics_hz, ik_every)
+    lines += _episode_section(rows)
+    lines += _phase_section(rows)
+    lines += _round_trip_section(trips)
+    lines += _memory_section(rows, trips)
+    return "\n".join(lines) + "\n"
+
+
+def _report_header(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundTrip],
+                   load_average: tuple[float, float, float] | None, seconds: float,
+                   physics_hz: int, ik_every: int) -> list[str]:
+    """Return the section's opening: the command, the machine, the method and the targets."""
     now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     load = "" if load_average is None else (
         f"; load average (1 min) {load_average[0]:.2f} at start, "
@@ -567,6 +579,12 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
         "### Episodes",
         "",
     ]
+    return lines
+
+
+def _episode_section(rows: Sequence[SkillRow]) -> list[str]:
+    """Return the table of each skill's episode rate, floor and targets, and its legend."""
+    lines: list[str] = []
     lines += _table(
         ["Skill", "Episodes/s (wall)", "Episodes/s (CPU)", "Episode", "Scripted success",
          "Task draws", "Steps / episode", "Renders / episode", "Raw steps/s", "Render",
@@ -587,6 +605,13 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
         "Times in milliseconds. *Episode* is the mean wall time; *Render* the floor's "
         "`getCameraImage` alone.",
         "",
+    ]
+    return lines
+
+
+def _phase_section(rows: Sequence[SkillRow]) -> list[str]:
+    """Return the table of where an episode's time goes, by phase, and its legend."""
+    lines = [
         "### Where an episode's time goes",
         "",
         "Mean milliseconds per episode by phase, and in brackets the part of it spent in "
@@ -625,9 +650,13 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
         "bodies). *Control* is the primitive's time outside physics. *Physics per step* is "
         "the in-episode cost of a step (arm moving, contacts), *Raw step* the floor's.",
         "",
-        "### Round trip: generate, perceive, compare",
-        "",
     ]
+    return lines
+
+
+def _round_trip_section(trips: Sequence[RoundTrip]) -> list[str]:
+    """Return the table of the generate-perceive round trips, and its legend."""
+    lines = ["### Round trip: generate, perceive, compare", ""]
     lines += _table(
         ["Graphs", "Count", "Round trip holds", "Generate mean", "Generate median",
          "Generate p99", "Generate max", "Perceive + compare mean", "Failures"],
@@ -647,9 +676,13 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
         "container, hook, products; stacks, under, nextto, workspace facts); *task prior* "
         "are the scenes of `atr_tamp.sim.tasks.sample_task`, the four skills taking turns.",
         "",
-        "### Memory",
-        "",
     ]
+    return lines
+
+
+def _memory_section(rows: Sequence[SkillRow], trips: Sequence[RoundTrip]) -> list[str]:
+    """Return the table of peak memory after each part of the run, and its legend."""
+    lines = ["### Memory", ""]
     memory = [[f"after {row.skill}", f"{row.max_rss_mib:.0f}", f"{row.heap_peak_mib:.1f}"]
               for row in rows]
     memory += [[f"after round trip ({trip.source})", f"{trip.max_rss_mib:.0f}", "–"]
@@ -665,7 +698,7 @@ def format_report(command: str, rows: Sequence[SkillRow], trips: Sequence[RoundT
         "",
         END_MARKER,
     ]
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 # -- command line -------------------------------------------------------------------------------
