@@ -5,7 +5,10 @@
 # benchmarks/aid_free_push_under.yaml, its best aid-free recipe) but the sampler, the budget
 # and the evaluations, which the grid sets. Evaluations every 1000 steps: the five
 # single-step problems (50 episodes in all), 50 default-suite tasks and the first 50 tasks
-# of the wide suite; the proposal audit on 50 proposals a window.
+# of the wide suite; the proposal audit on 50 proposals a window. The scoring samplers (ATR,
+# its ablations, VDS) score 32 candidates a proposal, as the recipes do, but on pull-with
+# 128: on its prior 0.3% of draws are feasible, and with 128 ATR's proposals were 5.3x as
+# often feasible as Uniform's against 4.2x with 64 (docs/benchmarks.md, proposals-applicable).
 eval_every: 1000
 eval_episodes: 50
 eval_sampled_episodes: 50
@@ -22,6 +25,7 @@ skills:
       initial_std: 0.01
   pull-with:
     updates_per_success: 1
+    sampler_batch: 128
     policy:
       action_frame: handle
       heights: reference
