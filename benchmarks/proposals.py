@@ -190,7 +190,9 @@ def section(finished: Sequence[tuple[str, Path, Trial]], args: argparse.Namespac
              "(two windows a run), so with one seed a difference of one or two structures "
              "is noise; *successes* are training episodes, *AUC* V's against feasibility "
              "on a fixed set of prior draws. Rows with a setting in brackets are ATR with "
-             "that one setting changed from its default (temperature 0.05, beta 0.1).", ""]
+             "that one setting changed from its default (temperature 0.05, beta 0.1, "
+             f"{skill_config(args, args.skills[0]).sampler_batch} candidates a proposal); "
+             "the targets line checks the default ATR row.", ""]
     for skill in args.skills:
         lines += [f"**{skill}**", "", *table(figures, skill), "", targets(figures, skill), ""]
     lines.append(f"<!-- {args.section}:end -->")
