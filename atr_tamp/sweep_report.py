@@ -56,18 +56,20 @@ class Band:
     mean: np.ndarray
     std: np.ndarray
     seeds: int
+    values: np.ndarray
+    """Each seed's rates at ``steps`` (seeds, steps)."""
 
 
 def band(folders: Sequence[Path], metric: str) -> Band:
     """Return ``metric``'s band over the runs in ``folders`` (those with a curve)."""
     curves = [curve for curve in (read_curve(folder) for folder in folders) if curve]
     if not curves:
-        return Band(np.zeros(0), np.zeros(0), np.zeros(0), 0)
+        return Band(np.zeros(0), np.zeros(0), np.zeros(0), 0, np.zeros((0, 0)))
     common = sorted(set.intersection(*({row["iteration"] for row in curve} for curve in curves)))
     values = np.array([[next(row.get(metric, math.nan) for row in curve
                               if row["iteration"] == it)
                         for it in common] for curve in curves])
-    return Band(np.array(common), values.mean(axis=0), values.std(axis=0), len(curves))
+    return Band(np.array(common), values.mean(axis=0), values.std(axis=0), len(curves), values)
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
@@ -191,12 +193,9 @@ def interval_table(groups: Groups, metrics: Sequence[tuple[str, str, str]] = MET
             if not shown.seeds:
                 cells += ["–", "–"]
                 continue
-            curves = [read_curve(folder) for folder in folders]
-            per_seed = [np.array([next(row.get(metric, math.nan) for row in curve
-                                       if row["iteration"] == step) for step in shown.steps])
-                        for curve in curves if curve]
-            finals = mean_interval([rates[-1] for rates in per_seed])
-            areas = mean_interval([area_under_curve(shown.steps, rates) for rates in per_seed])
+            finals = mean_interval(shown.values[:, -1])
+            areas = mean_interval([area_under_curve(shown.steps, rates)
+                                   for rates in shown.values])
             cells += [_with_interval(*finals), _with_interval(*areas)]
         rows.append([*cells[:2], str(seeds), *cells[2:]])
     return header, rows
