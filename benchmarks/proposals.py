@@ -175,8 +175,8 @@ def section(finished: Sequence[tuple[str, Path, Trial]], args: argparse.Namespac
                       *([f"--section {args.section} --title '{args.title}'"]
                         if args.section != DEFAULT_SECTION else [])])
     figures = means(finished, args)
-    applicable = any(item.replace(" ", "") == "applicable_targets=true" for item in args.set)
-    prior = ("its targets among the pairs the action applies to" if applicable
+    shared = skill_config(args, args.skills[0])
+    prior = ("its targets among the pairs the action applies to" if shared.applicable_targets
              else "typed targets")
     lines = [f"<!-- {args.section}:start -->", f"## {args.title}", "",
              f"Produced by `python benchmarks/proposals.py {flags}` on "
@@ -191,7 +191,7 @@ def section(finished: Sequence[tuple[str, Path, Trial]], args: argparse.Namespac
              "is noise; *successes* are training episodes, *AUC* V's against feasibility "
              "on a fixed set of prior draws. Rows with a setting in brackets are ATR with "
              "that one setting changed from its default (temperature 0.05, beta 0.1, "
-             f"{skill_config(args, args.skills[0]).sampler_batch} candidates a proposal); "
+             f"{shared.sampler_batch} candidates a proposal); "
              "the targets line checks the default ATR row.", ""]
     for skill in args.skills:
         lines += [f"**{skill}**", "", *table(figures, skill), "", targets(figures, skill), ""]
