@@ -98,10 +98,10 @@ def _problems_digest(skill: str) -> str:
     The problems suite's constant is searched on those files: an edited problem is a new
     suite, and its cached constant would be stale.
     """
-    from atr_tamp.suites import problem_folder
+    from atr_tamp.suites import problem_files
 
     digest = hashlib.sha256()
-    for path in sorted(problem_folder(skill).glob("*.pddl")):
+    for path in problem_files(skill):
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
 

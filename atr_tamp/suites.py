@@ -64,6 +64,12 @@ def problem_folder(skill: str) -> Path:
     return Path(own) if own is not None else single_step_dir(skill)
 
 
+def problem_files(skill: str) -> list[Path]:
+    """Return a skill's single-step problem files, sorted (none when it has no folder)."""
+    folder = problem_folder(skill)
+    return sorted(folder.glob("*.pddl")) if folder.is_dir() else []
+
+
 def suite_episodes(skill: str, suite: str, episodes: int, seed: int = 0,
                    physics_hz: int | None = None,
                    progress: Callable[[str], None] | None = None) -> list[SuiteEpisode]:
@@ -83,10 +89,9 @@ def suite_episodes(skill: str, suite: str, episodes: int, seed: int = 0,
     if suite == "problems":
         from atr_tamp.sim.tasks import task_from_problem
 
-        folder = problem_folder(skill)
-        files = sorted(folder.glob("*.pddl")) if folder.is_dir() else []
+        files = problem_files(skill)
         if not files:
-            raise ValueError(f"{skill} has no single-step problems ({folder})")
+            raise ValueError(f"{skill} has no single-step problems ({problem_folder(skill)})")
         tasks = [task_from_problem(path, skill) for path in files]
         return [SuiteEpisode(tasks[k % len(tasks)], seed + k) for k in range(episodes)]
     return wide_episodes(skill, episodes, physics_hz=physics_hz, progress=progress)
@@ -171,5 +176,5 @@ def _extend(skill: str, seed: int, physics_hz: int, kept: list[int], tried: int,
     return kept, tried
 
 
-__all__ = ["SUITES", "WIDE_SEED", "SuiteEpisode", "cache_dir", "problem_folder",
+__all__ = ["SUITES", "WIDE_SEED", "SuiteEpisode", "cache_dir", "problem_files", "problem_folder",
            "suite_episodes", "wide_episodes"]
