@@ -8,12 +8,16 @@ A caller asks for one of ``POLICIES``: ``scripted`` (every skill's heuristic),
 was trained on (:func:`~atr_tamp.sim.observation.skill_observation`) and acts with its
 mean action (of the peak component, for a mixture; see ``PointCloudPolicy.forward``), or,
 asked to explore (the closed loop's retries), with a seeded sample of its Gaussian.
+A skill library other than the shipped checkpoints (``--checkpoint SKILL=FILE`` of
+``atr-plan`` and ``atr-eval``) is a registry whose skills carry those checkpoints
+(:func:`checkpoint_overrides`, ``SkillRegistry.with_checkpoints``).
 """
 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -32,6 +36,24 @@ POLICIES = ("scripted", "learned", "auto")
 
 class PolicyUnavailable(LookupError):
     """Raised when a learned policy is asked for but a skill has no usable checkpoint."""
+
+
+def checkpoint_overrides(values: Sequence[str]) -> dict[str, Path]:
+    """Return ``{skill: checkpoint}`` from ``SKILL=FILE`` values (``--checkpoint``).
+
+    Raises:
+        ValueError: for a value without ``=``, an empty side, or a skill named twice.
+    """
+    overrides: dict[str, Path] = {}
+    for value in values:
+        skill, sep, file = value.partition("=")
+        if not sep or not skill.strip() or not file.strip():
+            raise ValueError(f"--checkpoint {value!r}: give SKILL=FILE, e.g. "
+                             f"place-onto=runs/place-onto/policy.pt")
+        if skill.strip() in overrides:
+            raise ValueError(f"--checkpoint names skill {skill.strip()!r} twice")
+        overrides[skill.strip()] = Path(file.strip())
+    return overrides
 
 
 def load_skill_policy(skill: Skill) -> PointCloudPolicy:

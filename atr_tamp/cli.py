@@ -81,6 +81,9 @@ def _plan_parser() -> argparse.ArgumentParser:
                         help="skill policies (%(choices)s): scripted heuristics, learned "
                              "checkpoints, or auto (learned where a checkpoint exists; the "
                              "default)")
+    parser.add_argument("--checkpoint", action="append", default=[], metavar="SKILL=FILE",
+                        help="act with this policy checkpoint (e.g. a run's policy.pt) for "
+                             "SKILL instead of the shipped one; repeat for other skills")
     return parser
 
 
@@ -136,6 +139,8 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
         print(f"atr-plan: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     domain_path = args.domain or default_domain_path()
+    if args.checkpoint and (args.symbolic or args.policy == "scripted"):
+        parser.error("--checkpoint is for the closed loop with --policy learned or auto")
     if not args.symbolic:
         return _plan_in_simulation(args)
     limits = Limits(args.timeout, args.max_memory)
@@ -230,11 +235,12 @@ def _plugin_fragments(prog: str, quiet: bool = False) -> list[Path]:
 def _plan_in_simulation(args: argparse.Namespace) -> int:
     """Run the closed loop on the problem in simulation; return the exit code."""
     # The simulator is imported here so that ``atr-plan --symbolic`` does not pay for it.
+    from atr_tamp.acting import checkpoint_overrides
     from atr_tamp.executor import PolicyUnavailable, execute_problem
     from atr_tamp.scene_graph import SceneGraphError, from_pddl_problem
     from atr_tamp.sim.generate import InfeasibleScene
     from atr_tamp.sim.recording import write_gif
-    from atr_tamp.skill import SkillError
+    from atr_tamp.skill import REGISTRY, SkillError
 
     def show(step) -> None:
         verdict = "success" if step.success else f"failure ({step.message or 'not reached'})"
@@ -245,11 +251,14 @@ def _plan_in_simulation(args: argparse.Namespace) -> int:
 
     shown: list = []
     try:
+        library = (REGISTRY.with_checkpoints(checkpoint_overrides(args.checkpoint))
+                   if args.checkpoint else None)
         domain, problem = _load(args.domain, args.problem)
         sizes = from_pddl_problem(args.problem.read_text(), str(args.problem)).start.sizes()
         execution, frames = execute_problem(domain, problem, sizes=sizes, seed=args.seed,
                                             gui=args.gui, policy=args.policy,
-                                            record=args.record is not None, on_step=show)
+                                            record=args.record is not None, on_step=show,
+                                            registry=library)
     except (PDDLError, SceneGraphError, InfeasibleScene, PolicyUnavailable, SkillError,
             ValueError) as error:
         print(f"atr-plan: error: {error}", file=sys.stderr)

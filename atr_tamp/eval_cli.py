@@ -9,7 +9,9 @@ baselines a learned policy must beat, ``constant`` (the best single action, foun
 search and cached: ``atr_tamp.baselines``) and ``untrained``, both in the parametrization
 (action frame, heights) of the checkpoint, or of ``--frame`` / ``--heights``.
 
-``atr-eval PROBLEM ...`` runs the closed loop on sequential problems.
+``atr-eval PROBLEM ...`` runs the closed loop on sequential problems, with the shipped
+checkpoints or, for ``--checkpoint SKILL=FILE``, that skill's (a skill library of one's
+own); it names each learned skill's checkpoint and the aids it was trained with.
 
 Exit codes: 0 the episodes ran (whatever the success rate); 2 bad input (unknown skill,
 policy or suite, bad flag, unreadable task folder or checkpoint).
@@ -64,10 +66,12 @@ def _eval_parser() -> argparse.ArgumentParser:
                         help="with --skill: default, generated feasible tasks; wide, sizes "
                              "over each type's whole range, tasks the scripted policy "
                              "solves; problems, the skill's single-step problems")
-    parser.add_argument("--checkpoint", type=Path, default=None, metavar="FILE",
+    parser.add_argument("--checkpoint", action="append", default=[], metavar="FILE",
                         help="with --skill and --policy learned: act with this policy "
                              "checkpoint (e.g. a run's policy.pt) instead of the shipped one; "
-                             "with constant or untrained: take its action frame and heights")
+                             "with constant or untrained: take its action frame and heights. "
+                             "With PROBLEMs and --policy learned or auto: SKILL=FILE, that "
+                             "skill's checkpoint in the closed loop (repeat for others)")
     parser.add_argument("--frame", choices=ACTION_FRAMES, default=None,
                         help="with --policy constant or untrained: the action frame "
                              "(default: the checkpoint's, else world)")
@@ -245,54 +249,35 @@ def _aids_text(aids: list[dict] | None) -> str:
 
 def _evaluate_sequential(args: argparse.Namespace) -> int:
     """Run the closed loop on each problem for ``args.episodes`` seeds; print the rates."""
-    from atr_tamp.executor import Executor, PolicyUnavailable, execute_problem, initial_scene
+    from atr_tamp.executor import Executor, PolicyUnavailable, initial_scene
     from atr_tamp.scene_graph import SceneGraphError, from_pddl_problem
     from atr_tamp.sim.generate import InfeasibleScene, check_realisable
     from atr_tamp.sim.recording import RecordingWorld, write_gif
-    from atr_tamp.skill import SkillError
+    from atr_tamp.skill import REGISTRY, SkillError
 
     started = time.perf_counter()
     rows, frames = [], []
-    world = RecordingWorld(seed=args.seed, physics_hz=args.physics_hz)
+    acting: dict[str, dict] = {}  # the learned skills: checkpoint and aids
+    world = None
     try:
+        library = REGISTRY.with_checkpoints(args.library) if args.library else None
+        world = RecordingWorld(seed=args.seed, physics_hz=args.physics_hz)
         for path in args.problems:
             domain, problem = _load(None, path)
             sizes = from_pddl_problem(path.read_text(), str(path)).start.sizes()
             # A problem no scene can realise is bad input; it fails before any episode.
             check_realisable(initial_scene(problem, sizes))
-            executor = Executor(world, domain, policy=args.policy)
-            successes, unbuilt, skills = 0, 0, []
-            for episode in range(args.episodes):
-                record = args.record is not None and episode == 0
-                label = f"{problem.name} episode {episode + 1}/{args.episodes}"
-                try:
-                    execution, shot = execute_problem(domain, problem, sizes=sizes,
-                                                      seed=args.seed + episode, record=record,
-                                                      executor=executor)
-                except InfeasibleScene as error:
-                    # Rejection sampling ran out of attempts for this seed: a failed
-                    # episode, counted apart, not a reason to stop the evaluation.
-                    unbuilt += 1
-                    skills.append(0)
-                    print(f"{label}: failure: the initial state could not be built: {error}")
-                    continue
-                frames.extend(shot)
-                successes += execution.success
-                skills.append(execution.skills_used)
-                print(f"{label}: "
-                      f"{'success' if execution.success else 'failure: ' + execution.reason}"
-                      f" ({execution.skills_used} skills)")
-            rows.append({"problem": problem.name, "file": str(path),
-                         "episodes": args.episodes,
-                         "success_rate": successes / args.episodes,
-                         "mean_skills": sum(skills) / len(skills),
-                         "unbuilt_episodes": unbuilt})
+            executor = Executor(world, domain, policy=args.policy, registry=library)
+            _name_learned(executor, acting)
+            row = _closed_loop_episodes(args, executor, domain, problem, sizes, frames)
+            rows.append({"problem": problem.name, "file": str(path), **row})
     except (PDDLError, SceneGraphError, InfeasibleScene, PolicyUnavailable, SkillError,
             ValueError, OSError) as error:
         print(f"atr-eval: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     finally:
-        world.close()
+        if world is not None:
+            world.close()
     seconds = time.perf_counter() - started
     for row in rows:
         print(f"{row['problem']}: {row['success_rate']:.0%} of {row['episodes']} episodes "
@@ -301,8 +286,77 @@ def _evaluate_sequential(args: argparse.Namespace) -> int:
         write_gif(args.record, frames)
         print(f"wrote {len(frames)} frames to {args.record}")
     if args.json:
-        print(json.dumps({"policy": args.policy, "tasks": rows, "seconds": round(seconds, 3)}))
+        print(json.dumps({"policy": args.policy, "learned": acting, "tasks": rows,
+                          "seconds": round(seconds, 3)}))
     return EXIT_OK
+
+
+def _name_learned(executor: Any, acting: dict[str, dict]) -> None:
+    """Print each learned skill's checkpoint and aids once; keep them in ``acting``."""
+    for name, network in executor.policies.learned.items():
+        if name not in acting:
+            acting[name] = {"checkpoint": str(executor.registry.get(name).checkpoint),
+                            "aids": network.aids}
+            print(f"{name} checkpoint {acting[name]['checkpoint']}: trained with "
+                  f"{_aids_text(network.aids)}")
+
+
+def _closed_loop_episodes(args: argparse.Namespace, executor: Any, domain: Any, problem: Any,
+                          sizes: dict, frames: list) -> dict[str, Any]:
+    """Run one problem's episodes; print each; return its row (rate, skills, unbuilt)."""
+    from atr_tamp.executor import execute_problem
+    from atr_tamp.sim.generate import InfeasibleScene
+
+    successes, unbuilt, skills = 0, 0, []
+    for episode in range(args.episodes):
+        record = args.record is not None and episode == 0
+        label = f"{problem.name} episode {episode + 1}/{args.episodes}"
+        try:
+            execution, shot = execute_problem(domain, problem, sizes=sizes,
+                                              seed=args.seed + episode, record=record,
+                                              executor=executor)
+        except InfeasibleScene as error:
+            # Rejection sampling ran out of attempts for this seed: a failed episode,
+            # counted apart, not a reason to stop the evaluation.
+            unbuilt += 1
+            skills.append(0)
+            print(f"{label}: failure: the initial state could not be built: {error}")
+            continue
+        frames.extend(shot)
+        successes += execution.success
+        skills.append(execution.skills_used)
+        print(f"{label}: {'success' if execution.success else 'failure: ' + execution.reason}"
+              f" ({execution.skills_used} skills)")
+    return {"episodes": args.episodes, "success_rate": successes / args.episodes,
+            "mean_skills": sum(skills) / len(skills), "unbuilt_episodes": unbuilt}
+
+
+def _checkpoint_args(parser: argparse.ArgumentParser, args: argparse.Namespace
+                     ) -> tuple[Path | None, dict[str, Path]]:
+    """Return ``--checkpoint`` as the skill's one file, or the closed loop's library.
+
+    Exits with a usage error (2) for a combination that does not use it.
+    """
+    from atr_tamp.acting import checkpoint_overrides
+
+    if not args.checkpoint:
+        return None, {}
+    if args.problems:
+        if args.policy not in ("learned", "auto"):
+            parser.error("--checkpoint SKILL=FILE with problems needs --policy learned or auto")
+        try:
+            return None, checkpoint_overrides(args.checkpoint)
+        except ValueError as error:
+            parser.error(str(error))
+    if args.policy not in ("learned", "constant", "untrained"):
+        parser.error("--checkpoint needs --skill SKILL and --policy learned (or constant, "
+                     "untrained)")
+    if len(args.checkpoint) > 1:
+        parser.error("--skill takes one --checkpoint FILE")
+    skill, sep, file = args.checkpoint[0].partition("=")
+    if sep and skill == args.skill:
+        return Path(file), {}
+    return Path(args.checkpoint[0]), {}
 
 
 def eval_main(argv: Sequence[str] | None = None) -> int:
@@ -317,10 +371,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         parser.error("--record writes a GIF: give a file name ending in .gif")
     if bool(args.problems) == (args.skill is not None):
         parser.error("give either --skill SKILL or sequential PROBLEM files, not both")
-    if args.checkpoint is not None and (
-            args.problems or args.policy not in ("learned", "constant", "untrained")):
-        parser.error("--checkpoint needs --skill SKILL and --policy learned (or constant, "
-                     "untrained)")
+    args.checkpoint, args.library = _checkpoint_args(parser, args)
     if (args.frame or args.heights) and args.policy not in ("constant", "untrained"):
         parser.error("--frame and --heights are for --policy constant or untrained")
     if args.problems:

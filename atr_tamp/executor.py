@@ -309,6 +309,7 @@ def execute_problem(domain: Domain, problem, *, sizes=None, seed: int = 0, gui: 
                     policy: str = "auto", record: bool = False,
                     on_step: Callable[[Step], None] | None = None,
                     executor: Executor | None = None,
+                    registry: SkillRegistry | None = None,
                     ) -> tuple[Execution, list[np.ndarray]]:
     """Build a problem's initial state in simulation and run the closed loop on it.
 
@@ -323,6 +324,8 @@ def execute_problem(domain: Domain, problem, *, sizes=None, seed: int = 0, gui: 
         on_step: called after each executed skill.
         executor: reuse this executor and its world (reset first) instead of opening a
             new world; with ``record`` its world must be a ``RecordingWorld``.
+        registry: the skills of a new executor (the process-wide registry when None;
+            e.g. ``REGISTRY.with_checkpoints(...)`` for another skill library).
 
     Returns:
         The execution record and, with ``record``, the frames of the rollout.
@@ -336,7 +339,8 @@ def execute_problem(domain: Domain, problem, *, sizes=None, seed: int = 0, gui: 
 
     owned = executor is None
     if executor is None:
-        executor = Executor(RecordingWorld(gui=gui, seed=seed), domain, policy=policy)
+        executor = Executor(RecordingWorld(gui=gui, seed=seed), domain, policy=policy,
+                            registry=registry)
     world = executor.world
     try:
         world.reset(seed=seed)

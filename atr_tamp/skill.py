@@ -344,6 +344,30 @@ class SkillRegistry:
                 raise SkillError(f"skill {name!r} takes {skill.arity} targets but the action "
                                  f"in {where} has {len(action.parameters)} parameters")
 
+    def with_checkpoints(self, checkpoints: Mapping[str, Path]) -> SkillRegistry:
+        """Return a registry of the same skills, those named acting with other checkpoints.
+
+        A skill library for the closed loop: e.g. the policies one sampler trained. The
+        registry itself is not changed.
+
+        Raises:
+            SkillError: for a name that is not a registered skill.
+            ValueError: for a checkpoint file that does not exist.
+        """
+        import dataclasses
+
+        library = SkillRegistry()
+        library._loaded = True
+        library._failures = self.failures
+        for name in self.names():
+            library._skills[name], library._origins[name] = self._skills[name], self._origins[name]
+        for name, path in checkpoints.items():
+            skill = self.get(name)
+            if not Path(path).is_file():
+                raise ValueError(f"no checkpoint file {path} (for skill {name!r})")
+            library._skills[name] = dataclasses.replace(skill, checkpoint=Path(path))
+        return library
+
     def unregister(self, name: str) -> None:
         """Remove a skill (for tests and interactive sessions)."""
         self._skills.pop(name, None)

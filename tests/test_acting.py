@@ -168,3 +168,70 @@ def test_atr_eval_refuses_a_checkpoint_it_cannot_use(checkpoint, tmp_path, capsy
     with pytest.raises(SystemExit) as exit_info:
         eval_main(["--skill", "place-onto", "--checkpoint", str(checkpoint)])
     assert exit_info.value.code == 2
+
+
+def test_a_library_replaces_only_the_named_skills_checkpoints(checkpoint, tmp_path):
+    from atr_tamp.skill import REGISTRY, SkillError
+
+    shipped = {name: REGISTRY.get(name).checkpoint for name in REGISTRY.names()}
+    library = REGISTRY.with_checkpoints({"place-onto": checkpoint})
+    assert library.get("place-onto").checkpoint == checkpoint
+    assert {name: library.get(name).checkpoint for name in library.names()
+            if name != "place-onto"} == {k: v for k, v in shipped.items() if k != "place-onto"}
+    assert {name: REGISTRY.get(name).checkpoint for name in REGISTRY.names()} == shipped
+    with pytest.raises(SkillError, match="unknown skill 'no-such-skill'"):
+        REGISTRY.with_checkpoints({"no-such-skill": checkpoint})
+    with pytest.raises(ValueError, match="missing.pt"):
+        REGISTRY.with_checkpoints({"place-onto": tmp_path / "missing.pt"})
+
+
+def test_the_closed_loop_acts_with_a_library_s_checkpoint(world, checkpoint):
+    from atr_tamp.skill import REGISTRY
+
+    executor = Executor(world, DOMAIN, policy="auto",
+                        registry=REGISTRY.with_checkpoints({"place-onto": checkpoint}))
+    bias = executor.policies.learned["place-onto"].mean_out.bias
+    torch.testing.assert_close(bias, PointCloudPolicy.load(checkpoint, "place-onto").mean_out.bias)
+    shipped = PointCloudPolicy.load(REGISTRY.get("place-onto").checkpoint, "place-onto")
+    assert not torch.equal(bias, shipped.mean_out.bias)
+
+
+def test_atr_eval_closed_loop_names_the_library_it_acted_with(checkpoint, capsys):
+    code = eval_main(["salt_in_container", "--policy", "auto", "--episodes", "1",
+                      "--checkpoint", f"place-onto={checkpoint}", "--json"])
+    assert code == 0
+    out = capsys.readouterr().out
+    report = json.loads(out.strip().splitlines()[-1])
+    assert report["learned"]["place-onto"]["checkpoint"] == str(checkpoint)
+    assert f"place-onto checkpoint {checkpoint}: trained with" in out
+    assert report["tasks"][0]["episodes"] == 1
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--checkpoint", "place-onto"], "give SKILL=FILE"),
+    (["--checkpoint", "no-such-skill=x.pt"], "unknown skill 'no-such-skill'"),
+    (["--checkpoint", "place-onto=missing.pt"], "no checkpoint file missing.pt"),
+    (["--checkpoint", "place-onto=a.pt", "--checkpoint", "place-onto=b.pt"], "twice"),
+    (["--policy", "scripted", "--checkpoint", "place-onto=a.pt"], "--policy learned or auto"),
+])
+def test_atr_eval_closed_loop_refuses_a_bad_checkpoint_argument(extra, message, capsys):
+    argv = ["salt_in_container", "--policy", "auto", "--episodes", "1", *extra]
+    try:
+        code = eval_main(argv)
+    except SystemExit as exit_info:  # argparse's usage errors
+        code = exit_info.code
+    assert code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_atr_plan_takes_a_skill_s_checkpoint(checkpoint, capsys):
+    from atr_tamp.cli import plan_main
+
+    assert plan_main(["salt_in_container", "--policy", "learned",
+                      "--checkpoint", f"pull-with={checkpoint}"]) == 2
+    assert "expected 'pull-with'" in capsys.readouterr().err
+    assert plan_main(["salt_in_container", "--checkpoint", "place-onto=missing.pt"]) == 2
+    assert "no checkpoint file missing.pt" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:
+        plan_main(["salt_in_container", "--symbolic", "--checkpoint", f"place-onto={checkpoint}"])
+    assert exit_info.value.code == 2
