@@ -20,18 +20,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 from collections.abc import Sequence
 from datetime import datetime, timezone
 from pathlib import Path
 
+from _atr_eval import REPO, atr_eval_json
 from _markdown import write_section
 
 from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.skill import REGISTRY
 
-REPO = Path(__file__).resolve().parent.parent
 START_MARKER = "<!-- shipped-skills:start -->"
 END_MARKER = "<!-- shipped-skills:end -->"
 #: Targets: the learned rate on the default suite and the problems, and its lead over
@@ -39,7 +37,6 @@ END_MARKER = "<!-- shipped-skills:end -->"
 LEARNED_TARGET, WIDE_LEAD = 0.8, 0.25
 SEEDS = {"default": 2000, "problems": 1000, "wide": 0}
 POLICIES = ("learned", "constant", "scripted", "untrained")
-_EVAL = "import sys; from atr_tamp.eval_cli import eval_main; sys.exit(eval_main(sys.argv[1:]))"
 
 
 def checkpoint_path(folder: Path, skill: str) -> Path:
@@ -51,15 +48,10 @@ def evaluate(skill: str, policy: str, suite: str, episodes: int, checkpoint: Pat
              physics_hz: int = PHYSICS_HZ) -> dict:
     """Run ``atr-eval`` once and return its JSON report."""
     argv = ["--skill", skill, "--policy", policy, "--suite", suite, "--episodes",
-            str(episodes), "--seed", str(SEEDS[suite]), "--physics-hz", str(physics_hz),
-            "--json"]
+            str(episodes), "--seed", str(SEEDS[suite]), "--physics-hz", str(physics_hz)]
     if checkpoint is not None:
         argv += ["--checkpoint", str(checkpoint)]
-    done = subprocess.run([sys.executable, "-c", _EVAL, *argv], capture_output=True,
-                          text=True, cwd=REPO, check=False)
-    if done.returncode != 0:
-        raise RuntimeError(f"atr-eval {' '.join(argv)} failed:\n{done.stderr}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return atr_eval_json(argv)
 
 
 def _cell(report: dict | None) -> str:
