@@ -170,6 +170,22 @@ def test_log_distance_diversity_is_the_log_of_the_same_neighbour_distance():
         ATRConfig(diversity="entropy")
 
 
+def test_a_value_gated_diversity_counts_only_as_far_as_v_expects_success():
+    def scored(gate: str):
+        sampler = ATRSampler(SKILL, np.random.default_rng(0),
+                             ATRConfig(gradient_steps=0, diversity_gate=gate, beta=0.5))
+        sampler.update([(_task(1), 1.0)] * 20 + [(_task(2), 1.0)] * 3)
+        return sampler.scores(to_vectors([_task(1), _task(5), _task(3)]))
+
+    plain, gated = scored("none"), scored("value")
+    np.testing.assert_allclose(gated.diversity, plain.diversity)  # d itself is the same
+    np.testing.assert_allclose(gated.score, gated.value * (1 + 0.5 * gated.diversity),
+                               atol=1e-6)
+    assert np.all(gated.score[1:] < plain.score[1:] - 1e-4)  # V < 1: novelty discounted
+    with pytest.raises(ValueError, match="diversity_gate must be one of none, value"):
+        ATRConfig(diversity_gate="success")
+
+
 def test_epsilon_greedy_share():
     draws = 3000
     sampler = ATRSampler(SKILL, np.random.default_rng(0), ATRConfig(batch_size=2))

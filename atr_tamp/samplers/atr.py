@@ -49,6 +49,8 @@ from atr_tamp.task_encoder import TaskEncoder
 DISTANCE_FLOOR = 1e-3
 #: The ways d enters the score (``ATRConfig.diversity``).
 DIVERSITY_TERMS = ("distance", "log_distance")
+#: What d is weighted by in the score (``ATRConfig.diversity_gate``).
+DIVERSITY_GATES = ("none", "value")
 
 
 @dataclass
@@ -81,18 +83,28 @@ class ATRConfig(ValueLearningConfig):
     distance times the embedding's dimension, plus a constant: the log makes d
     independent of the embedding's scale and penalises a near-copy of a stored task
     more than it rewards one far from all of them."""
+    diversity_gate: str = "none"
+    """What weights d in f: ``"none"`` (the paper's, f = V + beta d) or ``"value"``,
+    f = V + beta V d, so that novelty counts only as far as V expects success. A
+    deviation from the paper, measured in ``benchmarks/atr_terms.py``: on these priors d
+    prefers infeasible tasks (ROC-AUC 0.20 against feasibility, place-onto and
+    pull-with), since what is far from the tasks trained on is mostly what cannot be
+    done."""
 
     def __post_init__(self) -> None:
         if self.diversity not in DIVERSITY_TERMS:
             raise ValueError(f"diversity must be one of {', '.join(DIVERSITY_TERMS)}, "
                              f"got {self.diversity!r}")
+        if self.diversity_gate not in DIVERSITY_GATES:
+            raise ValueError(f"diversity_gate must be one of {', '.join(DIVERSITY_GATES)}, "
+                             f"got {self.diversity_gate!r}")
 
 
 class Scores(NamedTuple):
     """The score of each candidate task and its two terms, as numpy arrays."""
 
     score: np.ndarray
-    """f(w) = value_weight * value + beta * diversity."""
+    """f(w) = value_weight * value + beta * diversity (times value, gated by V)."""
     value: np.ndarray
     """V(phi(w)), the estimated success probability."""
     diversity: np.ndarray
@@ -174,7 +186,8 @@ class ATRSampler(PriorSampler):
         self.encoder.eval()
         embeddings, values = self.encoder(vectors)
         diversity = self.diversity_of(embeddings)
-        score = self.config.value_weight * values + self.config.beta * diversity
+        novelty = diversity * values if self.config.diversity_gate == "value" else diversity
+        score = self.config.value_weight * values + self.config.beta * novelty
         return Scores(score.cpu().numpy(), values.cpu().numpy(), diversity.cpu().numpy())
 
     # -- the sampler interface ---------------------------------------------------------
