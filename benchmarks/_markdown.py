@@ -7,6 +7,11 @@ from pathlib import Path
 from atr_tamp.files import atomic_write
 
 
+def section_markers(name: str) -> tuple[str, str]:
+    """Return the start and end markers of the section called ``name``."""
+    return f"<!-- {name}:start -->", f"<!-- {name}:end -->"
+
+
 def write_section(path: Path, section: str, start_marker: str, end_marker: str) -> None:
     """Write or replace the section between the markers in ``path``, keeping the rest intact.
 

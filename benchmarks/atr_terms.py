@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from _atr_eval import REPO
-from _markdown import write_section
+from _markdown import section_markers, write_section
 
 from atr_tamp.checkpoints import load_checkpoint
 from atr_tamp.proposal_audit import roc_auc
@@ -136,7 +136,8 @@ def _number(value: float | None) -> str:
 
 def report(rows: Sequence[Terms], command: str, section: str) -> str:
     """Return the Markdown section of the measurements."""
-    lines = [f"<!-- {section}:start -->", "## What ATR's two terms prefer", "",
+    start, end = section_markers(section)
+    lines = [start, "## What ATR's two terms prefer", "",
              f"Produced by `{command}` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC "
              "from the runs' checkpoints (nothing retrained). *AUC* columns: ROC-AUC against "
              "feasibility on each run's fixed audit set (prior draws, topped up with "
@@ -158,7 +159,7 @@ def report(rows: Sequence[Terms], command: str, section: str) -> str:
                      f"{_number(row.agreement)} | "
                      f"{row.spread_value:.2f} | {row.spread_diversity:.2f} | "
                      f"{row.moved:.2f} |")
-    lines += ["", f"<!-- {section}:end -->", ""]
+    lines += ["", end, ""]
     return "\n".join(lines)
 
 
@@ -183,8 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         map(str, sys.argv[1:] if argv is None else argv))
     text = report(rows, command, args.section)
     print(text)
-    write_section(args.out, text, f"<!-- {args.section}:start -->",
-                  f"<!-- {args.section}:end -->")
+    write_section(args.out, text, *section_markers(args.section))
     return 0
 
 

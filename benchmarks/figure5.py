@@ -36,13 +36,12 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from _atr_eval import REPO, atr_eval_json
-from _markdown import write_section
+from _markdown import section_markers, write_section
 
 from atr_tamp.eval_cli import wilson_interval
 from atr_tamp.samplers import SAMPLERS
 
-START_MARKER = "<!-- figure5:start -->"
-END_MARKER = "<!-- figure5:end -->"
+START_MARKER, END_MARKER = section_markers("figure5")
 #: The reference libraries measured beside the samplers': policy choice of atr-eval.
 REFERENCES = {"shipped": "auto", "scripted": "scripted"}
 

@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 from _grid import skill_config as grid_config
-from _markdown import write_section
+from _markdown import section_markers, write_section
 
 from atr_tamp.sweep import Trial, plan_sweep, run_sweep
 from atr_tamp.sweep_report import done_iterations, markdown_table, read_curve
@@ -178,7 +178,8 @@ def section(finished: Sequence[tuple[str, Path, Trial]], args: argparse.Namespac
     shared = skill_config(args, args.skills[0])
     prior = ("its targets among the pairs the action applies to" if shared.applicable_targets
              else "typed targets")
-    lines = [f"<!-- {args.section}:start -->", f"## {args.title}", "",
+    start, end = section_markers(args.section)
+    lines = [start, f"## {args.title}", "",
              f"Produced by `python benchmarks/proposals.py {flags}` on "
              f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC ({platform.platform()}, "
              f"{os.cpu_count()} CPUs). No aids: every task from the prior ({prior}), "
@@ -195,7 +196,7 @@ def section(finished: Sequence[tuple[str, Path, Trial]], args: argparse.Namespac
              "the targets line checks the default ATR row.", ""]
     for skill in args.skills:
         lines += [f"**{skill}**", "", *table(figures, skill), "", targets(figures, skill), ""]
-    lines.append(f"<!-- {args.section}:end -->")
+    lines.append(end)
     return "\n".join(lines) + "\n"
 
 
@@ -241,8 +242,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("not reported (unfinished): " + ", ".join(missing), file=sys.stderr)
     text = section(finished, args)
     print(text)
-    write_section(args.out, text, f"<!-- {args.section}:start -->",
-                  f"<!-- {args.section}:end -->")
+    write_section(args.out, text, *section_markers(args.section))
     return 0
 
 
