@@ -249,7 +249,7 @@ def _check_folder(state: TrialState, root: Path, resume: bool, overwrite: bool) 
                          f"sweep with --resume, start over with --overwrite, or give "
                          f"another --out")
     if (folder / CONFIG_FILE).is_file():
-        saved = TrainConfig.from_yaml(folder / CONFIG_FILE)
+        saved = TrainConfig.from_yaml(folder / CONFIG_FILE, saved=True)
         changed = changed_fields(saved, state.config)
         if changed:
             raise SweepError(f"{folder} was trained with other {', '.join(changed)}; resume "

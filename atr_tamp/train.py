@@ -315,8 +315,31 @@ class TrainConfig:
         return _from_dict(cls, data, origin)
 
     @classmethod
-    def from_yaml(cls, path: str | Path) -> TrainConfig:
+    def from_saved(cls, data: dict[str, Any], origin: str = "the run's config") -> TrainConfig:
+        """Return the config a run saved (its ``config.yaml`` or checkpoint) as it ran.
+
+        A run saves its sampler's every option (:meth:`resolved`), so an option missing
+        from a saved config is one the sampler gained later: it takes the value the run
+        ran with (``SAMPLER_OPTIONS_BEFORE``), not today's default.
+
+        Raises:
+            ValueError: For a field TrainConfig does not have, or a value out of range.
+        """
+        from atr_tamp.samplers import SAMPLERS
+
+        options, sampler = data.get("sampler_options"), SAMPLERS.get(data.get("sampler", "atr"))
+        if isinstance(options, dict) and options and sampler is not None:
+            known = {f.name for f in dataclasses.fields(sampler.Config)}
+            before = {name: value for name, value in SAMPLER_OPTIONS_BEFORE.items()
+                      if name in known and name not in options}
+            data = {**data, "sampler_options": {**options, **before}}
+        return cls.from_dict(data, origin)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, saved: bool = False) -> TrainConfig:
         """Read a config from a YAML file (a mapping of field names; missing ones default).
+
+        ``saved``: the file is a run's own ``config.yaml`` (see :meth:`from_saved`).
 
         Raises:
             OSError: If the file cannot be read.
@@ -329,7 +352,7 @@ class TrainConfig:
             raise ValueError(f"{path}: not valid YAML: {error}") from error
         if not isinstance(data, dict):
             raise ValueError(f"{path}: a training config is a mapping of field names")
-        return cls.from_dict(data, str(path))
+        return cls.from_saved(data, str(path)) if saved else cls.from_dict(data, str(path))
 
     def with_settings(self, settings: Sequence[str]) -> TrainConfig:
         """Return a copy with ``KEY=VALUE`` settings applied (``policy.components=4``).
@@ -373,6 +396,9 @@ class TrainConfig:
         return _atomic_write_text(path, yaml.safe_dump(self.to_dict(), sort_keys=False))
 
 
+#: Sampler options added after runs were saved without them, with the value those runs
+#: ran with (their behaviour before the option existed); see ``TrainConfig.from_saved``.
+SAMPLER_OPTIONS_BEFORE: dict[str, Any] = {"diversity": "distance", "diversity_gate": "none"}
 #: The fields of a sampler's config that TrainConfig's own fields set.
 SAMPLER_FIELDS_SET_HERE = {
     "prior": "typed_targets, applicable_targets, p_generator and the generator chances",
@@ -734,7 +760,7 @@ def _saved_state(config: TrainConfig, path: Path) -> dict[str, Any]:
         raise FileNotFoundError(f"{path}: no checkpoint to resume from; start the run "
                                 f"without --resume")
     state = load_checkpoint(path, RUN_CHECKPOINT_KEYS)
-    changed = changed_fields(TrainConfig.from_dict(state["config"], str(path)), config)
+    changed = changed_fields(TrainConfig.from_saved(state["config"], str(path)), config)
     if changed:
         raise ValueError(f"{path}: the run was started with other {', '.join(changed)}; "
                          f"resume with the same config (only "

@@ -113,7 +113,7 @@ def config_from_args(args: argparse.Namespace, fallback: Path | None = None) -> 
     if args.config is not None:
         config = TrainConfig.from_yaml(args.config)
     elif fallback is not None and fallback.is_file():
-        config = TrainConfig.from_yaml(fallback)
+        config = TrainConfig.from_yaml(fallback, saved=True)
     else:
         config = TrainConfig()
     config = config.with_settings(args.settings)

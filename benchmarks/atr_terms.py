@@ -82,7 +82,7 @@ def restore(folder: Path) -> tuple[TrainConfig, object, dict, int]:
     """Return a run's config, its sampler as checkpointed, its audit state and iteration."""
     path = folder / "checkpoint.pt"
     state = load_checkpoint(path)
-    config = TrainConfig.from_dict(state["config"], str(path))
+    config = TrainConfig.from_saved(state["config"], str(path))
     layout = _run_layout(state, path)
     sampler = make_sampler(config.sampler, config.skill, np.random.default_rng([config.seed, 0]),
                            config.sampler_config(), layout)

@@ -198,6 +198,28 @@ def test_resume_refuses_another_config(tmp_path):
         train(_tiny(learning_rate=1e-3), tmp_path, resume=True)
 
 
+def test_a_saved_config_without_a_later_option_reads_back_as_it_ran(tmp_path, monkeypatch):
+    import atr_tamp.train as training
+
+    # Pretend "diversity" was added later, and runs saved before it ran with the log.
+    monkeypatch.setattr(training, "SAMPLER_OPTIONS_BEFORE", {"diversity": "log_distance"})
+    saved = _tiny().resolved().to_dict()
+    del saved["sampler_options"]["diversity"]
+    assert TrainConfig.from_saved(saved).sampler_config().diversity == "log_distance"
+    assert TrainConfig.from_dict(saved).sampler_config().diversity == "distance"  # a user's
+    uniform = {**_tiny(sampler="uniform").resolved().to_dict()}
+    assert TrainConfig.from_saved(uniform).sampler_options == uniform["sampler_options"]
+    # Resuming such a run: its checkpoint's config is read as it ran.
+    train(_tiny(iterations=1, eval_every=1), tmp_path)
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    del state["config"]["sampler_options"]["diversity"]
+    torch.save(state, tmp_path / "checkpoint.pt")
+    with pytest.raises(ValueError, match="sampler_options"):
+        train(_tiny(iterations=2, eval_every=1), tmp_path, resume=True)
+    resumed = _tiny(iterations=2, eval_every=1, sampler_options={"diversity": "log_distance"})
+    train(resumed, tmp_path, resume=True)
+
+
 def test_updates_per_success_caps_the_policy_gradient_steps(tmp_path):
     run = {**LEARNING, "seed": SEEDS_WITH_A_SUCCESS["atr"], "gradient_steps": 3}
     free = train(_tiny(**run), tmp_path / "free")
