@@ -44,6 +44,7 @@ import numpy as np
 from _grid import skill_config as grid_config
 from _markdown import section_markers, write_section
 
+from atr_tamp.samplers.atr import ATRConfig
 from atr_tamp.sweep import Trial, plan_sweep, run_sweep
 from atr_tamp.sweep_report import done_iterations, markdown_table, read_curve
 from atr_tamp.train import TrainConfig
@@ -178,6 +179,7 @@ def section(finished: Sequence[tuple[str, Path, Trial]], args: argparse.Namespac
     shared = skill_config(args, args.skills[0])
     prior = ("its targets among the pairs the action applies to" if shared.applicable_targets
              else "typed targets")
+    atr = ATRConfig()
     start, end = section_markers(args.section)
     lines = [start, f"## {args.title}", "",
              f"Produced by `python benchmarks/proposals.py {flags}` on "
@@ -191,7 +193,8 @@ def section(finished: Sequence[tuple[str, Path, Trial]], args: argparse.Namespac
              "(two windows a run), so with one seed a difference of one or two structures "
              "is noise; *successes* are training episodes, *AUC* V's against feasibility "
              "on a fixed set of prior draws. Rows with a setting in brackets are ATR with "
-             "that one setting changed from its default (temperature 0.05, beta 0.1, "
+             "that one setting changed from its default (temperature "
+             f"{atr.temperature:g}, beta {atr.beta:g}, diversity gate {atr.diversity_gate}, "
              f"{shared.sampler_batch} candidates a proposal); "
              "the targets line checks the default ATR row.", ""]
     for skill in args.skills:

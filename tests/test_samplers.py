@@ -122,9 +122,11 @@ def test_atr_prefers_tasks_that_value_rates_feasible():
     print(f"share of tasks with a box as i: prior {prior_rate:.3f}, ATR {atr_rate:.3f} "
           f"({len(scored)} scored picks from batches of {config.batch_size})")
     assert atr_rate > prior_rate + 0.08
-    # At the paper's temperature (f as the logits) the same V barely moves the choice;
-    # at the default one (0.05) ATR proposes what V rates feasible nearly every time.
-    sampler.config.temperature = 1.0
+    # With the paper's score at its temperature (f = V + 0.1 d as the logits) the same V
+    # barely moves the choice; at the default one (0.05) ATR proposes what V rates
+    # feasible nearly every time.
+    sampler.config.temperature, sampler.config.beta = 1.0, 0.1
+    sampler.config.diversity_gate = "none"
     picks = sampler.propose(150)
     paper_rate = np.mean([_box_rule(task) for task, flag
                           in zip(picks, sampler.last_from_prior, strict=True) if not flag])
@@ -151,7 +153,9 @@ def test_diversity_is_larger_far_from_the_stored_tasks():
     scores = sampler.scores(vectors)
     assert scores.diversity[0] == pytest.approx(0.0, abs=1e-4)
     assert scores.diversity[1] > scores.diversity[0] + 1e-3
-    assert np.allclose(scores.score, scores.value + 0.1 * scores.diversity, atol=1e-6)
+    # The default score, gated by V: f = V + beta V d.
+    assert np.allclose(scores.score, scores.value * (1 + config.beta * scores.diversity),
+                       atol=1e-6)
 
 
 def test_log_distance_diversity_is_the_log_of_the_same_neighbour_distance():
@@ -165,7 +169,7 @@ def test_log_distance_diversity_is_the_log_of_the_same_neighbour_distance():
     # A copy of a stored task sits at the floor; the others at the log of their distance.
     assert logged.diversity[0] == pytest.approx(np.log(DISTANCE_FLOOR), abs=1e-5)
     np.testing.assert_allclose(logged.diversity[1:], np.log(plain.diversity[1:]), rtol=1e-5)
-    assert np.allclose(logged.score, logged.value + 0.1 * logged.diversity, atol=1e-6)
+    assert np.allclose(logged.score, logged.value * (1 + logged.diversity), atol=1e-6)
     with pytest.raises(ValueError, match="diversity must be one of distance, log_distance"):
         ATRConfig(diversity="entropy")
 

@@ -3,7 +3,10 @@
 For each task it proposes, :class:`ATRSampler` draws ``batch_size`` candidates ``w``
 from the prior ``p(w)``, embeds them with the task encoder ``phi`` and scores them as
 
-    f(w) = value_weight * V(phi(w)) + beta * d(phi(w), phi(w_K)),
+    f(w) = value_weight * V(phi(w)) + beta * V(phi(w)) * d(phi(w), phi(w_K))
+
+(the paper's score without the second ``V``, ``diversity_gate: none``: see
+:class:`ATRConfig`),
 
 where ``d`` is the Euclidean distance to the ``k_nearest``-th nearest neighbour among
 the embeddings of a random subset (``neighbour_subset`` tasks) of the tasks already
@@ -55,12 +58,18 @@ DIVERSITY_GATES = ("none", "value")
 
 @dataclass
 class ATRConfig(ValueLearningConfig):
-    """Hyperparameters of :class:`ATRSampler` (the paper's values, but ``temperature``)."""
+    """Hyperparameters of :class:`ATRSampler`: the paper's, but three (see each).
+
+    ``temperature``, ``diversity_gate`` and ``beta`` differ from the paper's, by
+    measurement.
+    """
 
     batch_size: int = 64
     """Candidate tasks drawn from the prior and scored for each proposed task."""
-    beta: float = 0.1
-    """Weight of the diversity term d(phi(w), phi(w_K)) in the score."""
+    beta: float = 1.0
+    """Weight of the diversity term d(phi(w), phi(w_K)) in the score. The paper's 0.1 is
+    for its ungated score (``diversity_gate: none``); with the gate, 1.0 is chosen by
+    measurement (``diversity_gate``)."""
     value_weight: float = 1.0
     """Weight of the feasibility term V(phi(w)) in the score."""
     k_nearest: int = 5
@@ -83,13 +92,17 @@ class ATRConfig(ValueLearningConfig):
     distance times the embedding's dimension, plus a constant: the log makes d
     independent of the embedding's scale and penalises a near-copy of a stored task
     more than it rewards one far from all of them."""
-    diversity_gate: str = "none"
-    """What weights d in f: ``"none"`` (the paper's, f = V + beta d) or ``"value"``,
-    f = V + beta V d, so that novelty counts only as far as V expects success. A
-    deviation from the paper, measured in ``benchmarks/atr_terms.py``: on these priors d
-    prefers infeasible tasks (ROC-AUC 0.20 against feasibility, place-onto and
-    pull-with), since what is far from the tasks trained on is mostly what cannot be
-    done."""
+    diversity_gate: str = "value"
+    """What weights d in f: ``"value"``, f = V + beta V d, so that novelty counts only as
+    far as V expects success, or ``"none"``, the paper's f = V + beta d. A deviation from
+    the paper: on these priors d prefers infeasible tasks (ROC-AUC 0.15-0.25 against
+    feasibility in 7 runs, ``benchmarks/atr_terms.py``), since what is far from the tasks
+    trained on is mostly what cannot be done. Measured (``docs/benchmarks.md``, "ATR
+    with a value-gated diversity"), 2000 iterations, over iterations 1001-2000, the gate
+    with beta 1.0 against the paper's score at beta 0.1: more proposals feasible
+    (place-onto 0.69 / 0.65 against 0.53 / 0.47 on seeds 0 / 1, pull-with 0.79 against
+    0.76), more training successes, and feasible proposals farther apart (k-NN 5.4-5.7
+    against 4.1-5.6) in all three runs."""
 
     def __post_init__(self) -> None:
         if self.diversity not in DIVERSITY_TERMS:
@@ -259,13 +272,19 @@ class FeasibilityOnlyConfig(ATRConfig):
     """ATR's hyperparameters with no diversity term (``beta = 0``)."""
 
     beta: float = 0.0
+    diversity_gate: str = "none"
 
 
 @dataclass
 class DiversityOnlyConfig(ATRConfig):
-    """ATR's hyperparameters with no feasibility term (``value_weight = 0``)."""
+    """ATR's hyperparameters with no feasibility term (``value_weight = 0``).
+
+    The paper's ungated d at its beta 0.1, alone.
+    """
 
     value_weight: float = 0.0
+    beta: float = 0.1
+    diversity_gate: str = "none"
 
 
 class FeasibilityOnlySampler(ATRSampler):
