@@ -112,7 +112,7 @@ LEARNING = {"learning_starts": 1, "scripted_warmup_iterations": 6, "scripted_fra
 
 
 # Seeds whose six tiny iterations include a success (most prior tasks are infeasible).
-SEEDS_WITH_A_SUCCESS = {"atr": 0, "uniform": 1}
+SEEDS_WITH_A_SUCCESS = {"atr": 9, "uniform": 1}
 
 
 def _straight_and_resumed(tmp_path, run):
