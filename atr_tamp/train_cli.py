@@ -111,7 +111,9 @@ def config_from_args(args: argparse.Namespace, fallback: Path | None = None) -> 
     from atr_tamp.train import TrainConfig
 
     if args.config is not None:
-        config = TrainConfig.from_yaml(args.config)
+        # A run's own config.yaml reads back as the run ran (TrainConfig.from_saved).
+        own = fallback is not None and Path(args.config).resolve() == Path(fallback).resolve()
+        config = TrainConfig.from_yaml(args.config, saved=own)
     elif fallback is not None and fallback.is_file():
         config = TrainConfig.from_yaml(fallback, saved=True)
     else:

@@ -121,7 +121,7 @@ def test_train_resume_of_a_broken_checkpoint_exits_2_naming_it(tmp_path, capsys)
 def _legacy_config(tmp_path, iterations):
     from atr_tamp.train import TrainConfig
 
-    config = TrainConfig.from_yaml(LEGACY_RUN / "config.yaml")
+    config = TrainConfig.from_yaml(LEGACY_RUN / "config.yaml", saved=True)  # the run's own
     return dataclasses.replace(config, iterations=iterations)
 
 
