@@ -353,9 +353,6 @@ def _checkpoint_args(parser: argparse.ArgumentParser, args: argparse.Namespace
                      "untrained)")
     if len(args.checkpoint) > 1:
         parser.error("--skill takes one --checkpoint FILE")
-    skill, sep, file = args.checkpoint[0].partition("=")
-    if sep and skill == args.skill:
-        return Path(file), {}
     return Path(args.checkpoint[0]), {}
 
 

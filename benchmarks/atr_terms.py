@@ -106,13 +106,12 @@ def measure(folder: Path, batches: int, seed: int) -> Terms:
     scores = sampler.scores(vectors)
     stored = sampler.history.vectors()
     scale = vectors.std(axis=0) + 1e-6
-    # The k-NN distance of every set task to the stored ones in the fixed space.
-    subset = stored[rng.choice(len(stored), size=min(len(stored), cfg.neighbour_subset),
-                               replace=False)] / scale
-    fixed = np.linalg.norm(vectors[:, None] / scale - subset[None], axis=-1)
-    fixed_d = np.sort(fixed, axis=1)[:, min(cfg.k_nearest, fixed.shape[1]) - 1]
-    novelty = np.array([np.linalg.norm((stored - vector) / scale, axis=1).min()
-                        for vector in vectors[labels]])
+    # Distances in the fixed space from every set task to every stored one: the audit's
+    # novelty is the nearest, and d's twin the K-th among a subset as the sampler takes.
+    apart = torch.cdist(torch.as_tensor(vectors / scale), torch.as_tensor(stored / scale)).numpy()
+    novelty = apart[labels].min(axis=1)
+    subset = rng.choice(len(stored), size=min(len(stored), cfg.neighbour_subset), replace=False)
+    fixed_d = np.sort(apart[:, subset], axis=1)[:, min(cfg.k_nearest, len(subset)) - 1]
     prior = TaskPrior(rng, config.sampler_config().prior, sampler.layout)
     spread_v, spread_d, moved = [], [], []
     for _ in range(batches):

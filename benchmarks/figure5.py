@@ -88,13 +88,14 @@ def select_libraries(runs: dict[tuple[str, str], dict[int, Path]], samplers: Seq
               if sampler in samplers for seed, path in sorted(seeds.items())]
     with ThreadPoolExecutor(max(1, jobs)) as pool:
         rates = list(pool.map(lambda item: rate(item[0], item[3]), wanted))
-    libraries: dict[str, dict[str, Choice]] = {sampler: {} for sampler in samplers}
+    measured: dict[tuple[str, str], dict[int, tuple[float, Path]]] = {}
     for (skill, sampler, seed, path), value in zip(wanted, rates, strict=True):
-        library = libraries[sampler]
-        choice = library.get(skill)
-        if choice is None or value > choice.held_out:
-            library[skill] = Choice(seed, path, value, dict(choice.rates) if choice else {})
-        library[skill].rates[seed] = value
+        measured.setdefault((sampler, skill), {})[seed] = (value, path)
+    libraries: dict[str, dict[str, Choice]] = {sampler: {} for sampler in samplers}
+    for (sampler, skill), seeds in measured.items():
+        best = max(sorted(seeds), key=lambda seed: seeds[seed][0])  # ties: the lowest seed
+        libraries[sampler][skill] = Choice(best, seeds[best][1], seeds[best][0],
+                                           {seed: rate for seed, (rate, _) in seeds.items()})
     return libraries
 
 
