@@ -100,9 +100,10 @@ class ATRConfig(ValueLearningConfig):
     trained on is mostly what cannot be done. Measured (``docs/benchmarks.md``, "ATR
     with a value-gated diversity"), 2000 iterations, over iterations 1001-2000, the gate
     with beta 1.0 against the paper's score at beta 0.1: more proposals feasible
-    (place-onto 0.69 / 0.65 against 0.53 / 0.47 on seeds 0 / 1, pull-with 0.79 against
-    0.76), more training successes, and feasible proposals farther apart (k-NN 5.4-5.7
-    against 4.1-5.6) in all three runs."""
+    (place-onto 0.69 / 0.65 / 0.66 against 0.53 / 0.47 / 0.53 on seeds 0 / 1 / 2,
+    pull-with 0.79 against 0.76) and more training successes in all four runs, feasible
+    proposals farther apart in three (k-NN 5.4-5.7 against 4.1-5.6; seed 2: 5.15
+    against 5.57)."""
 
     def __post_init__(self) -> None:
         if self.diversity not in DIVERSITY_TERMS:
