@@ -108,9 +108,13 @@ def closed_loop(problems: Sequence[Path], policy: str, library: dict[str, Choice
     return atr_eval_json(argv)
 
 
+def _interval(row: dict) -> tuple[float, float]:
+    """Return the 95% Wilson interval of one problem's closed-loop success rate."""
+    return wilson_interval(round(row["success_rate"] * row["episodes"]), row["episodes"])
+
+
 def _rate_cell(row: dict) -> str:
-    successes = round(row["success_rate"] * row["episodes"])
-    low, high = wilson_interval(successes, row["episodes"])
+    low, high = _interval(row)
     return f"{row['success_rate']:.2f} [{low:.2f}, {high:.2f}]"
 
 
@@ -171,8 +175,7 @@ def plot(results: dict[str, dict], path: Path) -> Path:
     figure, axes = plt.subplots(figsize=(2.2 + 2.4 * len(problems), 3.6))
     for k, (name, result) in enumerate(results.items()):
         rates = np.array([row["success_rate"] for row in result["tasks"]])
-        bounds = np.array([wilson_interval(round(row["success_rate"] * row["episodes"]),
-                                           row["episodes"]) for row in result["tasks"]])
+        bounds = np.array([_interval(row) for row in result["tasks"]])
         errors = np.abs(bounds.T - rates)
         axes.bar(np.arange(len(problems)) + (k - (len(results) - 1) / 2) * width, rates, width,
                  yerr=errors, capsize=2, label=name)

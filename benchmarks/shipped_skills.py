@@ -25,13 +25,12 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from _atr_eval import REPO, atr_eval_json
-from _markdown import write_section
+from _markdown import section_markers, write_section
 
 from atr_tamp.sim.layout import PHYSICS_HZ
 from atr_tamp.skill import REGISTRY
 
-START_MARKER = "<!-- shipped-skills:start -->"
-END_MARKER = "<!-- shipped-skills:end -->"
+START_MARKER, END_MARKER = section_markers("shipped-skills")
 #: Targets: the learned rate on the default suite and the problems, and its lead over
 #: the constant on the wide suite.
 LEARNED_TARGET, WIDE_LEAD = 0.8, 0.25
