@@ -24,6 +24,7 @@ reports:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -92,6 +93,35 @@ def sampler_values(sampler: Any, vectors: np.ndarray) -> np.ndarray | None:
         return None
     values = np.asarray(sampler.values(vectors), dtype=float)
     return values.mean(axis=0) if values.ndim == 2 else values
+
+
+@dataclass(frozen=True)
+class DiversityFigures:
+    """The diversity of one set of tasks (see :func:`diversity_figures`)."""
+
+    structures: int
+    """Distinct symbolic structures (types and facts up to renaming, and the targets)."""
+    type_sets: int
+    """Distinct multisets of object types."""
+    knn: float
+    """Mean distance of each task to its nearest other in the scaled task-vector space."""
+
+
+def diversity_figures(tasks: Sequence[TaskParams], layout: Any,
+                      spread: np.ndarray) -> DiversityFigures:
+    """Return the diversity of ``tasks`` (at least two), their vectors scaled by ``spread``.
+
+    ``spread`` is the per-dimension spread of a fixed set of task vectors (an embedding
+    that does not train), so that figures over different sets of tasks compare.
+    """
+    if len(tasks) < 2:
+        raise ValueError(f"diversity needs at least two tasks, got {len(tasks)}")
+    scaled = np.stack([task.to_vector(layout) for task in tasks]) / (spread + 1e-6)
+    distances = np.linalg.norm(scaled[:, None] - scaled[None], axis=-1)
+    np.fill_diagonal(distances, np.inf)
+    return DiversityFigures(len({structure_key(task) for task in tasks}),
+                            len({type_set(task) for task in tasks}),
+                            float(distances.min(axis=1).mean()))
 
 
 @dataclass
@@ -190,13 +220,10 @@ class ProposalAudit:
             return {}
         picks = self.rng.choice(len(feasible), size=DIVERSITY_SAMPLE, replace=False)
         chosen = [feasible[int(k)] for k in picks]
-        scale = self.auc_vectors.std(axis=0) + 1e-6
-        scaled = np.stack([task.to_vector(self.layout) for task in chosen]) / scale
-        distances = np.linalg.norm(scaled[:, None] - scaled[None], axis=-1)
-        np.fill_diagonal(distances, np.inf)
-        return {"proposal_structures": len({structure_key(task) for task in chosen}),
-                "proposal_type_sets": len({type_set(task) for task in chosen}),
-                "proposal_knn": round(float(distances.min(axis=1).mean()), 4)}
+        figures = diversity_figures(chosen, self.layout, self.auc_vectors.std(axis=0))
+        return {"proposal_structures": figures.structures,
+                "proposal_type_sets": figures.type_sets,
+                "proposal_knn": round(figures.knn, 4)}
 
     def _ensure_auc_set(self) -> None:
         """Draw and label the fixed AUC set once (prior draws, topped up if need be)."""
