@@ -229,3 +229,26 @@ def test_scoring_a_batch_is_fast_and_state_round_trips():
     assert np.allclose(restored.scores(vectors).value, sampler.scores(vectors).value)
     with pytest.raises(ValueError, match="push-under"):
         ATRSampler("push-under", np.random.default_rng(0)).load_state_dict(sampler.state_dict())
+
+
+def test_diversity_in_the_task_vector_space_is_the_scaled_neighbour_distance():
+    config = ATRConfig(gradient_steps=0, diversity_space="task_vector", k_nearest=2)
+    sampler = ATRSampler(SKILL, np.random.default_rng(0), config)
+    assert sampler.spread is not None and np.all(sampler.spread > 0)
+    stored = [_task(1), _task(2), _task(4)]
+    sampler.update([(task, 1.0) for task in stored])
+    queries = [_task(1), _task(5)]
+    scores = sampler.scores(to_vectors(queries))
+    scaled = to_vectors(stored) / sampler.spread
+    for query, d in zip(to_vectors(queries) / sampler.spread, scores.diversity, strict=True):
+        second_nearest = np.sort(np.linalg.norm(scaled - query, axis=1))[1]
+        assert d == pytest.approx(second_nearest, rel=1e-4)
+    # The spread travels with the state, so a sampler built from another seed scores alike.
+    restored = ATRSampler(SKILL, np.random.default_rng(9), config)
+    assert not np.allclose(restored.spread, sampler.spread)
+    restored.load_state_dict(sampler.state_dict())
+    np.testing.assert_allclose(restored.scores(to_vectors(queries)).diversity,
+                               scores.diversity, rtol=1e-5)
+    assert ATRSampler(SKILL, np.random.default_rng(0)).spread is None  # the default: phi's
+    with pytest.raises(ValueError, match="diversity_space must be one of embedding"):
+        ATRConfig(diversity_space="pixels")

@@ -10,7 +10,8 @@ from the prior ``p(w)``, embeds them with the task encoder ``phi`` and scores th
 
 where ``d`` is the Euclidean distance to the ``k_nearest``-th nearest neighbour among
 the embeddings of a random subset (``neighbour_subset`` tasks) of the tasks already
-trained on (``diversity: log_distance`` takes its logarithm, the k-NN estimate of
+trained on (``diversity_space: task_vector`` measures it between scaled task vectors
+instead) (``diversity: log_distance`` takes its logarithm, the k-NN estimate of
 ``-log p(w)`` up to scale and offset: see :class:`ATRConfig`). With fewer stored tasks
 than ``k_nearest`` the farthest stored task stands in for ``w_K``, and with none ``d``
 is 0. It then draws one candidate from
@@ -39,6 +40,7 @@ from atr_tamp.samplers.common import (
     PriorSampler,
     TaskHistory,
     ValueLearningConfig,
+    as_array,
     check_state,
     experience_arrays,
     seeded_encoder,
@@ -54,6 +56,10 @@ DISTANCE_FLOOR = 1e-3
 DIVERSITY_TERMS = ("distance", "log_distance")
 #: What d is weighted by in the score (``ATRConfig.diversity_gate``).
 DIVERSITY_GATES = ("none", "value")
+#: Where d's distances are measured (``ATRConfig.diversity_space``).
+DIVERSITY_SPACES = ("embedding", "task_vector")
+#: Prior draws whose spread scales the task vectors under ``diversity_space: task_vector``.
+SPREAD_DRAWS = 512
 
 
 @dataclass
@@ -105,7 +111,16 @@ class ATRConfig(ValueLearningConfig):
     proposals farther apart in three (k-NN 5.4-5.7 against 4.1-5.6; seed 2: 5.15
     against 5.57)."""
 
+    diversity_space: str = "embedding"
+    """Where d's distances are measured: ``"embedding"`` (the paper's), in phi's learned
+    embedding, or ``"task_vector"``, between task vectors scaled per dimension by the
+    spread of ``SPREAD_DRAWS`` prior draws taken when the sampler is built (a space that
+    does not train: the one the proposal audit's k-NN diversity is measured in)."""
+
     def __post_init__(self) -> None:
+        if self.diversity_space not in DIVERSITY_SPACES:
+            raise ValueError(f"diversity_space must be one of {', '.join(DIVERSITY_SPACES)}, "
+                             f"got {self.diversity_space!r}")
         if self.diversity not in DIVERSITY_TERMS:
             raise ValueError(f"diversity must be one of {', '.join(DIVERSITY_TERMS)}, "
                              f"got {self.diversity!r}")
@@ -149,6 +164,11 @@ class ATRSampler(PriorSampler):
         if encoder.layout != self.layout:
             raise ValueError("the encoder was built for another task-vector layout")
         self.encoder = encoder
+        #: The per-dimension spread of prior draws (``diversity_space: task_vector``).
+        self.spread: np.ndarray | None = None
+        if self.config.diversity_space == "task_vector":
+            _, draws = self.prior.sample_batch_vectors(skill, SPREAD_DRAWS)
+            self.spread = draws.std(axis=0) + 1e-6
         self.optimizer = torch.optim.Adam(encoder.parameters(), lr=self.config.learning_rate)
         self.history = TaskHistory(self.layout.length)
         #: For each task of the last :meth:`propose`: whether it came straight from the prior.
@@ -169,16 +189,28 @@ class ATRSampler(PriorSampler):
 
     # -- scoring -----------------------------------------------------------------------
 
+    def _diversity_points(self, vectors: np.ndarray | torch.Tensor,
+                          embeddings: torch.Tensor | None = None) -> torch.Tensor:
+        """Return the points d measures distances between: phi's, or scaled task vectors."""
+        if self.spread is None:
+            return self.encoder.embed(vectors) if embeddings is None else embeddings
+        plain = torch.as_tensor(np.asarray(vectors, dtype=np.float64) / self.spread)
+        return plain.to(torch.float32)
+
     @torch.no_grad()
-    def diversity_of(self, embeddings: torch.Tensor) -> torch.Tensor:
-        """Return ``d(phi(w), phi(w_K))`` for embeddings ``(B, D)``; see the module docstring."""
+    def diversity_of(self, points: torch.Tensor) -> torch.Tensor:
+        """Return ``d(w, w_K)`` for points ``(B, D)`` of d's space; see the module docstring.
+
+        The points are embeddings ``phi(w)``, or under ``diversity_space: task_vector``
+        the task vectors scaled by :attr:`spread`.
+        """
         count = self.history.count
         if count == 0:
-            return torch.zeros(embeddings.shape[0], device=embeddings.device)
+            return torch.zeros(points.shape[0], device=points.device)
         size = min(count, self.config.neighbour_subset)
         subset = self.rng.choice(count, size=size, replace=False)
-        reference = self.encoder.embed(self.history.vectors()[subset])
-        distances = torch.cdist(embeddings, reference)  # (B, size)
+        reference = self._diversity_points(self.history.vectors()[subset])
+        distances = torch.cdist(points, reference)  # (B, size)
         if size < self.config.k_nearest:
             distance = distances.max(dim=1).values
         else:
@@ -199,7 +231,7 @@ class ATRSampler(PriorSampler):
         """Return the scores ``f(w)`` of a batch of task vectors and their two terms."""
         self.encoder.eval()
         embeddings, values = self.encoder(vectors)
-        diversity = self.diversity_of(embeddings)
+        diversity = self.diversity_of(self._diversity_points(vectors, embeddings))
         novelty = diversity * values if self.config.diversity_gate == "value" else diversity
         score = self.config.value_weight * values + self.config.beta * novelty
         return Scores(score.cpu().numpy(), values.cpu().numpy(), diversity.cpu().numpy())
@@ -254,6 +286,7 @@ class ATRSampler(PriorSampler):
             "encoder": self.encoder.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             **self.history.state_dict(),
+            **({} if self.spread is None else {"spread": self.spread.copy()}),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -266,6 +299,8 @@ class ATRSampler(PriorSampler):
         self.encoder.load_state_dict(state["encoder"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.history.load_state_dict(state)
+        if self.spread is not None and "spread" in state:
+            self.spread = as_array(state["spread"])
 
 
 @dataclass
