@@ -22,8 +22,9 @@ Uniform proposes the prior's draws, so its feasible proposals are the prior's fe
 draws: for each distinct prior among the runs the reference row draws from it (seeded)
 until ``--reference-feasible`` are feasible and measures them the same way. Its draws
 also give the spread that scales the task vectors, for the runs of that prior and the
-reference alike. A run is *above* or *below* the reference where the intervals are
-disjoint, *level* where they overlap. Nothing here trains or changes a run.
+reference alike. Each figure of a run is *above* or *below* the reference's where the
+intervals are disjoint, *level* where they overlap; a run with fewer than ``MIN_BLOCKS``
+blocks of feasible proposals gets no figures. Nothing here trains or changes a run.
 """
 
 from __future__ import annotations
@@ -70,15 +71,22 @@ class Estimate:
 
 @dataclass(frozen=True)
 class Diversity:
-    """The diversity of one pool of feasible proposals, block by block."""
+    """The diversity of one pool of feasible proposals, block by block.
+
+    The estimates are None where the pool holds fewer than ``MIN_BLOCKS`` blocks.
+    """
 
     label: str
     proposals: int
     feasible: int
     blocks: int
-    structures: Estimate
-    type_sets: Estimate
-    knn: Estimate
+    structures: Estimate | None
+    type_sets: Estimate | None
+    knn: Estimate | None
+
+    def figures(self) -> tuple[Estimate | None, Estimate | None, Estimate | None]:
+        """Return the estimates in the table's order: structures, type sets, k-NN."""
+        return self.structures, self.type_sets, self.knn
 
 
 @dataclass
@@ -150,13 +158,11 @@ def measure(label: str, proposals: int, feasible: list[TaskParams], layout: obje
             spread: np.ndarray, block: int, rng: np.random.Generator) -> Diversity:
     """Return the block-by-block diversity of a pool of feasible proposals.
 
-    Raises:
-        ValueError: If the pool holds fewer than ``MIN_BLOCKS`` blocks.
+    With fewer than ``MIN_BLOCKS`` blocks the estimates are None.
     """
     blocks = len(feasible) // block
     if blocks < MIN_BLOCKS:
-        raise ValueError(f"{label}: {len(feasible)} feasible proposals make {blocks} blocks "
-                         f"of {block}, fewer than {MIN_BLOCKS}")
+        return Diversity(label, proposals, len(feasible), blocks, None, None, None)
     order = rng.permutation(len(feasible))
     figures = [diversity_figures([feasible[int(k)] for k in order[b * block:(b + 1) * block]],
                                  layout, spread) for b in range(blocks)]
@@ -181,19 +187,27 @@ def draw_reference(run: Run, audit: ProposalAudit, wanted: int,
     return drawn, feasible
 
 
-def compare(run: Diversity, reference: Diversity) -> str:
-    """Return whether a run's k-NN interval is above, level with or below the reference's."""
-    if run.knn.low > reference.knn.high:
+def compare(run: Estimate, reference: Estimate) -> str:
+    """Return whether a run's interval is above, level with or below the reference's."""
+    if run.low > reference.high:
         return "above"
-    if run.knn.high < reference.knn.low:
+    if run.high < reference.low:
         return "below"
     return "level"
 
 
-def _row(row: Diversity, verdict: str) -> str:
-    return (f"| {row.label} | {row.proposals} | {row.feasible} | {row.blocks} | "
-            f"{row.structures.text(2)} | {row.type_sets.text(2)} | {row.knn.text(2)} | "
-            f"{verdict} |")
+def verdict(run: Diversity, reference: Diversity) -> str:
+    """Return the comparison of each figure with the reference's, or why there is none."""
+    if run.knn is None or reference.knn is None:
+        return f"too few feasible proposals ({run.feasible})"
+    return " / ".join(compare(mine, theirs)  # type: ignore[arg-type]
+                      for mine, theirs in zip(run.figures(), reference.figures(), strict=True))
+
+
+def _row(row: Diversity, versus: str) -> str:
+    figures = " | ".join("–" if figure is None else figure.text(2) for figure in row.figures())
+    return (f"| {row.label} | {row.proposals} | {row.feasible} | {row.blocks} | {figures} | "
+            f"{versus} |")
 
 
 def report(groups: Sequence[tuple[str, Diversity, str, Sequence[Diversity]]], block: int,
@@ -208,13 +222,14 @@ def report(groups: Sequence[tuple[str, Diversity, str, Sequence[Diversity]]], bl
              f"{block}) and *k-NN* (mean distance to the nearest other task of the block in "
              "the task-vector space scaled by the reference's prior draws) are means over the "
              "blocks with 95% intervals. The reference is Uniform's: the prior's own feasible "
-             "draws. *vs Uniform* compares the k-NN intervals.", ""]
+             "draws. *vs Uniform*: each figure above or below the reference's where the "
+             "intervals are disjoint, level where they overlap.", ""]
     for title, reference, rate, rows in groups:
         lines += [f"**{title}** (the prior's draws feasible: {rate})", "",
                   "| proposals of | proposals | feasible | blocks | structures | type sets "
-                  "| k-NN | vs Uniform |",
+                  "| k-NN | vs Uniform (structures / type sets / k-NN) |",
                   "|---|---|---|---|---|---|---|---|", _row(reference, "–")]
-        lines += [_row(row, compare(row, reference)) for row in rows]
+        lines += [_row(row, verdict(row, reference)) for row in rows]
         lines.append("")
     lines += [end, ""]
     return "\n".join(lines)

@@ -55,19 +55,23 @@ def test_blocks_are_disjoint_and_give_an_interval_around_their_mean(script):
     for estimate in (result.structures, result.type_sets, result.knn):
         assert estimate.low <= estimate.mean <= estimate.high
     assert 1 <= result.type_sets.mean <= result.structures.mean <= 10
-    with pytest.raises(ValueError, match="few: 30 feasible proposals make 3 blocks"):
-        script.measure("few", 30, tasks[:30], LAYOUT, spread, 10, np.random.default_rng(0))
+    few = script.measure("few", 30, tasks[:30], LAYOUT, spread, 10, np.random.default_rng(0))
+    assert few.blocks == 3 and few.figures() == (None, None, None)
+    assert script.verdict(few, result) == "too few feasible proposals (30)"
 
 
-def test_a_run_is_above_or_below_only_where_the_intervals_are_disjoint(script):
-    def row(low, high):
-        estimate = script.Estimate((low + high) / 2, low, high)
-        return script.Diversity("r", 0, 0, 5, estimate, estimate, estimate)
+def test_a_figure_is_above_or_below_only_where_the_intervals_are_disjoint(script):
+    def interval(low, high):
+        return script.Estimate((low + high) / 2, low, high)
 
-    reference = row(5.0, 6.0)
-    assert script.compare(row(6.1, 6.5), reference) == "above"
-    assert script.compare(row(4.0, 4.9), reference) == "below"
-    assert script.compare(row(5.9, 7.0), reference) == "level"
+    reference = interval(5.0, 6.0)
+    assert script.compare(interval(6.1, 6.5), reference) == "above"
+    assert script.compare(interval(4.0, 4.9), reference) == "below"
+    assert script.compare(interval(5.9, 7.0), reference) == "level"
+    run = script.Diversity("r", 9, 9, 5, interval(9.0, 9.5), interval(5.5, 6.5),
+                           interval(4.0, 4.5))
+    same = script.Diversity("u", 9, 9, 5, reference, reference, reference)
+    assert script.verdict(run, same) == "above / level / below"
 
 
 def _tiny(sampler: str) -> TrainConfig:
