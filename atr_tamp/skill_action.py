@@ -122,8 +122,16 @@ class SkillAction:
         4000 place-onto scenes, 276 structures against 2644 named scenes), and a
         place-onto draw took 0.10 ms against 0.45 when the cache was keyed by names.
         """
-        objects = graph.objects()
-        facts = graph.to_propositions()
+        return self.applicable_pairs(graph.objects(), graph.to_propositions())
+
+    def applicable_pairs(self, objects: Mapping[str, str],
+                         facts: frozenset[tuple[str, ...]]) -> list[tuple[str, str]]:
+        """Return :meth:`applicable_actions` of a scene given as its types and facts.
+
+        Args:
+            objects: Each object's type.
+            facts: The scene's propositions.
+        """
         if not self.may_apply(objects, facts):
             return []
         # A domain constant keeps its name (the shipped domain has none).

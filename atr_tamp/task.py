@@ -259,6 +259,42 @@ class DrawnTasks(Sequence[TaskParams]):
         return task
 
 
+
+@dataclass
+class _ScenePlan:
+    """A drawn scene as plain data: the prior's draw before it becomes a scene graph.
+
+    ``facts`` are the atoms :meth:`SceneGraph.to_propositions` of the built scene gives.
+    """
+
+    names: list[str]
+    types: list[str]
+    sizes: list[tuple[float, float, float]]
+    workspaces: list[str | None]
+    relations: list[tuple[str, str, str]]
+
+    @property
+    def objects(self) -> dict[str, str]:
+        """Return each object's type."""
+        return dict(zip(self.names, self.types, strict=True))
+
+    @property
+    def facts(self) -> frozenset[Proposition]:
+        """Return the scene's atoms: its relations and workspace facts."""
+        return frozenset([*self.relations,
+                          *((workspace, name) for name, workspace
+                            in zip(self.names, self.workspaces, strict=True) if workspace)])
+
+    def build(self) -> SceneGraph:
+        """Return the scene graph (every object and fact checked as ``SceneGraph`` does)."""
+        scene = SceneGraph()
+        for name, type_, size, workspace in zip(self.names, self.types, self.sizes,
+                                                self.workspaces, strict=True):
+            scene.add_object(name, type_, size, workspace)
+        for relation in self.relations:
+            scene.add_relation(*relation)
+        return scene
+
 class TaskPrior:
     """The prior ``p(w)`` over single-step tasks of one skill.
 
@@ -340,14 +376,17 @@ class TaskPrior:
             return None, self._generated(skill)
         action = self._action(skill) if cfg.applicable_targets else None
         for _ in range(cfg.max_scene_draws if action is not None else 1):
-            scene, names, types = self._scene()
-            pairs = action.applicable_actions(scene) if action is not None else []
+            plan = self._scene_plan()
+            # Most drawn scenes are rejected: ask the action of the plan's plain facts and
+            # build the scene graph only for the one kept.
+            pairs = (action.applicable_pairs(plan.objects, plan.facts)
+                     if action is not None else [])
             if pairs:
                 i, j = pairs[int(rng.integers(len(pairs)))]
                 break
         else:
-            i, j = self._targets(skill, names, types)
-        return TaskParams._adopt(scene, ((skill, i, j),), self._env_context()), None
+            i, j = self._targets(skill, plan.names, plan.types)
+        return TaskParams._adopt(plan.build(), ((skill, i, j),), self._env_context()), None
 
     @staticmethod
     def _action(skill: str) -> SkillAction:
@@ -357,6 +396,11 @@ class TaskPrior:
 
     def _scene(self) -> tuple[SceneGraph, list[str], list[str]]:
         """Draw one scene of the prior; return it, its object names and their types."""
+        plan = self._scene_plan()
+        return plan.build(), plan.names, plan.types
+
+    def _scene_plan(self) -> _ScenePlan:
+        """Draw one scene of the prior as plain data (see :class:`_ScenePlan`)."""
         rng, cfg = self.rng, self.config
         count = int(rng.integers(cfg.min_objects, self._max_objects + 1))
         drawn = [PRIOR_TYPES[k] for k in rng.integers(len(PRIOR_TYPES), size=count - 1)]
@@ -364,34 +408,38 @@ class TaskPrior:
         types = ["table", *sorted(drawn, key=OBJECT_TYPES.index)]
         names = self.layout.canonical_names(types)
 
-        scene = SceneGraph()
-        for name, type_ in zip(names, types, strict=True):
+        sizes: list[tuple[float, float, float]] = []
+        workspaces: list[str | None] = []
+        for type_ in types:
             if type_ == "table":
-                scene.add_object(name, type_, TABLE_SIZE)
+                sizes.append(TABLE_SIZE)
+                workspaces.append(None)
                 continue
             workspace = None
             if type_ not in FIXED_TYPES:
                 beyond = rng.random() < cfg.p_beyond_workspace
                 workspace = "beyondworkspace" if beyond else "inworkspace"
-            scene.add_object(name, type_, sample_size(type_, rng), workspace)
+            workspaces.append(workspace)
+            sizes.append(sample_size(type_, rng))
 
+        relations: list[tuple[str, str, str]] = []
         racks = [name for name, type_ in zip(names, types, strict=True) if type_ == "rack"]
         for index, (name, type_) in enumerate(zip(names, types, strict=True)):
             if type_ == "table":
                 continue
             if type_ in FIXED_TYPES:
-                scene.add_relation("on", name, "table")
+                relations.append(("on", name, "table"))
                 continue
             others = [other for k, other in enumerate(names) if k not in (0, index)]
             if others and rng.random() >= cfg.p_on_table:
-                scene.add_relation("on", name, others[int(rng.integers(len(others)))])
+                relations.append(("on", name, others[int(rng.integers(len(others)))]))
             else:
-                scene.add_relation("on", name, "table")
+                relations.append(("on", name, "table"))
             if racks and rng.random() < cfg.p_under:
-                scene.add_relation("under", name, racks[int(rng.integers(len(racks)))])
+                relations.append(("under", name, racks[int(rng.integers(len(racks)))]))
             if others and rng.random() < cfg.p_nextto:
-                scene.add_relation("nextto", name, others[int(rng.integers(len(others)))])
-        return scene, names, types
+                relations.append(("nextto", name, others[int(rng.integers(len(others)))]))
+        return _ScenePlan(names, types, sizes, workspaces, relations)
 
     def _generated(self, skill: str) -> np.ndarray:
         """Return the vector of a feasible task from ``sample_task``.

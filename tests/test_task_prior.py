@@ -229,3 +229,21 @@ def test_the_cheap_applicability_check_never_rules_out_a_scene_the_action_applie
     assert applying > 0
     if action.required_types or action.target_facts:
         assert ruled_out > 0
+
+
+@pytest.mark.parametrize("skill", ["pull-with", "push-under"])
+def test_a_drawn_plan_states_the_facts_of_the_scene_it_builds(skill):
+    from atr_tamp.skill_action import skill_action
+
+    prior = TaskPrior(np.random.default_rng(7), PriorConfig(applicable_targets=True))
+    action = skill_action(skill)
+    applying = 0
+    for _ in range(300):
+        plan = prior._scene_plan()
+        scene = plan.build()
+        assert plan.facts == scene.to_propositions() and plan.objects == scene.objects()
+        assert scene.sizes() == dict(zip(plan.names, plan.sizes, strict=True))
+        pairs = action.applicable_pairs(plan.objects, plan.facts)
+        assert pairs == action.applicable_actions(scene)
+        applying += bool(pairs)
+    assert 0 < applying < 300  # both kinds of scene were checked
