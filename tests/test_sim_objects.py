@@ -144,3 +144,13 @@ def test_create_object_rejects_bad_requests(empty: World) -> None:
         create_object(empty, "sugar", "box", None, (0.6, 0, 0.05))
     with pytest.raises(ValueError, match="unknown object type"):
         default_size("bowl")
+
+
+def test_sample_size_draws_the_numbers_a_uniform_draw_over_the_range_gives():
+    for type_, (low, high) in SIZE_RANGES.items():
+        ours, theirs = np.random.default_rng(3), np.random.default_rng(3)
+        for _ in range(200):
+            expected = np.round(theirs.uniform(low, high), 3)
+            if type_ == "can":
+                expected[1] = expected[0]
+            assert sample_size(type_, ours) == tuple(float(v) for v in expected)

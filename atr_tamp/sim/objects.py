@@ -160,8 +160,10 @@ def sample_size(type: str, rng: np.random.Generator) -> Size:
         ValueError: If the type is unknown.
     """
     _check_type(type)
-    low, high = _size_bounds(type)
-    values = np.round(rng.uniform(low, high), 3)
+    low, span = _size_bounds(type)
+    # What ``rng.uniform(low, high)`` computes (the same numbers), without its checks:
+    # those took three quarters of a draw's time.
+    values = np.round(low + span * rng.random(3), 3)
     if type == "can":
         values[1] = values[0]
     return (float(values[0]), float(values[1]), float(values[2]))
@@ -169,9 +171,11 @@ def sample_size(type: str, rng: np.random.Generator) -> Size:
 
 @functools.cache
 def _size_bounds(type_: str) -> tuple[np.ndarray, np.ndarray]:
+    """Return a type's smallest size and the span to its largest (read-only arrays)."""
     low, high = (np.asarray(bound, dtype=float) for bound in SIZE_RANGES[type_])
-    low.flags.writeable = high.flags.writeable = False
-    return low, high
+    span = high - low
+    low.flags.writeable = span.flags.writeable = False
+    return low, span
 
 
 def _yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
