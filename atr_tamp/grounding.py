@@ -25,6 +25,7 @@ The result (``StripsTask``) holds facts as bit positions, so a state is one Pyth
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections import defaultdict, deque
 from collections.abc import Iterable, Iterator, Mapping
@@ -178,6 +179,25 @@ def _effects(node, variables=(), condition=None) -> list[tuple]:
                     "supported by the built-in planner; try --planner fast-downward)")
 
 
+@functools.lru_cache(maxsize=64)
+def _lifted_effects(domain: Domain) -> tuple[dict[str, tuple[tuple, ...]], frozenset[str]]:
+    """Return each action's effect leaves and the static predicates, once per domain.
+
+    Static predicates are those no action changes, so they need every action's effects.
+    A domain is hashed by identity and never changes, so a task generator that grounds
+    one action in many scenes converts its trees once.
+    """
+    effects = {name: tuple(_effects(action.effect)) for name, action in domain.actions.items()}
+    changed = {leaf[3] for leaves in effects.values() for leaf in leaves}
+    return effects, frozenset(domain.predicates) - changed
+
+
+@functools.lru_cache(maxsize=1024)
+def _precondition(domain: Domain, action: str) -> tuple:
+    """Return an action's precondition in the tuple form, once per domain and action."""
+    return _formula(domain.actions[action].precondition)
+
+
 class _Grounder:
     """Grounding state for one (domain, problem) pair."""
 
@@ -187,14 +207,11 @@ class _Grounder:
         self.limits = limits
         self.problem = problem
         self.init = frozenset(problem.init)
-        # Static predicates are those no action changes, so they need every action's effects.
-        effects = {name: _effects(action.effect) for name, action in domain.actions.items()}
+        effects, self.static = _lifted_effects(domain)
         self.actions = {
-            name: (action, _formula(action.precondition), effects[name])
+            name: (action, _precondition(domain, name), effects[name])
             for name, action in domain.actions.items() if only in (None, name)
         }
-        changed = {leaf[3] for leaves in effects.values() for leaf in leaves}
-        self.static = frozenset(domain.predicates) - changed
         self._objects_by_type: dict[str | None, list[str]] = {}
         self._memo: dict[tuple, tuple] = {}
         self._truths: dict[tuple, bool] = {}
