@@ -252,3 +252,22 @@ def test_diversity_in_the_task_vector_space_is_the_scaled_neighbour_distance():
     assert ATRSampler(SKILL, np.random.default_rng(0)).spread is None  # the default: phi's
     with pytest.raises(ValueError, match="diversity_space must be one of embedding"):
         ATRConfig(diversity_space="pixels")
+
+
+def test_novel_confident_selection_takes_the_most_novel_candidate_v_is_confident_of():
+    from atr_tamp.samplers import Scores
+
+    config = ATRConfig(batch_size=4, selection="novel_confident", confidence=0.5)
+    sampler = ATRSampler(SKILL, np.random.default_rng(0), config)
+    values = np.array([0.9, 0.6, 0.2, 0.7, 0.1, 0.3, 0.2, 0.4])
+    diversity = np.array([0.1, 2.0, 9.0, 2.0, 5.0, 1.0, 0.0, 3.0])
+    scores = Scores(values * (1 + diversity), values, diversity)
+    picks = sampler._pick_distributions(scores, 2)
+    # First batch: of the confident (V >= 0.5) candidates 0, 1 and 3, the two most novel
+    # tie; the 9.0 of an unlikely candidate does not count.
+    np.testing.assert_allclose(picks[0], [0, 0.5, 0, 0.5])
+    # Second batch: none is confident, so the softmax of f as under the default.
+    softmax = ATRSampler(SKILL, np.random.default_rng(0), ATRConfig(batch_size=4))
+    np.testing.assert_allclose(picks[1], softmax._pick_distributions(scores, 2)[1])
+    with pytest.raises(ValueError, match="selection must be one of softmax, novel_confident"):
+        ATRConfig(selection="greedy")

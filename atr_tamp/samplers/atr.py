@@ -56,6 +56,8 @@ DISTANCE_FLOOR = 1e-3
 DIVERSITY_TERMS = ("distance", "log_distance")
 #: What d is weighted by in the score (``ATRConfig.diversity_gate``).
 DIVERSITY_GATES = ("none", "value")
+#: How a proposal is picked from its scored batch (``ATRConfig.selection``).
+SELECTIONS = ("softmax", "novel_confident")
 #: Where d's distances are measured (``ATRConfig.diversity_space``).
 DIVERSITY_SPACES = ("embedding", "task_vector")
 #: Prior draws whose spread scales the task vectors under ``diversity_space: task_vector``.
@@ -117,7 +119,19 @@ class ATRConfig(ValueLearningConfig):
     spread of ``SPREAD_DRAWS`` prior draws taken when the sampler is built (a space that
     does not train: the one the proposal audit's k-NN diversity is measured in)."""
 
+    selection: str = "softmax"
+    """How the proposal is picked from its batch: ``"softmax"``, a draw from
+    ``softmax(f / temperature)`` (the paper's), or ``"novel_confident"``, the candidate
+    with the largest d among those whose V is at least ``confidence`` (feasibility as a
+    constraint, diversity as the objective), or the softmax draw when no candidate is
+    that confident. ``benchmarks/selection_rules.py`` measures both at a run's V."""
+    confidence: float = 0.5
+    """The V a candidate needs under ``selection: novel_confident``."""
+
     def __post_init__(self) -> None:
+        if self.selection not in SELECTIONS:
+            raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, "
+                             f"got {self.selection!r}")
         if self.diversity_space not in DIVERSITY_SPACES:
             raise ValueError(f"diversity_space must be one of {', '.join(DIVERSITY_SPACES)}, "
                              f"got {self.diversity_space!r}")
@@ -252,12 +266,7 @@ class ATRSampler(PriorSampler):
         if scored:
             candidates, vectors = self.prior.sample_batch_vectors(
                 self.skill, scored * cfg.batch_size)
-            score = self.scores(vectors).score
-            logits = score.reshape(scored, cfg.batch_size) / cfg.temperature
-            logits -= logits.max(axis=1, keepdims=True)
-            probabilities = np.exp(logits)
-            probabilities /= probabilities.sum(axis=1, keepdims=True)
-            for row, p in enumerate(probabilities):
+            for row, p in enumerate(self._pick_distributions(self.scores(vectors), scored)):
                 picks.append(candidates[row * cfg.batch_size + int(self.rng.choice(len(p), p=p))])
         tasks: list[TaskParams] = []
         scored_picks = iter(picks)
@@ -265,6 +274,22 @@ class ATRSampler(PriorSampler):
             tasks.append(self.prior.sample(self.skill) if prior_draw else next(scored_picks))
         self.last_from_prior = tuple(bool(flag) for flag in from_prior)
         return tasks
+
+    def _pick_distributions(self, scores: Scores, batches: int) -> np.ndarray:
+        """Return each batch's pick distribution ``(batches, batch_size)`` (``selection``)."""
+        cfg = self.config
+        logits = scores.score.reshape(batches, cfg.batch_size) / cfg.temperature
+        logits -= logits.max(axis=1, keepdims=True)
+        probabilities = np.exp(logits)
+        probabilities /= probabilities.sum(axis=1, keepdims=True)
+        if cfg.selection == "novel_confident":
+            confident = scores.value.reshape(batches, cfg.batch_size) >= cfg.confidence
+            novelty = np.where(confident, scores.diversity.reshape(batches, cfg.batch_size),
+                               -np.inf)
+            for row in np.flatnonzero(confident.any(axis=1)):
+                best = novelty[row] == novelty[row].max()
+                probabilities[row] = best / best.sum()
+        return probabilities
 
     def update(self, experience: Experience) -> None:
         """Store the tasks just run with their rewards, then train ``phi`` and ``V``."""
