@@ -29,7 +29,6 @@ The table goes between ``<!-- SECTION:start -->`` and ``<!-- SECTION:end -->`` o
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,8 +37,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from _atr_eval import REPO
-from _markdown import section_markers, write_section
+from _markdown import section_markers
+from _run_reports import command_line, publish, run_parser
 
 from atr_tamp.checkpoints import load_checkpoint
 from atr_tamp.proposal_audit import roc_auc
@@ -163,12 +162,8 @@ def report(rows: Sequence[Terms], command: str, section: str) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="+", type=Path, metavar="RUN")
+    parser = run_parser(__doc__.splitlines()[0], "atr-terms")
     parser.add_argument("--batches", type=int, default=200)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
-    parser.add_argument("--section", default="atr-terms")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     rows = []
@@ -179,11 +174,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"atr_terms: error: {error}", file=sys.stderr)
             return 2
         print(rows[-1], flush=True)
-    command = "python benchmarks/atr_terms.py " + " ".join(
-        map(str, sys.argv[1:] if argv is None else argv))
-    text = report(rows, command, args.section)
-    print(text)
-    write_section(args.out, text, *section_markers(args.section))
+    publish(report(rows, command_line("atr_terms.py", argv), args.section), args.out,
+            args.section)
     return 0
 
 

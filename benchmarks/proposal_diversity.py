@@ -29,7 +29,6 @@ blocks of feasible proposals gets no figures. Nothing here trains or changes a r
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import sys
@@ -39,8 +38,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
-from _atr_eval import REPO
-from _markdown import section_markers, write_section
+from _markdown import section_markers
+from _run_reports import command_line, publish, run_parser
 
 from atr_tamp.checkpoints import load_checkpoint
 from atr_tamp.eval_cli import wilson_interval
@@ -87,6 +86,11 @@ class Diversity:
     def figures(self) -> tuple[Estimate | None, Estimate | None, Estimate | None]:
         """Return the estimates in the table's order: structures, type sets, k-NN."""
         return self.structures, self.type_sets, self.knn
+
+    def cells(self) -> str:
+        """Return the three figures as Markdown table cells (``–`` where there are none)."""
+        return " | ".join("–" if figure is None else figure.text(2)
+                          for figure in self.figures())
 
 
 @dataclass
@@ -205,9 +209,8 @@ def verdict(run: Diversity, reference: Diversity) -> str:
 
 
 def _row(row: Diversity, versus: str) -> str:
-    figures = " | ".join("–" if figure is None else figure.text(2) for figure in row.figures())
-    return (f"| {row.label} | {row.proposals} | {row.feasible} | {row.blocks} | {figures} | "
-            f"{versus} |")
+    return (f"| {row.label} | {row.proposals} | {row.feasible} | {row.blocks} | "
+            f"{row.cells()} | {versus} |")
 
 
 def report(groups: Sequence[tuple[str, Diversity, str, Sequence[Diversity]]], block: int,
@@ -236,13 +239,9 @@ def report(groups: Sequence[tuple[str, Diversity, str, Sequence[Diversity]]], bl
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="+", type=Path, metavar="RUN")
+    parser = run_parser(__doc__.splitlines()[0], "proposal-diversity")
     parser.add_argument("--reference-feasible", type=int, default=200)
     parser.add_argument("--block", type=int, default=10)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
-    parser.add_argument("--section", default="proposal-diversity")
     args = parser.parse_args(argv)
     try:
         runs = [load_run(folder) for folder in args.runs]
@@ -278,11 +277,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as error:
         print(f"proposal_diversity: error: {error}", file=sys.stderr)
         return 2
-    command = "python benchmarks/proposal_diversity.py " + " ".join(
-        map(str, sys.argv[1:] if argv is None else argv))
-    text = report(groups, args.block, command, args.section)
-    print(text)
-    write_section(args.out, text, *section_markers(args.section))
+    publish(report(groups, args.block, command_line("proposal_diversity.py", argv),
+                   args.section), args.out, args.section)
     return 0
 
 

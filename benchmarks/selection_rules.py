@@ -25,7 +25,6 @@ the rules at one V, not the runs they would have trained.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -34,8 +33,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from _atr_eval import REPO
-from _markdown import section_markers, write_section
+from _markdown import section_markers
+from _run_reports import command_line, publish, run_parser
 from atr_terms import restore
 from proposal_diversity import Diversity, measure
 
@@ -147,23 +146,17 @@ def report(runs: Sequence[RunRules], command: str, section: str) -> str:
                   "| rule | picks | feasible | structures | type sets | k-NN |",
                   "|---|---|---|---|---|---|"]
         for row, share in run.rows:
-            figures = " | ".join("–" if figure is None else figure.text(2)
-                                 for figure in row.figures())
-            lines.append(f"| {row.label} | {row.proposals} | {share:.3f} | {figures} |")
+            lines.append(f"| {row.label} | {row.proposals} | {share:.3f} | {row.cells()} |")
         lines.append("")
     lines += [end, ""]
     return "\n".join(lines)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="+", type=Path, metavar="RUN")
+    parser = run_parser(__doc__.splitlines()[0], "selection-rules")
     parser.add_argument("--batches", type=int, default=400)
     parser.add_argument("--coverage-draws", type=int, default=2000)
     parser.add_argument("--block", type=int, default=10)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=REPO / "docs" / "benchmarks.md")
-    parser.add_argument("--section", default="selection-rules")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     results = []
@@ -174,11 +167,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (OSError, ValueError) as error:
             print(f"selection_rules: error: {error}", file=sys.stderr)
             return 2
-    command = "python benchmarks/selection_rules.py " + " ".join(
-        map(str, sys.argv[1:] if argv is None else argv))
-    text = report(results, command, args.section)
-    print(text)
-    write_section(args.out, text, *section_markers(args.section))
+    publish(report(results, command_line("selection_rules.py", argv), args.section),
+            args.out, args.section)
     return 0
 
 
