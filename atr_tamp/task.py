@@ -259,7 +259,6 @@ class DrawnTasks(Sequence[TaskParams]):
         return task
 
 
-
 @dataclass
 class _ScenePlan:
     """A drawn scene as plain data: the prior's draw before it becomes a scene graph.
@@ -294,6 +293,7 @@ class _ScenePlan:
         for relation in self.relations:
             scene.add_relation(*relation)
         return scene
+
 
 class TaskPrior:
     """The prior ``p(w)`` over single-step tasks of one skill.

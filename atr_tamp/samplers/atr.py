@@ -11,16 +11,16 @@ from the prior ``p(w)``, embeds them with the task encoder ``phi`` and scores th
 where ``d`` is the Euclidean distance to the ``k_nearest``-th nearest neighbour among
 the embeddings of a random subset (``neighbour_subset`` tasks) of the tasks already
 trained on (``diversity_space: task_vector`` measures it between scaled task vectors
-instead) (``diversity: log_distance`` takes its logarithm, the k-NN estimate of
-``-log p(w)`` up to scale and offset: see :class:`ATRConfig`). With fewer stored tasks
-than ``k_nearest`` the farthest stored task stands in for ``w_K``, and with none ``d``
-is 0. It then draws one candidate from
-``softmax(f / temperature)``; with probability ``epsilon`` it takes a task straight from
-the prior instead. :meth:`ATRSampler.update` stores the tasks just run with their
-rewards and trains ``phi`` and ``V`` jointly for a few gradient steps on minibatches
-drawn from all stored pairs (MSE on the binary reward). Embeddings of stored tasks
-are recomputed with the current ``phi`` at every proposal, since ``phi`` keeps
-learning.
+instead; ``diversity: log_distance`` takes its logarithm, the k-NN estimate of ``-log
+p(w)`` up to scale and offset: see :class:`ATRConfig`). With fewer stored tasks than
+``k_nearest`` the farthest stored task stands in for ``w_K``, and with none ``d`` is 0.
+It then draws one candidate from ``softmax(f / temperature)`` (``selection:
+novel_confident`` takes instead the most novel candidate among those V is confident of);
+with probability ``epsilon`` it takes a task straight from the prior instead.
+:meth:`ATRSampler.update` stores the tasks just run with their rewards and trains
+``phi`` and ``V`` jointly for a few gradient steps on minibatches drawn from all stored
+pairs (MSE on the binary reward). Embeddings of stored tasks are recomputed with the
+current ``phi`` at every proposal, since ``phi`` keeps learning.
 
 ``value_weight = 0`` gives the paper's diversity-only ablation and ``beta = 0`` its
 feasibility-only one; :class:`DiversityOnlySampler` and :class:`FeasibilityOnlySampler`
@@ -132,6 +132,8 @@ class ATRConfig(ValueLearningConfig):
         if self.selection not in SELECTIONS:
             raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, "
                              f"got {self.selection!r}")
+        if not 0.0 < self.confidence <= 1.0:
+            raise ValueError(f"confidence must be in (0, 1], got {self.confidence!r}")
         if self.diversity_space not in DIVERSITY_SPACES:
             raise ValueError(f"diversity_space must be one of {', '.join(DIVERSITY_SPACES)}, "
                              f"got {self.diversity_space!r}")
