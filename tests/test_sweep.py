@@ -333,8 +333,10 @@ def test_a_sweep_joins_a_cluster_through_ray_client(tmp_path):
             "--temp-dir", temp, "--include-dashboard", "false", "--disable-usage-stats"]
     try:
         # Every Ray process of this head, the client's own server included, keeps its
-        # files under temp, away from the local Rays of the tests before it.
-        env = {**os.environ, "RAY_TMPDIR": temp}
+        # files under temp, away from the local Rays of the tests before it. The proxy
+        # gives the client's own server 30 s to answer by default, which a loaded
+        # two-core machine overran ("Initialization failure from server").
+        env = {**os.environ, "RAY_TMPDIR": temp, "RAY_CLIENT_SERVER_CHECK_CHANNEL_TIMEOUT_S": "180"}
         subprocess.run(head, check=True, capture_output=True, timeout=180, env=env)
         out = tmp_path / "sweep"
         sweep = subprocess.run(
