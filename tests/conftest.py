@@ -2,14 +2,29 @@
 
 from __future__ import annotations
 
+import contextlib
+import importlib
+import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 #: The built-in skills (the tests name them; the library reads the registry).
 BUILTIN_SKILLS = ("place-onto", "place-nextto", "push-under", "pull-with")
+
+
+@contextlib.contextmanager
+def benchmark_script(name: str) -> Iterator[ModuleType]:
+    """Import ``benchmarks/NAME.py`` with ``benchmarks/`` on the path, as when it runs."""
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    try:
+        yield importlib.import_module(name)
+    finally:
+        sys.path.remove(str(REPO / "benchmarks"))
 
 
 def _find_benchmarks() -> Path | None:

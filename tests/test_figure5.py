@@ -2,21 +2,16 @@
 
 from __future__ import annotations
 
-import importlib
 import json
-import sys
 
 import pytest
-from conftest import REPO
+from conftest import benchmark_script
 
 
 @pytest.fixture(scope="module")
 def figure5():
-    sys.path.insert(0, str(REPO / "benchmarks"))
-    try:
-        yield importlib.import_module("figure5")
-    finally:
-        sys.path.remove(str(REPO / "benchmarks"))
+    with benchmark_script("figure5") as module:
+        yield module
 
 
 def _run(root, skill, sampler, seed, iterations, policy=True):

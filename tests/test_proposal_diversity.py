@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import importlib
-import sys
-
 import numpy as np
 import pytest
-from conftest import REPO
+from conftest import benchmark_script
 
 from atr_tamp.proposal_audit import diversity_figures, structure_key, type_set
 from atr_tamp.scene_graph import TaskVectorLayout
@@ -21,11 +18,8 @@ LAYOUT = TaskVectorLayout(max_skill_contexts=1)
 
 @pytest.fixture(scope="module")
 def script():
-    sys.path.insert(0, str(REPO / "benchmarks"))
-    try:
-        yield importlib.import_module("proposal_diversity")
-    finally:
-        sys.path.remove(str(REPO / "benchmarks"))
+    with benchmark_script("proposal_diversity") as module:
+        yield module
 
 
 def _draws(n: int, seed: int = 4) -> list:

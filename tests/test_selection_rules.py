@@ -2,23 +2,17 @@
 
 from __future__ import annotations
 
-import importlib
-import sys
-
 import numpy as np
 import pytest
-from conftest import REPO
+from conftest import benchmark_script
 
 from atr_tamp.samplers import Scores
 
 
 @pytest.fixture(scope="module")
 def rules():
-    sys.path.insert(0, str(REPO / "benchmarks"))
-    try:
-        yield importlib.import_module("selection_rules").RULES
-    finally:
-        sys.path.remove(str(REPO / "benchmarks"))
+    with benchmark_script("selection_rules") as module:
+        yield module.RULES
 
 
 def _scores(values, diversity):
