@@ -109,9 +109,9 @@ class ATRConfig(ValueLearningConfig):
     with a value-gated diversity"), 2000 iterations, over iterations 1001-2000, the gate
     with beta 1.0 against the paper's score at beta 0.1: more proposals feasible
     (place-onto 0.69 / 0.65 / 0.66 against 0.53 / 0.47 / 0.53 on seeds 0 / 1 / 2,
-    pull-with 0.79 against 0.76) and more training successes in all four runs, feasible
-    proposals farther apart in three (k-NN 5.4-5.7 against 4.1-5.6; seed 2: 5.15
-    against 5.57)."""
+    pull-with 0.79 against 0.76) and more training successes in all four runs; measured
+    on every feasible proposal (``benchmarks/proposal_diversity.py``), farther apart on
+    place-onto seed 2 (k-NN 5.26 against 5.12), on pull-with 5.15 against 4.84."""
 
     diversity_space: str = "embedding"
     """Where d's distances are measured: ``"embedding"`` (the paper's), in phi's learned
