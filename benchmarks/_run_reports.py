@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from datetime import datetime, timezone
 from pathlib import Path
 
 from _atr_eval import REPO
@@ -30,6 +31,12 @@ def command_line(script: str, argv: Sequence[str] | None) -> str:
     """Return the command that ran ``benchmarks/SCRIPT`` with ``argv`` (None: this process's)."""
     return f"python benchmarks/{script} " + " ".join(
         map(str, sys.argv[1:] if argv is None else argv))
+
+
+def produced_by(command: str) -> str:
+    """Return the opening of a section's description: the command, the time, the source."""
+    return (f"Produced by `{command}` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC "
+            "from the runs' checkpoints (nothing retrained")
 
 
 def publish(text: str, out: Path, section: str) -> None:

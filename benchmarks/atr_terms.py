@@ -32,13 +32,12 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 import torch
 from _markdown import section_markers
-from _run_reports import command_line, publish, run_parser
+from _run_reports import command_line, produced_by, publish, run_parser
 
 from atr_tamp.checkpoints import load_checkpoint
 from atr_tamp.proposal_audit import roc_auc
@@ -136,8 +135,7 @@ def report(rows: Sequence[Terms], command: str, section: str) -> str:
     """Return the Markdown section of the measurements."""
     start, end = section_markers(section)
     lines = [start, "## What ATR's two terms prefer", "",
-             f"Produced by `{command}` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC "
-             "from the runs' checkpoints (nothing retrained). *AUC* columns: ROC-AUC against "
+             produced_by(command) + "). *AUC* columns: ROC-AUC against "
              "feasibility on each run's fixed audit set (prior draws, topped up with "
              "generator tasks to a sixth feasible; labels from the scripted oracle): above "
              "0.5 the term prefers feasible tasks. *d agrees*: Spearman's correlation, over "

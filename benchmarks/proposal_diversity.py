@@ -34,12 +34,11 @@ import json
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 from _markdown import section_markers
-from _run_reports import command_line, publish, run_parser
+from _run_reports import command_line, produced_by, publish, run_parser
 
 from atr_tamp.checkpoints import load_checkpoint
 from atr_tamp.eval_cli import wilson_interval
@@ -218,8 +217,7 @@ def report(groups: Sequence[tuple[str, Diversity, str, Sequence[Diversity]]], bl
     """Return the Markdown section: per prior, its reference row and its runs' rows."""
     start, end = section_markers(section)
     lines = [start, "## How diverse the feasible proposals are", "",
-             f"Produced by `{command}` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC "
-             "from the runs' checkpoints (nothing retrained). Each run's proposals of its "
+             produced_by(command) + "). Each run's proposals of its "
              "second half are checked for feasibility by the audit's oracle and the feasible "
              f"ones cut into disjoint blocks of {block}; *structures*, *type sets* (of "
              f"{block}) and *k-NN* (mean distance to the nearest other task of the block in "

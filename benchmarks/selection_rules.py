@@ -28,13 +28,12 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 import torch
 from _markdown import section_markers
-from _run_reports import command_line, publish, run_parser
+from _run_reports import command_line, produced_by, publish, run_parser
 from atr_terms import restore
 from proposal_diversity import Diversity, measure
 
@@ -133,8 +132,7 @@ def report(runs: Sequence[RunRules], command: str, section: str) -> str:
     """Return the Markdown section: per run, V's coverage and each rule's row."""
     start, end = section_markers(section)
     lines = [start, "## Which candidate to pick, at a run's own V", "",
-             f"Produced by `{command}` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC "
-             "from the runs' checkpoints (nothing retrained; V frozen as the run left it). "
+             produced_by(command) + "; V frozen as the run left it). "
              "Each rule picks one candidate from each of the same batches; *feasible* is the "
              "share of its picks the audit's oracle solves; the diversity figures are over "
              "blocks of the feasible picks, with 95% intervals, as in \"How diverse the "
