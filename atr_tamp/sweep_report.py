@@ -4,6 +4,10 @@ A *group* is one (skill, sampler) and the run folders of its seeds. For each gro
 metric (the deterministic success rate on feasible sampled tasks and on the skill's
 single-step problems) the seeds' ``learning_curve.csv`` rows are averaged at the
 iterations every seed has reached, so that a band always averages the same seeds.
+The proposal audit's columns (``PROPOSAL_METRICS``: how many of a sampler's proposals
+are feasible, V's ROC-AUC against feasibility, the diversity of the feasible ones) are
+plotted below the success rates and summed up over each run's second half
+(:func:`proposal_table`).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -25,6 +30,20 @@ from atr_tamp.files import atomic_write
 METRICS = (("sampled_success", "feasible sampled tasks", "Sampled"),
            ("problem_success", "single-step problems", "Problems"),
            ("wide_success", "wide-suite tasks", "Wide"))
+#: The proposal audit's curve columns that are plotted, with their labels, their y axes'
+#: units and ranges (None: the data's).
+PROPOSAL_METRICS = (("proposal_feasible", "feasible share of the proposals", "share", (0, 1)),
+                    ("value_auc", "V's ROC-AUC against feasibility", "ROC-AUC", (0, 1)),
+                    ("proposal_knn", "k-NN distance of feasible proposals",
+                     "mean distance (scaled task vectors)", None))
+#: The audit's columns of the second-half table: short names, decimals and the range
+#: their intervals are clipped to (structures and type sets count among
+#: ``DIVERSITY_SAMPLE`` = 10 feasible proposals).
+SECOND_HALF_COLUMNS = (("proposal_feasible", "Feasible", 2, (0.0, 1.0)),
+                       ("value_auc", "V's AUC", 2, (0.0, 1.0)),
+                       ("proposal_structures", "Structures", 1, (0.0, 10.0)),
+                       ("proposal_type_sets", "Type sets", 1, (0.0, 10.0)),
+                       ("proposal_knn", "k-NN", 2, (0.0, math.inf)))
 #: The share of a run's steps whose evaluations make the *early* range of the range table.
 EARLY_SHARE = 0.3
 
@@ -207,37 +226,121 @@ def _with_interval(mean: float, low: float, high: float) -> str:
     return f"{mean:.2f} [{max(low, 0.0):.2f}, {min(high, 1.0):.2f}]"
 
 
+def _nanmean(values: Sequence[float]) -> float:
+    kept = [value for value in values if not math.isnan(value)]
+    return float(np.mean(kept)) if kept else math.nan
+
+
+def second_half(folder: Path, iterations: int | None = None) -> dict[str, float]:
+    """Return a run's proposal figures over steps ``iterations / 2 + 1`` to ``iterations``.
+
+    ``iterations`` defaults to the run's last evaluated step. Each audit column
+    (``AUDIT_COLUMNS``) is the mean of the second half's windows (blank windows left
+    out), but ``value_auc``, which is V's at the last evaluation; ``successes`` is the
+    training successes stored over the second half. NaN where the run has none.
+    """
+    from atr_tamp.proposal_audit import AUDIT_COLUMNS
+
+    rows = read_curve(folder)
+    last = iterations if iterations is not None else (rows[-1]["iteration"] if rows else 0)
+    late = [row for row in rows if last / 2 < row["iteration"] <= last]
+    before = [row for row in rows if row["iteration"] <= last / 2]
+    figures = {column: _nanmean([row.get(column, math.nan) for row in late])
+               for column in AUDIT_COLUMNS}
+    figures["value_auc"] = late[-1].get("value_auc", math.nan) if late else math.nan
+    figures["successes"] = (late[-1]["successes_stored"] - before[-1]["successes_stored"]
+                            if late and before else math.nan)
+    return figures
+
+
+def proposal_table(groups: Groups) -> tuple[list[str], list[list[str]]]:
+    """Return the header and rows of the second half's proposal figures, 95% intervals.
+
+    Per seed, :func:`second_half` up to the last evaluation all of a group's runs
+    reached; each cell is the mean over the seeds that have the figure, with its 95%
+    interval over them (Student's t; none for one seed), "–" where none has it (V's AUC
+    for a sampler without V, diversity where too few proposals were feasible).
+    """
+    header = ["Skill", "Sampler", "Seeds", "Steps",
+              *(f"{name} [95%]" for _, name, _, _ in SECOND_HALF_COLUMNS)]
+    rows = []
+    for (skill, sampler), folders in groups.items():
+        reached = [done_iterations(folder) for folder in folders]
+        reached = [steps for steps in reached if steps]
+        if not reached:
+            continue
+        steps = min(reached)
+        runs = [second_half(folder, steps) for folder in folders if done_iterations(folder)]
+        cells = [f"`{skill}`", sampler, str(len(runs)), f"{steps // 2 + 1}-{steps}"]
+        for column, _, digits, (least, most) in SECOND_HALF_COLUMNS:
+            values = [run[column] for run in runs if not math.isnan(run[column])]
+            if not values:
+                cells.append("–")
+                continue
+            mean, low, high = mean_interval(values)
+            cells.append(f"{mean:.{digits}f}" if math.isnan(low) else
+                         f"{mean:.{digits}f} [{max(low, least):.{digits}f}, "
+                         f"{min(high, most):.{digits}f}]")
+        rows.append(cells)
+    return header, rows
+
+
+def reported_proposal_metrics(groups: Groups) -> list[tuple[str, str, str, tuple | None]]:
+    """Return the ``PROPOSAL_METRICS`` that some run of ``groups`` measured."""
+    return [entry for entry in PROPOSAL_METRICS
+            if any(np.isfinite(band(folders, entry[0]).values).any()
+                   for folders in groups.values())]
+
+
+def _plot_band(axis: Any, shown: Band, sampler: str, colour: str,
+               limits: tuple[float, float] | None) -> None:
+    """Draw one group's mean line and its band of one standard deviation on ``axis``."""
+    name = sampler.upper() if sampler == "atr" else sampler
+    plural = "" if shown.seeds == 1 else "s"
+    low, high = (-np.inf, np.inf) if limits is None else limits
+    axis.plot(shown.steps, shown.mean, marker="o", markersize=3, color=colour,
+              label=f"{name} ({shown.seeds} seed{plural})")
+    axis.fill_between(shown.steps, np.clip(shown.mean - shown.std, low, high),
+                      np.clip(shown.mean + shown.std, low, high), color=colour, alpha=0.2)
+
+
 def plot_groups(groups: Groups, path: Path) -> Path:
-    """Plot every group's bands against environment steps (a column per skill), atomically."""
+    """Plot every group's bands against environment steps (a column per skill), atomically.
+
+    The success rates' rows come first, then the proposal audit's (those measured).
+    """
     from matplotlib.figure import Figure
 
     skills = list(dict.fromkeys(skill for skill, _ in groups))
-    metrics = reported_metrics(groups)
+    rates = [(metric, label, "success rate", (0, 1)) for metric, label, _ in
+             reported_metrics(groups)]
+    metrics = [*rates, *reported_proposal_metrics(groups)]
     figure = Figure(figsize=(4.2 * max(1, len(skills)), 3.2 * len(metrics)))
-    axes = figure.subplots(len(metrics), max(1, len(skills)), squeeze=False, sharey=True)
+    axes = figure.subplots(len(metrics), max(1, len(skills)), squeeze=False, sharey="row")
+    # One colour per sampler in every panel.
+    samplers = list(dict.fromkeys(sampler for _, sampler in groups))
+    colours = {sampler: f"C{index % 10}" for index, sampler in enumerate(samplers)}
     for column, skill in enumerate(skills):
-        for row, (metric, label, _) in enumerate(metrics):
+        for row, (metric, label, unit, limits) in enumerate(metrics):
             axis = axes[row][column]
             for (group_skill, sampler), folders in groups.items():
                 shown = band(folders, metric) if group_skill == skill else None
-                if shown is None or not shown.seeds:
+                if shown is None or not np.isfinite(shown.mean).any():
                     continue
-                name = sampler.upper() if sampler == "atr" else sampler
-                plural = "" if shown.seeds == 1 else "s"
-                line, = axis.plot(shown.steps, shown.mean, marker="o", markersize=3,
-                                  label=f"{name} ({shown.seeds} seed{plural})")
-                axis.fill_between(shown.steps, np.clip(shown.mean - shown.std, 0, 1),
-                                  np.clip(shown.mean + shown.std, 0, 1),
-                                  color=line.get_color(), alpha=0.2)
+                _plot_band(axis, shown, sampler, colours[sampler], limits)
             axis.set_title(f"{skill}: {label}", fontsize=10)
-            axis.set_ylim(0, 1)
+            if limits is not None:
+                axis.set_ylim(*limits)
             axis.grid(alpha=0.3)
             if row == len(metrics) - 1:
                 axis.set_xlabel("environment steps")
             if column == 0:
-                axis.set_ylabel("success rate")
+                axis.set_ylabel(unit)
             if axis.get_lines():
                 axis.legend(fontsize=8, loc="lower right")
+            else:
+                axis.text(0.5, 0.5, "not measured", ha="center", va="center",
+                          transform=axis.transAxes, color="grey")
     figure.tight_layout()
     buffer = io.BytesIO()
     figure.savefig(buffer, dpi=120, format="png")
@@ -253,10 +356,23 @@ def curve_tables(groups: Groups) -> list[str]:
             "brackets):", "", *markdown_table(*range_table(groups, metrics)), "",
             "Final rate and area under the curve (the mean rate over the steps), mean over "
             "seeds with its 95% interval over seeds (Student's t):", "",
-            *markdown_table(*interval_table(groups, metrics))]
+            *markdown_table(*interval_table(groups, metrics)),
+            *_proposal_lines(groups)]
 
 
-__all__ = ["EARLY_SHARE", "METRICS", "Band", "area_under_curve", "band", "curve_tables",
-           "done_iterations", "interval_table", "markdown_table", "mean_interval",
-           "plot_groups", "range_table", "read_curve", "reported_metrics", "summary_header",
-           "summary_rows"]
+def _proposal_lines(groups: Groups) -> list[str]:
+    header, rows = proposal_table(groups)
+    if not any(cell != "–" for row in rows for cell in row[4:]):
+        return []
+    return ["", "What the samplers proposed over the second half of the steps (the proposal "
+            "audit's windows: *Feasible*, the share of the proposals the scripted oracle "
+            "solves; *V's AUC*, at the last evaluation; *Structures*, *Type sets* (of 10) and "
+            "*k-NN* over each window's feasible proposals), mean over seeds with its 95% "
+            "interval over seeds (Student's t):", "", *markdown_table(header, rows)]
+
+
+__all__ = ["EARLY_SHARE", "METRICS", "PROPOSAL_METRICS", "SECOND_HALF_COLUMNS", "Band",
+           "area_under_curve", "band", "curve_tables", "done_iterations", "interval_table",
+           "markdown_table", "mean_interval", "plot_groups", "proposal_table", "range_table",
+           "read_curve", "reported_metrics", "reported_proposal_metrics", "second_half",
+           "summary_header", "summary_rows"]

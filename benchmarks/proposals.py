@@ -46,7 +46,7 @@ from _markdown import section_markers, write_section
 
 from atr_tamp.samplers.atr import ATRConfig
 from atr_tamp.sweep import Trial, plan_sweep, run_sweep
-from atr_tamp.sweep_report import done_iterations, markdown_table, read_curve
+from atr_tamp.sweep_report import done_iterations, markdown_table, second_half
 from atr_tamp.train import TrainConfig
 
 REPO = Path(__file__).resolve().parents[1]
@@ -90,19 +90,12 @@ def sweep(args: argparse.Namespace) -> None:
                   say=lambda line: print(line, file=sys.stderr, flush=True))
 
 
-def second_half(trial: Trial, runs: Path, iterations: int) -> dict[str, float]:
+def run_figures(trial: Trial, runs: Path, iterations: int) -> dict[str, float]:
     """Return a run's figures over iterations ``iterations/2 + 1`` to ``iterations``."""
-    rows = read_curve(trial.folder(runs))
-    half = iterations / 2
-    late = [row for row in rows if row["iteration"] > half]
-    before = [row for row in rows if row["iteration"] <= half]
-    figures = {"feasible": _mean(row["proposal_feasible"] for row in late),
-               "successes": (late[-1]["successes_stored"] - before[-1]["successes_stored"]
-                             if late and before else math.nan),
-               "auc": late[-1]["value_auc"] if late else math.nan}
-    for column, label in DIVERSITY:
-        figures[label] = _mean(row[column] for row in late)
-    return figures
+    figures = second_half(trial.folder(runs), iterations)
+    return {"feasible": figures["proposal_feasible"], "successes": figures["successes"],
+            "auc": figures["value_auc"],
+            **{label: figures[column] for column, label in DIVERSITY}}
 
 
 def _mean(values) -> float:
@@ -127,7 +120,7 @@ def means(finished: Sequence[tuple[str, Path, Trial]],
     for variant, root, trial in finished:
         name = f"{trial.sampler} ({variant})" if variant else trial.sampler
         grouped.setdefault((trial.skill, name), []).append(
-            second_half(trial, root, args.iterations))
+            run_figures(trial, root, args.iterations))
     return {key: {name: _mean(run[name] for run in runs) for name in runs[0]}
             | {"seeds": len(runs)} for key, runs in grouped.items()}
 

@@ -19,9 +19,11 @@ script again with the same arguments.
 Then, from every run's ``learning_curve.csv``, it plots the mean and standard deviation
 over seeds of the deterministic success rate on feasible sampled tasks, on the skill's
 single-step problems and (for runs evaluated on them) on the wide suite's tasks against
-environment steps (one per training iteration), like the paper's Figure 3, and writes
+environment steps (one per training iteration), like the paper's Figure 3, below them
+the proposal audit's curves (the feasible share of the sampler's proposals, V's ROC-AUC
+against feasibility, the k-NN diversity of the feasible proposals), and writes
 the numbers (with the final rates and the areas under the curves, 95% intervals over
-seeds) between the markers
+seeds, and the proposals' figures over each run's second half) between the markers
 ``<!-- NAME:start -->`` and ``<!-- NAME:end -->`` of ``docs/benchmarks.md`` (``NAME`` is
 ``--section``, ``skill-learning-benchmark`` by default), whatever they show: the tables
 of ``atr-sweep``'s report (``atr_tamp.sweep_report``). Runs that have not reached

@@ -12,7 +12,11 @@ from atr_tamp.sweep_report import (
     curve_tables,
     interval_table,
     mean_interval,
+    plot_groups,
+    proposal_table,
     reported_metrics,
+    reported_proposal_metrics,
+    second_half,
 )
 from atr_tamp.train import write_curve_csv
 
@@ -68,3 +72,71 @@ def test_runs_with_a_wide_evaluation_add_its_columns(tmp_path):
     assert [name for _, _, name in reported_metrics(groups)] == ["Sampled", "Problems", "Wide"]
     text = "\n".join(curve_tables(groups))
     assert "Wide: final [95%]" in text and "| `pull-with` | atr | 1 | 0.40 |" in text
+
+
+def _audited_runs(tmp_path, name, feasible, knn, auc=None):
+    """Write one run folder per seed with audit columns at steps 0, 500, 1000.
+
+    ``feasible`` and ``knn`` are each seed's values at steps 500 and 1000 (None: blank).
+    """
+    folders = []
+    for seed, (shares, distances) in enumerate(zip(feasible, knn, strict=True)):
+        folder = tmp_path / name / f"seed{seed}"
+        folder.mkdir(parents=True)
+        rows = [{"iteration": 0, "problem_success": 0.5, "sampled_success": 0.5,
+                 "successes_stored": 0}]
+        for step, share, distance in zip((500, 1000), shares, distances, strict=True):
+            rows.append({"iteration": step, "problem_success": 0.5, "sampled_success": 0.5,
+                         "successes_stored": step // 10 * (seed + 1),
+                         "proposal_feasible": share, "proposal_knn": distance,
+                         "proposal_structures": 8 if distance is not None else None,
+                         "proposal_type_sets": 7 if distance is not None else None,
+                         "value_auc": auc})
+        write_curve_csv(folder / "learning_curve.csv", rows)
+        folders.append(folder)
+    return folders
+
+
+def test_second_half_averages_the_late_windows_and_counts_their_successes(tmp_path):
+    folder, = _audited_runs(tmp_path, "atr", [(0.2, 0.6)], [(5.0, None)], auc=0.8)
+    figures = second_half(folder)
+    assert figures["proposal_feasible"] == pytest.approx(0.6)  # step 1000 only
+    assert math.isnan(figures["proposal_knn"])  # its one late window is blank
+    assert figures["value_auc"] == pytest.approx(0.8)
+    assert figures["successes"] == 50  # stored 100 at step 1000, 50 at step 500
+    early = second_half(folder, 500)  # steps 251-500
+    assert early["proposal_feasible"] == pytest.approx(0.2)
+    assert early["proposal_knn"] == pytest.approx(5.0)
+
+
+def test_the_proposal_table_gives_intervals_over_seeds_and_dashes_for_what_is_missing(tmp_path):
+    groups = {("place-onto", "atr"): _audited_runs(
+                  tmp_path, "atr", [(0.5, 0.8), (0.5, 0.6), (0.5, 0.7)],
+                  [(6.0, 5.0), (6.0, 6.0), (6.0, 7.0)], auc=0.75),
+              ("place-onto", "uniform"): _audited_runs(tmp_path, "uniform", [(0.1, 0.2)],
+                                                       [(None, None)])}
+    header, (atr, uniform) = proposal_table(groups)
+    assert header[4:] == ["Feasible [95%]", "V's AUC [95%]", "Structures [95%]",
+                          "Type sets [95%]", "k-NN [95%]"]
+    feasible = mean_interval([0.8, 0.6, 0.7])
+    assert atr[2:4] == ["3", "501-1000"]
+    assert atr[4] == f"{feasible[0]:.2f} [{feasible[1]:.2f}, {feasible[2]:.2f}]"
+    assert atr[5] == "0.75 [0.75, 0.75]" and atr[6] == "8.0 [8.0, 8.0]"
+    assert atr[8].startswith("6.00 [")
+    assert uniform[4] == "0.20"  # one seed: no interval
+    assert uniform[5:] == ["–", "–", "–", "–"]  # no V, no feasible windows to measure
+    assert "What the samplers proposed" in "\n".join(curve_tables(groups))
+
+
+def test_the_plot_adds_the_audits_rows_only_where_a_run_measured_them(tmp_path):
+    from PIL import Image
+
+    plain = {("place-onto", "atr"): _runs(tmp_path, "plain", [(0.2, 0.6, 0.8)])}
+    audited = {("place-onto", "atr"): _audited_runs(tmp_path, "audited", [(0.5, 0.8)],
+                                                    [(6.0, 5.0)], auc=0.7)}
+    assert reported_proposal_metrics(plain) == []
+    assert [entry[0] for entry in reported_proposal_metrics(audited)] == [
+        "proposal_feasible", "value_auc", "proposal_knn"]
+    short = Image.open(plot_groups(plain, tmp_path / "plain.png")).size[1]
+    tall = Image.open(plot_groups(audited, tmp_path / "audited.png")).size[1]
+    assert tall == pytest.approx(short * 5 / 2, rel=0.05)  # 2 rate rows, then 3 more
