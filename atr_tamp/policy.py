@@ -55,7 +55,8 @@ ACTION_DIM = 6
 #: Task-vector entries are divided by this before they enter the network.
 SCENE_SCALE = 10.0
 #: The values of ``PolicyConfig.action_frame``.
-ACTION_FRAMES = ("world", "objects", "handle", "beside", "corner", "targets", "push", "edge")
+ACTION_FRAMES = ("world", "objects", "handle", "behind", "beside", "corner", "targets", "push",
+                 "edge")
 #: The values of ``PolicyConfig.heights``.
 HEIGHT_FRAMES = ("reference", "support", "level", "ceiling")
 #: The values of ``PointCloudPolicy.winner_search``.
@@ -110,6 +111,12 @@ class PolicyConfig:
     origin on the handle's line at the middle of the L's bounding box, so that the middle of
     the bounds grips the handle rather than the air inside the L (measured on 40 generated
     tasks: the untrained policy succeeds on 0.68 in this frame, on none in ``"objects"``).
+    ``"behind"``: the ``"handle"`` axes with p_i's origin moved from i's middle out along
+    its x axis to the far edge of i's cloud, and p_j's moved by the same depth along the
+    handle away from the head, so that where the head goes down beyond i and how far
+    from i the hook is gripped do not depend on i's depth (measured on the scripted
+    actions of 60 single-step problems: p_i's x is 0.129 m for the container and 0.079
+    for boxes in ``"handle"``, 0.035 and 0.038 here).
     ``"beside"`` (for place-nextto) keeps p_i's frame and puts p_j's on the side of j that
     faces i, its origin where i's footprint touches j's (see
     :meth:`PointCloudPolicy.transforms`), so that releasing i beside j is one constant
@@ -446,7 +453,8 @@ class PointCloudPolicy(nn.Module):
         For part ``k`` (0 is p_i, 1 is p_j) the world offset ``(x, y)`` is
         ``matrices[:, k] @ local + shifts[:, k]``; ``matrices (B, 2, 2, 2)`` are
         orthonormal and ``shifts (B, 2, 2)`` in metres, zero but for ``"handle"``'s,
-        ``"beside"``'s and ``"corner"``'s p_j, ``"push"``'s p_i and ``"edge"``'s p_i and p_j.
+        ``"beside"``'s and ``"corner"``'s p_j, ``"push"``'s p_i and ``"behind"``'s and
+        ``"edge"``'s p_i and p_j.
 
         In the ``"beside"`` frame, p_j's axes come from the smallest rectangle around the
         horizontal footprint of j's cloud (its top face spans the footprint): x is the
@@ -481,8 +489,13 @@ class PointCloudPolicy(nn.Module):
         first = _rotation(bearing)
         if self.config.action_frame == "objects":
             second = _rotation(_principal_axis(cloud_j[..., :2]))
-        elif self.config.action_frame == "handle":
+        elif self.config.action_frame in ("handle", "behind"):
             second, shifts[:, 1] = _handle(cloud_j)
+            if self.config.action_frame == "behind":
+                axis = first[:, :, 0]
+                depth = _half_extent(cloud_i[..., :2], axis)[:, None]
+                shifts[:, 0] = depth * axis
+                shifts[:, 1] = shifts[:, 1] - depth * second[:, :, 0]
         else:
             second, shifts[:, 1] = _beside(cloud_i[..., :2], cloud_j[..., :2],
                                            corner=self.config.action_frame == "corner")

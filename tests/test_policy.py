@@ -267,6 +267,36 @@ def test_the_edge_frame_ends_the_push_at_js_edge_whatever_its_depth():
     np.testing.assert_allclose(ends, [[0.05, 0.0], [0.15, 0.0]], atol=1e-5)
 
 
+def test_the_behind_frame_puts_the_head_beyond_i_and_the_grip_clear_of_it_whatever_its_depth():
+    from atr_tamp.policy import batch_observations
+
+    handle, behind = (_framed_policy("pull-with", 128, frame) for frame in ("handle", "behind"))
+    hook, _, _ = _hook_cloud(0.4, (0.45, -0.25))
+    heads, grips = [], []
+    for depth in (0.05, 0.25):
+        obs = _obs(np.random.default_rng(0), 128)
+        obs["points"][2] = hook
+        # i: a square footprint of side ``depth`` centred at bearing 0.5 rad, 0.8 m out.
+        bearing = 0.5
+        grid = np.linspace(-depth / 2, depth / 2, 8)
+        square = np.array([[a, b] for a in grid for b in grid])
+        c, s = np.cos(bearing), np.sin(bearing)
+        flat = square @ np.array([[c, s], [-s, c]]) + 0.8 * np.array([c, s])
+        obs["points"][1] = np.concatenate([np.tile(flat, (2, 1)), np.full((128, 1), 0.05)], 1)
+        batch = batch_observations([obs])
+        (axes, plain), (behind_axes, shifted) = (p.transforms(batch) for p in (handle, behind))
+        torch.testing.assert_close(behind_axes, axes)
+        along_bearing = np.array([c, s])
+        handle_x = axes[0, 1, :, 0].numpy()
+        # p_i's origin is i's far edge along the bearing; p_j's is moved by i's depth along
+        # the handle, away from the head.
+        heads.append(float(shifted[0, 0].numpy() @ along_bearing))
+        grips.append(float((shifted[0, 1] - plain[0, 1]).numpy() @ handle_x))
+        np.testing.assert_allclose(shifted[0, 0].numpy() @ [-s, c], 0.0, atol=1e-5)
+    np.testing.assert_allclose(heads, [0.025, 0.125], atol=1e-5)
+    np.testing.assert_allclose(grips, [-0.025, -0.125], atol=1e-5)
+
+
 def _beside_obs(yaw, toward, points=64):
     """Return j, a 0.20 x 0.08 footprint turned by ``yaw``, and i, a 0.06 square at ``toward``."""
     rng = np.random.default_rng(0)
