@@ -121,6 +121,14 @@ PUSH_END_GAP = 0.002
 CENTRE_PUSH_END = 0.03
 #: Room kept between a pushed object and the rack's legs as it passes between them, m.
 LEG_CLEARANCE = 0.01
+#: How far inside the room between the legs a box or a can is aimed, m (at most half the
+#: room): a slanted push aimed at the room's edge jams i on a leg or the hand's corner on
+#: the plate. Measured against aiming at the room's nearest point, on 800 generated tasks
+#: (seeds 3000-3399, 5000-5399): 620 successes against 600; in closed loop (100 seeds)
+#: unstack_and_store 90% against 75%, salt_in_container 99% either way. A container,
+#: whose room is a few centimetres, is still aimed at the nearest point: aimed inside,
+#: salt_in_container fell to 94%.
+AIM_MARGIN = 0.05
 
 
 def scripted_action(world: SkillWorld, i: str, j: str) -> np.ndarray:
@@ -207,9 +215,9 @@ def _aimed_push(world: SkillWorld, i: str, rack: str, side: tuple[int, float], h
 
     It ends with the hand's front, ``hand`` ahead of the grasp point, at the side's edge,
     and aims i straight at the opening between the legs: on the side's normal through
-    i's centre, or through the opening's nearest point when i stands beside it (straight
-    in when i's front is under the plate already). None when i is not in front of the
-    side or does not fit between its legs.
+    i's centre, or through the opening's nearest point ``AIM_MARGIN`` inside the room
+    when i stands beside it (straight in when i's front is under the plate already).
+    None when i is not in front of the side or does not fit between its legs.
     """
     axis, sign = side
     centre, rotation = world.frame(rack)
@@ -226,7 +234,8 @@ def _aimed_push(world: SkillWorld, i: str, rack: str, side: tuple[int, float], h
     if room < 0 or out <= depth or (out <= edge and not reaches_in):
         return None
     end = centre[:2] + outward * (depth + hand + PUSH_END_GAP)
-    end = end + lateral * float(np.clip(across, -room, room))
+    inside = 0.0 if world.objects[i].type == "container" else min(room / 2, AIM_MARGIN)
+    end = end + lateral * float(np.clip(across, inside - room, room - inside))
     # From under the plate's edge, i is aimed straight in (its centre may already be
     # beyond where the grasp point ends).
     direction = -outward if reaches_in else end - position
