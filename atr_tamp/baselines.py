@@ -10,9 +10,10 @@ frame, heights and reference points, mapped to the world by the same observation
   world action still follows the targets' clouds);
 * :func:`best_constant`: the ``u`` a cross-entropy search finds best on generated tasks
   of a suite, on seeds disjoint from every evaluation seed (``SEARCH_SEED``), cached in
-  a file keyed by the skill, its bounds, the frame, the heights, the physics rate and
-  the suite (for ``problems``, the problem files' contents too; the first call runs the
-  search: minutes).
+  a file keyed by the skill, its bounds, the frame, the heights, the physics rate, the
+  suite (for ``problems``, the problem files' contents too) and the source of the
+  skill's primitive and scripted policy (``suites.skill_code_digest``: the search starts
+  from the scripted actions); the first call runs the search: minutes.
 """
 
 from __future__ import annotations
@@ -85,8 +86,10 @@ def _key(skill: str, config: PolicyConfig, suite: str, physics_hz: int,
     from atr_tamp.skill import get_skill
 
     bounds = get_skill(skill).bounds
+    from atr_tamp.suites import skill_code_digest
+
     parts = [skill, repr(bounds.low), repr(bounds.high), config.action_frame, config.heights,
-             str(physics_hz), suite, repr(asdict(search))]
+             str(physics_hz), suite, repr(asdict(search)), skill_code_digest(skill)]
     if suite == "problems":
         parts.append(_problems_digest(skill))
     return hashlib.sha256("|".join(parts).encode()).hexdigest()[:16]

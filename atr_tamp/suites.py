@@ -9,7 +9,8 @@
   boxes), kept only where the skill's scripted policy succeeds in one attempt, so every
   task is one the action space can solve. It is a fixed list, the same for every policy:
   candidates are drawn from a seed, and the indices of those kept are cached
-  (``cache_dir()``; a fingerprint of the first candidates invalidates a stale list).
+  (``cache_dir()``; a fingerprint of the first candidates and of the skill's code
+  invalidates a stale list).
 
 An episode is a task (or None: the environment draws one) and the seed of the
 environment's ``reset``, which places the objects.
@@ -104,9 +105,35 @@ def _candidate(skill: str, index: int, seed: int) -> SuiteEpisode:
     return SuiteEpisode(task, seed + index)
 
 
+def skill_code_digest(skill: str) -> str:
+    """Return a digest of the source of the modules of a skill's primitive and scripted policy.
+
+    What the scripted policy solves, and where a constant's search starts, change with
+    that code: a cache computed with other code is stale. A function whose source cannot
+    be read (built in C, say) counts by its qualified name.
+    """
+    import inspect
+
+    from atr_tamp.skill import get_skill
+
+    found = get_skill(skill)
+    digest = hashlib.sha256()
+    for function in (found.primitive, found.scripted_policy):
+        if function is None:
+            continue
+        module = inspect.getmodule(function)
+        try:
+            text = inspect.getsource(module) if module is not None else ""
+        except (OSError, TypeError):
+            text = ""
+        digest.update((text or getattr(function, "__qualname__", repr(function))).encode())
+        digest.update(b"\0")
+    return digest.hexdigest()[:16]
+
+
 def _fingerprint(skill: str, seed: int, physics_hz: int) -> str:
-    """Return a digest of the first candidates: the list is stale if they changed."""
-    parts = [skill, str(seed), str(physics_hz)]
+    """Return a digest of the first candidates and of the skill's code (stale if changed)."""
+    parts = [skill, str(seed), str(physics_hz), skill_code_digest(skill)]
     for index in range(_FINGERPRINT_CANDIDATES):
         task = _candidate(skill, index, seed).task
         parts.append(repr((sorted(task.scene.to_propositions()), sorted(task.scene.sizes().items()),

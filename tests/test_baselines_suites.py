@@ -97,6 +97,31 @@ def test_the_problems_constant_is_keyed_by_the_problem_files(tmp_path, monkeypat
     assert baselines._key("place-onto", config, "problems", 120, search) != before
 
 
+def _other_scripted_policy(world, i, j):
+    """A scripted policy from another module than the built-in skill's."""
+    return np.zeros(6)
+
+
+def test_caches_are_keyed_by_the_skills_code(monkeypatch):
+    import dataclasses
+
+    import atr_tamp.skill as skill_module
+
+    search, config = ConstantSearch(), PolicyConfig()
+    key = baselines._key("place-onto", config, "default", 120, search)
+    fingerprint = suites._fingerprint("place-onto", suites.WIDE_SEED, 120)
+    assert suites.skill_code_digest("place-onto") == suites.skill_code_digest("place-onto")
+    assert suites.skill_code_digest("place-onto") != suites.skill_code_digest("pull-with")
+    shipped = skill_module.get_skill("place-onto")
+    edited = dataclasses.replace(shipped, scripted_policy=_other_scripted_policy)
+    real_get = skill_module.get_skill
+    monkeypatch.setattr(skill_module, "get_skill",
+                        lambda name: edited if name == "place-onto" else real_get(name))
+    # Another scripted policy: the cached constant and wide list are stale.
+    assert baselines._key("place-onto", config, "default", 120, search) != key
+    assert suites._fingerprint("place-onto", suites.WIDE_SEED, 120) != fingerprint
+
+
 def test_atr_eval_runs_the_baselines(cache, capsys):
     from atr_tamp.eval_cli import eval_main
 
