@@ -234,7 +234,9 @@ def _aimed_push(world: SkillWorld, i: str, rack: str, side: tuple[int, float], h
     if room < 0 or out <= depth or (out <= edge and not reaches_in):
         return None
     end = centre[:2] + outward * (depth + hand + PUSH_END_GAP)
-    inside = 0.0 if world.objects[i].type == "container" else min(room / 2, AIM_MARGIN)
+    # Aimed from beside the opening, a box or a can goes in AIM_MARGIN clear of the legs.
+    inside = (0.0 if reaches_in or world.objects[i].type == "container"
+              else min(room / 2, AIM_MARGIN))
     end = end + lateral * float(np.clip(across, inside - room, room - inside))
     # From under the plate's edge, i is aimed straight in (its centre may already be
     # beyond where the grasp point ends).
