@@ -3,7 +3,9 @@
 # skill's shipped recipe, the same for every sampler. Top-level fields go to every run;
 # `skills:` adds each skill's own: the fields of skills/training_<skill>.yaml (push-under:
 # benchmarks/aid_free_push_under.yaml, its best aid-free recipe) but the sampler, the budget
-# and the evaluations, which the grid sets. Evaluations every 1000 steps: the five
+# and the evaluations, which the grid sets; pull-with keeps the "handle" action frame its
+# grid runs were started in (the shipped recipe's is now "behind"): every sampler of a
+# skill must train in one frame. Evaluations every 1000 steps: the five
 # single-step problems (50 episodes in all), 50 default-suite tasks and the first 50 tasks
 # of the wide suite; the proposal audit on 50 proposals a window. The scoring samplers (ATR,
 # its ablations, VDS) score 32 candidates a proposal, as the recipes do, but on pull-with
