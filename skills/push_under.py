@@ -124,10 +124,10 @@ LEG_CLEARANCE = 0.01
 #: How far inside the room between the legs a box or a can is aimed, m (at most half the
 #: room): a slanted push aimed at the room's edge jams i on a leg or the hand's corner on
 #: the plate. Measured against aiming at the room's nearest point, on 800 generated tasks
-#: (seeds 3000-3399, 5000-5399): 620 successes against 600; in closed loop (100 seeds)
-#: unstack_and_store 90% against 75%, salt_in_container 99% either way. A container,
-#: whose room is a few centimetres, is still aimed at the nearest point: aimed inside,
-#: salt_in_container fell to 94%.
+#: (`atr-eval --skill push-under --episodes 400 --seed 3000|5000`): 621 successes against
+#: 599; in closed loop (100 seeds) unstack_and_store 90% against 75%, salt_in_container
+#: 99% either way. A container, whose room is a few centimetres, is still aimed at the
+#: nearest point: aimed inside, salt_in_container fell to 94%.
 AIM_MARGIN = 0.05
 
 
