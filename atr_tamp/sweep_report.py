@@ -220,10 +220,13 @@ def interval_table(groups: Groups, metrics: Sequence[tuple[str, str, str]] = MET
     return header, rows
 
 
-def _with_interval(mean: float, low: float, high: float) -> str:
+def _with_interval(mean: float, low: float, high: float, digits: int = 2,
+                   bounds: tuple[float, float] = (0.0, 1.0)) -> str:
+    """Return ``mean [low, high]`` with the interval clipped to ``bounds`` (no interval: NaN)."""
     if math.isnan(low):
-        return f"{mean:.2f}"
-    return f"{mean:.2f} [{max(low, 0.0):.2f}, {min(high, 1.0):.2f}]"
+        return f"{mean:.{digits}f}"
+    least, most = max(low, bounds[0]), min(high, bounds[1])
+    return f"{mean:.{digits}f} [{least:.{digits}f}, {most:.{digits}f}]"
 
 
 def _nanmean(values: Sequence[float]) -> float:
@@ -265,22 +268,17 @@ def proposal_table(groups: Groups) -> tuple[list[str], list[list[str]]]:
               *(f"{name} [95%]" for _, name, _, _ in SECOND_HALF_COLUMNS)]
     rows = []
     for (skill, sampler), folders in groups.items():
-        reached = [done_iterations(folder) for folder in folders]
-        reached = [steps for steps in reached if steps]
-        if not reached:
+        reached = {folder: done_iterations(folder) for folder in folders}
+        started = [folder for folder, steps in reached.items() if steps]
+        if not started:
             continue
-        steps = min(reached)
-        runs = [second_half(folder, steps) for folder in folders if done_iterations(folder)]
+        steps = min(reached[folder] for folder in started)
+        runs = [second_half(folder, steps) for folder in started]
         cells = [f"`{skill}`", sampler, str(len(runs)), f"{steps // 2 + 1}-{steps}"]
-        for column, _, digits, (least, most) in SECOND_HALF_COLUMNS:
+        for column, _, digits, bounds in SECOND_HALF_COLUMNS:
             values = [run[column] for run in runs if not math.isnan(run[column])]
-            if not values:
-                cells.append("–")
-                continue
-            mean, low, high = mean_interval(values)
-            cells.append(f"{mean:.{digits}f}" if math.isnan(low) else
-                         f"{mean:.{digits}f} [{max(low, least):.{digits}f}, "
-                         f"{min(high, most):.{digits}f}]")
+            cells.append(_with_interval(*mean_interval(values), digits, bounds) if values
+                         else "–")
         rows.append(cells)
     return header, rows
 
