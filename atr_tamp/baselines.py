@@ -84,10 +84,9 @@ def constant_policy(skill: str, u: np.ndarray, config: PolicyConfig,
 def _key(skill: str, config: PolicyConfig, suite: str, physics_hz: int,
          search: ConstantSearch) -> str:
     from atr_tamp.skill import get_skill
-
-    bounds = get_skill(skill).bounds
     from atr_tamp.suites import skill_code_digest
 
+    bounds = get_skill(skill).bounds
     parts = [skill, repr(bounds.low), repr(bounds.high), config.action_frame, config.heights,
              str(physics_hz), suite, repr(asdict(search)), skill_code_digest(skill)]
     if suite == "problems":

@@ -117,7 +117,7 @@ def skill_code_digest(skill: str) -> str:
     from atr_tamp.skill import get_skill
 
     found = get_skill(skill)
-    digest = hashlib.sha256()
+    sources: dict[str, None] = {}  # in order, each module once (both are mostly in one)
     for function in (found.primitive, found.scripted_policy):
         if function is None:
             continue
@@ -126,9 +126,8 @@ def skill_code_digest(skill: str) -> str:
             text = inspect.getsource(module) if module is not None else ""
         except (OSError, TypeError):
             text = ""
-        digest.update((text or getattr(function, "__qualname__", repr(function))).encode())
-        digest.update(b"\0")
-    return digest.hexdigest()[:16]
+        sources[text or getattr(function, "__qualname__", repr(function))] = None
+    return hashlib.sha256("\0".join(sources).encode()).hexdigest()[:16]
 
 
 def _fingerprint(skill: str, seed: int, physics_hz: int) -> str:
