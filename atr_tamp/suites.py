@@ -38,6 +38,11 @@ WIDE_SEED = 70_000
 WIDE_TRIES_PER_TASK = 25
 #: Candidates whose content fingerprints a cached list.
 _FINGERPRINT_CANDIDATES = 3
+#: Points per object's cloud the wide suite's scripted policy perceives while the list is
+#: built: an evaluation's (``SkillEnv``'s default). The scripted actions' offsets are
+#: taken from the perceived references, so a list built from sparser clouds kept tasks
+#: that the scripted policy, evaluated, failed (push-under: 1 of 50 built from 16 points).
+WIDE_POINTS_PER_OBJECT = 128
 
 
 @dataclass(frozen=True)
@@ -132,7 +137,8 @@ def skill_code_digest(skill: str) -> str:
 
 def _fingerprint(skill: str, seed: int, physics_hz: int) -> str:
     """Return a digest of the first candidates and of the skill's code (stale if changed)."""
-    parts = [skill, str(seed), str(physics_hz), skill_code_digest(skill)]
+    parts = [skill, str(seed), str(physics_hz), str(WIDE_POINTS_PER_OBJECT),
+             skill_code_digest(skill)]
     for index in range(_FINGERPRINT_CANDIDATES):
         task = _candidate(skill, index, seed).task
         parts.append(repr((sorted(task.scene.to_propositions()), sorted(task.scene.sizes().items()),
@@ -179,7 +185,7 @@ def _extend(skill: str, seed: int, physics_hz: int, kept: list[int], tried: int,
     from atr_tamp.sim.env import SkillEnv
     from atr_tamp.sim.generate import InfeasibleScene
 
-    env = SkillEnv(skill, points_per_object=16, physics_hz=physics_hz)
+    env = SkillEnv(skill, points_per_object=WIDE_POINTS_PER_OBJECT, physics_hz=physics_hz)
     try:
         while len(kept) < count:
             if tried >= WIDE_TRIES_PER_TASK * count:

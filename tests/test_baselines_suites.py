@@ -38,6 +38,21 @@ def test_the_wide_suite_is_a_fixed_cached_list_the_scripted_policy_solves(cache,
         (e.task.i, e.task.j, e.seed) for e in first]
 
 
+def test_the_wide_suite_keeps_tasks_the_scripted_policy_solves_as_evaluated():
+    """Replayed as atr-eval runs it (a fresh environment, its default clouds), each succeeds."""
+    from atr_tamp.sim.env import SkillEnv
+
+    episodes = suites.wide_episodes("push-under", 3)
+    env = SkillEnv("push-under")
+    try:
+        for episode in episodes:
+            env.reset(seed=episode.seed, options={"task": episode.task})
+            reward, info = env.execute(env.scripted_action())
+            assert reward > 0, (episode.seed, info["message"], info["reasons"])
+    finally:
+        env.close()
+
+
 def test_suites_give_problems_cycled_and_default_seeds(repo):
     problems = suites.suite_episodes("place-onto", "problems", 7, seed=3)
     assert len({episode.task.name for episode in problems}) == 5
