@@ -111,19 +111,22 @@ def _candidate(skill: str, index: int, seed: int) -> SuiteEpisode:
 
 
 def skill_code_digest(skill: str) -> str:
-    """Return a digest of the source of the modules of a skill's primitive and scripted policy.
+    """Return a digest of the code that decides what a skill's actions achieve.
 
-    What the scripted policy solves, and where a constant's search starts, change with
-    that code: a cache computed with other code is stale. A function whose source cannot
-    be read (built in C, say) counts by its qualified name.
+    That is the source of the modules of its primitive and scripted policy and of the
+    success check (:mod:`atr_tamp.sim.success`). What the scripted policy solves, what
+    counts as success, and where a constant's search starts change with that code: a
+    cache computed with other code is stale. A function whose source cannot be read
+    (built in C, say) counts by its qualified name.
     """
     import inspect
 
+    from atr_tamp.sim.success import check
     from atr_tamp.skill import get_skill
 
     found = get_skill(skill)
     sources: dict[str, None] = {}  # in order, each module once (both are mostly in one)
-    for function in (found.primitive, found.scripted_policy):
+    for function in (found.primitive, found.scripted_policy, check):
         if function is None:
             continue
         module = inspect.getmodule(function)

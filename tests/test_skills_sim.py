@@ -497,6 +497,48 @@ def test_a_toppled_object_fails_the_skill(envs, skill: str) -> None:
                                                  physicsClientId=env.world.client)
 
 
+def test_an_object_the_skill_displaced_fails_it(envs) -> None:
+    # Its own effect holds, but another object now stands elsewhere (a box shoved under
+    # the rack with i, here one stacked on i): the plan the planner made no longer fits.
+    env = envs["place-onto"]
+    for seed in range(20):
+        reward, _ = run(env, 300 + seed)
+        others = [name for name, obj in env.world.objects.items()
+                  if name not in (env.task.i, env.task.j) and obj.type in ("box", "can")]
+        if reward > 0 and others:
+            break
+    else:
+        pytest.fail("no successful place-onto beside another box in 20 seeds")
+    assert check(env.world, "place-onto", env.task.i, env.task.j, before=env._before)
+    other = others[0]
+    top = env.world.aabb(env.task.i)[1][2]
+    height = env.world.objects[other].size[2]
+    position = [*env.world.frame(env.task.i)[0][:2], top + height / 2 + 0.002]
+    pybullet.resetBasePositionAndOrientation(env.world.objects[other].body, position,
+                                             [0, 0, 0, 1], physicsClientId=env.world.client)
+    verdict = check(env.world, "place-onto", env.task.i, env.task.j, settle=False,
+                    before=env._before)
+    assert not verdict
+    assert any(reason.startswith(f"{other} was displaced") and
+               f"(on {other} {env.task.i}) now holds" in reason for reason in verdict.reasons)
+
+
+def test_displaced_names_each_object_but_the_moved_one_whose_standing_changed() -> None:
+    from atr_tamp.sim.success import displaced
+
+    objects = {"table": "table", "rack": "rack", "sugar": "box", "cream": "box"}
+    before = SceneGraph.from_propositions(objects, [
+        ("on", "rack", "table"), ("on", "sugar", "table"), ("on", "cream", "table"),
+        ("nextto", "cream", "rack"), ("nextto", "rack", "cream")])
+    after = SceneGraph.from_propositions(objects, [
+        ("on", "rack", "table"), ("on", "sugar", "table"), ("on", "cream", "table"),
+        ("under", "sugar", "rack"), ("under", "cream", "rack")])
+    # The moved object's own change, and proximity, are the action's effect to judge.
+    assert displaced(before, after, "sugar") == [
+        "cream was displaced: (under cream rack) now holds"]
+    assert displaced(before, before, "sugar") == []
+
+
 @pytest.mark.parametrize("skill, i, j", [
     ("place-onto", "table", "box"),       # the table is never picked
     ("push-under", "box", "table"),       # only a rack has room under it

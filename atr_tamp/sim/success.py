@@ -11,6 +11,11 @@ effect of the skill's PDDL action and the physical checks every skill shares pas
 * every object upright (the scene graph cannot say that a can lies on its side, but the
   next skill fails on it), and none fell off the table (its lowest point above
   ``-perception.FALL_DEPTH`` and its bounding-box centre over the table top);
+* every object but i where it stood: its support (``on``) and the racks it is ``under``
+  as before the skill ran. The planner expects the action to change nothing else; a
+  push that shoves a box standing beside the rack under it too leaves a state no plan
+  recovers from (``under`` has no undoing action), though its own effect holds
+  (measured in ``unstack_and_store``: 31 of 44 failures of an aid-free push-under);
 * the skill's own success predicate, when it has one (``Skill.succeeded``; place-onto's
   asks that every object be at rest).
 """
@@ -57,6 +62,35 @@ def fallen(world: Any) -> list[str]:
 def still_moving(world: Any, speed: float = REST_SPEED) -> list[str]:
     """Return, sorted, the objects moving at ``speed`` or faster (see ``object_speeds``)."""
     return sorted(name for name, value in world.object_speeds().items() if value >= speed)
+
+
+#: The relations of an object that say where it stands; another skill must leave them.
+STANDING_RELATIONS = ("on", "under")
+
+
+def displaced(before: SceneGraph, after: SceneGraph, moved: str) -> list[str]:
+    """Return a reason for each object but ``moved`` whose standing relations changed.
+
+    Standing relations are :data:`STANDING_RELATIONS` with the object first: what it
+    stands on and what it is under.
+    """
+    def standing(scene: SceneGraph) -> dict[str, set[tuple[str, ...]]]:
+        relations: dict[str, set[tuple[str, ...]]] = {}
+        for atom in scene.to_propositions():
+            if atom[0] in STANDING_RELATIONS and len(atom) == 3 and atom[1] != moved:
+                relations.setdefault(atom[1], set()).add(atom)
+        return relations
+
+    was, now = standing(before), standing(after)
+    reasons = []
+    for name in sorted(set(was) | set(now)):
+        lost, gained = was.get(name, set()) - now.get(name, set()), now.get(name, set()) - was.get(
+            name, set())
+        if lost or gained:
+            change = ", ".join([*(f"{_text(atom)} no longer holds" for atom in sorted(lost)),
+                                *(f"{_text(atom)} now holds" for atom in sorted(gained))])
+            reasons.append(f"{name} was displaced: {change}")
+    return reasons
 
 
 def _text(literal: tuple) -> str:
@@ -107,6 +141,8 @@ def check(world: Any, skill: str, i: str, j: str, settle: bool = True,
     off = fallen(world)
     if off:
         reasons.append(f"off the table: {', '.join(off)}")
+    if before is not None:
+        reasons += displaced(before, scene, i)
     if plugin.succeeded is not None:
         verdict = plugin.succeeded(before, SkillWorld(world), i, j)
         if isinstance(verdict, Verdict):
