@@ -15,7 +15,8 @@ effect of the skill's PDDL action and the physical checks every skill shares pas
   as before the skill ran. The planner expects the action to change nothing else; a
   push that shoves a box standing beside the rack under it too leaves a state no plan
   recovers from (``under`` has no undoing action), though its own effect holds
-  (measured in ``unstack_and_store``: 31 of 44 failures of an aid-free push-under);
+  (measured in ``unstack_and_store``, 100 seeds: 35 of the 43 failures of an aid-free
+  push-under checkpoint trained before this check);
 * the skill's own success predicate, when it has one (``Skill.succeeded``; place-onto's
   asks that every object be at rest).
 """
