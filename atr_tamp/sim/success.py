@@ -65,33 +65,25 @@ def still_moving(world: Any, speed: float = REST_SPEED) -> list[str]:
     return sorted(name for name, value in world.object_speeds().items() if value >= speed)
 
 
-#: The relations of an object that say where it stands; another skill must leave them.
+#: The relations that say where an object stands (it is their first argument): what it
+#: stands on and the racks it is under. A skill may change them for its i only.
 STANDING_RELATIONS = ("on", "under")
 
 
 def displaced(before: SceneGraph, after: SceneGraph, moved: str) -> list[str]:
-    """Return a reason for each object but ``moved`` whose standing relations changed.
-
-    Standing relations are :data:`STANDING_RELATIONS` with the object first: what it
-    stands on and what it is under.
-    """
-    def standing(scene: SceneGraph) -> dict[str, set[tuple[str, ...]]]:
-        relations: dict[str, set[tuple[str, ...]]] = {}
-        for atom in scene.to_propositions():
-            if atom[0] in STANDING_RELATIONS and len(atom) == 3 and atom[1] != moved:
-                relations.setdefault(atom[1], set()).add(atom)
-        return relations
+    """Return a reason for each object but ``moved`` whose standing relations changed."""
+    def standing(scene: SceneGraph) -> set[tuple[str, ...]]:
+        return {atom for atom in scene.to_propositions()
+                if atom[0] in STANDING_RELATIONS and len(atom) == 3 and atom[1] != moved}
 
     was, now = standing(before), standing(after)
-    reasons = []
-    for name in sorted(set(was) | set(now)):
-        lost, gained = was.get(name, set()) - now.get(name, set()), now.get(name, set()) - was.get(
-            name, set())
-        if lost or gained:
-            change = ", ".join([*(f"{_text(atom)} no longer holds" for atom in sorted(lost)),
-                                *(f"{_text(atom)} now holds" for atom in sorted(gained))])
-            reasons.append(f"{name} was displaced: {change}")
-    return reasons
+    changes: dict[str, list[str]] = {}
+    for atom in sorted(was - now):
+        changes.setdefault(atom[1], []).append(f"{_text(atom)} no longer holds")
+    for atom in sorted(now - was):
+        changes.setdefault(atom[1], []).append(f"{_text(atom)} now holds")
+    return [f"{name} was displaced: {', '.join(change)}"
+            for name, change in sorted(changes.items())]
 
 
 def _text(literal: tuple) -> str:
