@@ -11,6 +11,10 @@ from atr_tamp.skill import get_skill
 pytestmark = pytest.mark.usefixtures("torch_single_thread")
 SHIPPED = [name for name in BUILTIN_SKILLS
            if (REPO / "skills" / f"{name.replace('-', '_')}.pt").is_file()]
+#: Successes of 6 generated tasks a shipped checkpoint must reach: most, but for
+#: push-under, whose checkpoint solves about half (0.48 of the default suite,
+#: docs/benchmarks.md), half; its untrained network solves 0.10.
+LEAST_SUCCESSES = {"push-under": 3}
 
 
 def test_shipped_checkpoints_are_the_registered_ones():
@@ -45,7 +49,7 @@ def test_a_shipped_checkpoint_solves_most_generated_tasks(name):
             rewards.append(env.step(action)[1])
     finally:
         env.close()
-    assert sum(rewards) >= 4, rewards
+    assert sum(rewards) >= LEAST_SUCCESSES.get(name, 4), rewards
 
 
 @pytest.mark.skipif("place-nextto" not in SHIPPED, reason="no place-nextto checkpoint ships")
