@@ -220,6 +220,58 @@ def interval_table(groups: Groups, metrics: Sequence[tuple[str, str, str]] = MET
     return header, rows
 
 
+#: The sampler the paper's goal measures the others against.
+REFERENCE_SAMPLER = "uniform"
+
+
+def compare_intervals(first: tuple[float, float, float], second: tuple[float, float, float]
+                      ) -> str:
+    """Return ``above``, ``below`` or ``level``: disjoint 95% intervals, or overlapping ones.
+
+    Each argument is ``mean_interval``'s (mean, low, high); without an interval (one
+    seed) the answer is ``–``.
+    """
+    if any(math.isnan(value) for value in (*first[1:], *second[1:])):
+        return "–"
+    if first[1] > second[2]:
+        return "above"
+    if first[2] < second[1]:
+        return "below"
+    return "level"
+
+
+def goal_table(groups: Groups, metrics: Sequence[tuple[str, str, str]] = METRICS[:2]
+               ) -> tuple[list[str], list[list[str]]]:
+    """Return the header and rows of the paper's goal, per skill and sampler but Uniform.
+
+    Per metric: the first evaluation at which the sampler's mean over seeds reaches
+    Uniform's final mean (``not by N``: it does not within its N steps), and its final
+    rate against Uniform's (``compare_intervals`` of the two over seeds). Empty without
+    Uniform runs.
+    """
+    header = ["Skill", "Sampler"]
+    for _, _, name in metrics:
+        header += [f"{name}: steps to Uniform's final", f"{name}: final vs Uniform"]
+    rows = []
+    for (skill, sampler), folders in groups.items():
+        reference = groups.get((skill, REFERENCE_SAMPLER))
+        if sampler == REFERENCE_SAMPLER or not reference:
+            continue
+        cells = [f"`{skill}`", sampler]
+        for metric, _, _ in metrics:
+            shown, baseline = band(folders, metric), band(reference, metric)
+            if not (shown.seeds and baseline.seeds) or math.isnan(baseline.mean[-1]):
+                cells += ["–", "–"]
+                continue
+            reached = np.flatnonzero(shown.mean >= baseline.mean[-1] - 1e-9)
+            cells.append(str(int(shown.steps[reached[0]])) if len(reached)
+                         else f"not by {int(shown.steps[-1])}")
+            cells.append(compare_intervals(mean_interval(shown.values[:, -1]),
+                                           mean_interval(baseline.values[:, -1])))
+        rows.append(cells)
+    return header, rows
+
+
 def _with_interval(mean: float, low: float, high: float, digits: int = 2,
                    bounds: tuple[float, float] = (0.0, 1.0)) -> str:
     """Return ``mean [low, high]`` with the interval clipped to ``bounds`` (no interval: NaN)."""
@@ -355,7 +407,18 @@ def curve_tables(groups: Groups) -> list[str]:
             "Final rate and area under the curve (the mean rate over the steps), mean over "
             "seeds with its 95% interval over seeds (Student's t):", "",
             *markdown_table(*interval_table(groups, metrics)),
-            *_proposal_lines(groups)]
+            *_goal_lines(groups, metrics), *_proposal_lines(groups)]
+
+
+def _goal_lines(groups: Groups, metrics: Sequence[tuple[str, str, str]]) -> list[str]:
+    header, rows = goal_table(groups, metrics)
+    if not rows:
+        return []
+    return ["", "The paper's goal, against Uniform: the first evaluation at which a sampler's "
+            "mean over seeds reaches Uniform's final mean, and its final rate against "
+            "Uniform's (*above* or *below* where the 95% intervals over seeds are disjoint, "
+            "*level* where they overlap, – with one seed):", "",
+            *markdown_table(header, rows)]
 
 
 def _proposal_lines(groups: Groups) -> list[str]:
@@ -369,8 +432,9 @@ def _proposal_lines(groups: Groups) -> list[str]:
             "interval over seeds (Student's t):", "", *markdown_table(header, rows)]
 
 
-__all__ = ["EARLY_SHARE", "METRICS", "PROPOSAL_METRICS", "SECOND_HALF_COLUMNS", "Band",
-           "area_under_curve", "band", "curve_tables", "done_iterations", "interval_table",
+__all__ = ["EARLY_SHARE", "METRICS", "PROPOSAL_METRICS", "REFERENCE_SAMPLER",
+           "SECOND_HALF_COLUMNS", "Band", "area_under_curve", "band", "compare_intervals",
+           "curve_tables", "done_iterations", "goal_table", "interval_table",
            "markdown_table", "mean_interval", "plot_groups", "proposal_table", "range_table",
            "read_curve", "reported_metrics", "reported_proposal_metrics", "second_half",
            "summary_header", "summary_rows"]

@@ -9,7 +9,9 @@ import pytest
 
 from atr_tamp.sweep_report import (
     area_under_curve,
+    compare_intervals,
     curve_tables,
+    goal_table,
     interval_table,
     mean_interval,
     plot_groups,
@@ -65,6 +67,34 @@ def test_the_interval_table_gives_each_groups_final_and_auc(tmp_path):
              for r in ((0.2, 0.6, 0.8), (0.2, 0.4, 0.6), (0.2, 0.5, 1.0))]
     assert atr[6].startswith(f"{np.mean(areas):.2f} [")
     assert uniform[5] == "0.40" and uniform[2] == "1"  # one seed: no interval
+
+
+def test_the_goal_table_gives_when_a_sampler_reaches_uniforms_final_and_how_it_ends(tmp_path):
+    groups = {("place-onto", "atr"): _runs(tmp_path, "atr", [(0.2, 0.8, 0.9), (0.2, 0.6, 0.9),
+                                                               (0.2, 0.7, 0.8)]),
+              ("place-onto", "uniform"): _runs(tmp_path, "uniform", [(0.2, 0.4, 0.6),
+                                                                       (0.2, 0.3, 0.5),
+                                                                       (0.2, 0.5, 0.7)]),
+              ("place-onto", "vds"): _runs(tmp_path, "vds", [(0.2, 0.3, 0.5), (0.2, 0.3, 0.4)]),
+              ("pull-with", "atr"): _runs(tmp_path, "atr-pw", [(0.2, 0.3, 0.4)])}
+    header, rows = goal_table(groups, reported_metrics(groups))
+    assert header[2:4] == ["Sampled: steps to Uniform's final", "Sampled: final vs Uniform"]
+    # Uniform's final problem rate is 0.6: ATR's mean reaches it at step 500 (0.7) and
+    # ends at 0.87 [0.72, 1.01] against 0.60 [0.35, 0.85], overlapping: level. VDS never
+    # gets there; pull-with has no Uniform run to measure against.
+    atr, vds = rows
+    assert atr[:2] == ["`place-onto`", "atr"] and atr[4] == "500"
+    assert atr[5] == compare_intervals(mean_interval([0.9, 0.9, 0.8]),
+                                       mean_interval([0.6, 0.5, 0.7])) == "level"
+    assert vds[4] == "not by 1000"
+    assert len(rows) == 2
+
+
+def test_compare_intervals_calls_disjoint_intervals_above_or_below():
+    assert compare_intervals((0.9, 0.85, 0.95), (0.5, 0.4, 0.6)) == "above"
+    assert compare_intervals((0.5, 0.4, 0.6), (0.9, 0.85, 0.95)) == "below"
+    assert compare_intervals((0.7, 0.5, 0.9), (0.6, 0.4, 0.8)) == "level"
+    assert compare_intervals((0.7, math.nan, math.nan), (0.6, 0.4, 0.8)) == "–"
 
 
 def test_runs_with_a_wide_evaluation_add_its_columns(tmp_path):
