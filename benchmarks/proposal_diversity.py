@@ -44,6 +44,7 @@ from atr_tamp.checkpoints import load_checkpoint
 from atr_tamp.eval_cli import wilson_interval
 from atr_tamp.proposal_audit import ProposalAudit, diversity_figures
 from atr_tamp.samplers import SAMPLERS
+from atr_tamp.sweep_report import compare_intervals
 from atr_tamp.task import TaskParams, TaskPrior
 from atr_tamp.train import TrainConfig, _run_layout
 
@@ -192,11 +193,8 @@ def draw_reference(run: Run, audit: ProposalAudit, wanted: int,
 
 def compare(run: Estimate, reference: Estimate) -> str:
     """Return whether a run's interval is above, level with or below the reference's."""
-    if run.low > reference.high:
-        return "above"
-    if run.high < reference.low:
-        return "below"
-    return "level"
+    return compare_intervals((run.mean, run.low, run.high),
+                             (reference.mean, reference.low, reference.high))
 
 
 def verdict(run: Diversity, reference: Diversity) -> str:
