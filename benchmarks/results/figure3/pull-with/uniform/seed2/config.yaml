@@ -1,0 +1,55 @@
+skill: pull-with
+sampler: uniform
+iterations: 10000
+learning_rate: 0.0003
+batch_size: 128
+gradient_steps: 1
+learning_starts: 16
+updates_per_success: 1
+eval_every: 1000
+eval_episodes: 50
+eval_sampled_episodes: 50
+eval_wide_episodes: 50
+audit_proposals: 50
+audit_auc_draws: null
+checkpoint_every: null
+sampler_batch: 128
+sampler_options: {}
+typed_targets: true
+applicable_targets: true
+p_generator: 0.0
+generator_container_chance: null
+generator_beside_rack_chance: null
+seed: 2
+points_per_object: 128
+physics_hz: 120
+scripted_warmup_iterations: 0
+scripted_fraction: 0.5
+replay_capacity: null
+problems_dir: null
+log_every: 0
+collect_workers: 0
+collect_ahead: true
+winner_search: float32
+policy:
+  point_widths:
+  - 64
+  - 128
+  object_width: 128
+  scene_width: 64
+  head_widths:
+  - 256
+  - 128
+  min_log_std: -4.0
+  max_log_std: 0.0
+  action_frame: handle
+  heights: reference
+  components: 1
+  initial_action: []
+  initial_std:
+  - 0.03
+  - 0.03
+  - 0.01
+  - 0.03
+  - 0.03
+  - 0.005
